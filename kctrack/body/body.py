@@ -1,0 +1,333 @@
+"""A URDF body in Pinocchio: kinematic tree, free-flyer or fixed base, and its parts.
+
+Frames follow Pinocchio's naming: ``oMi`` is the placement of joint ``i`` in
+the world frame ``o`` (the paper's static frame *a*); ``jMf`` the placement of
+frame ``f`` in its parent joint ``j``.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import trimesh
+import yourdfpy
+
+from kctrack.body.geometry import link_meshes
+from kctrack.body.packages import default_package_dirs
+from kctrack.exceptions import UnknownName, UrdfError
+
+
+@dataclass(frozen=True)
+class Part:
+    """A rigid part: every link that moves with Pinocchio joint ``joint_id``.
+
+    ``mesh`` is the union of those links' visuals, expressed in the joint frame.
+    ``center`` and ``radius`` bound it (a sphere in the joint frame).
+    """
+
+    joint_id: int
+    name: str
+    links: tuple[str, ...]
+    mesh: trimesh.Trimesh
+    center: np.ndarray
+    radius: float
+
+
+@dataclass(frozen=True)
+class Coordinate:
+    """One pose-table column: a non-mimic actuated joint.
+
+    ``kind`` is ``"scalar"`` (revolute or prismatic: ``q[idx_q]``) or
+    ``"angle"`` (continuous: ``q[idx_q:idx_q+2] = (cos, sin)``).
+    """
+
+    name: str
+    joint_id: int
+    idx_q: int
+    idx_v: int
+    kind: str
+
+
+class Body:
+    """An articulated body: Pinocchio model, its parts' meshes and its pose coordinates.
+
+    Build one with :meth:`from_urdf`. With a free-flyer base the first six
+    tangent coordinates are the base twist (the paper's V, expressed in the
+    base frame as ``pin.integrate`` uses it); with a fixed base the root link
+    sits at :attr:`base_placement` and every tangent coordinate is a joint.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        parts: Sequence[Part],
+        root_link: str,
+        urdf_path: Path,
+        fixed_base: bool,
+    ) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.parts = tuple(parts)
+        self.root_link = root_link
+        self.urdf_path = urdf_path
+        self.fixed_base = fixed_base
+        self.root_frame = model.getFrameId(root_link, pin.BODY)
+        self._coordinates = self._build_coordinates()
+        self._level0 = [j for j in range(1, model.njoints) if model.parents[j] == 0]
+        self._level0_placements = [model.jointPlacements[j].copy() for j in self._level0]
+        self.base_placement = pin.SE3.Identity()
+        self.lower, self.upper = self._tangent_limits()
+
+    # ------------------------------------------------------------------ loading
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        package_dirs: Sequence[str | Path] = (),
+        fixed_base: bool = False,
+    ) -> Body:
+        """Load ``path`` with a free-flyer root joint, or a fixed base.
+
+        ``package://`` URIs resolve through ``package_dirs`` and then through
+        the installed example-robot-data.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise UrdfError("URDF file not found", path)
+        try:
+            ET.parse(path)
+            urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
+        except Exception as exc:
+            raise UrdfError(f"does not parse as URDF: {exc}", path) from exc
+        if urdf.robot is None or not urdf.robot.links:
+            raise UrdfError("URDF has no links", path)
+        try:
+            if fixed_base:
+                model = pin.buildModelFromUrdf(str(path), mimic=True)
+            else:
+                model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer(), mimic=True)
+        except Exception as exc:
+            raise UrdfError(f"Pinocchio cannot build a model: {exc}", path) from exc
+        for j in range(1, model.njoints):
+            joint = model.joints[j]
+            if (joint.nq, joint.nv) not in ((1, 1), (2, 1), (0, 0)) and not (
+                j == 1 and not fixed_base
+            ):
+                raise UrdfError(
+                    f"joint {model.names[j]!r} ({joint.shortname()}) is not supported: "
+                    "only revolute, continuous, prismatic and mimic joints",
+                    path,
+                )
+        dirs = default_package_dirs(package_dirs)
+        meshes = link_meshes(urdf, path, dirs)
+        parts = _group_parts(model, meshes, path)
+        children = {j.child for j in urdf.robot.joints}
+        roots = [link.name for link in urdf.robot.links if link.name not in children]
+        if len(roots) != 1:
+            raise UrdfError(f"URDF must have exactly one root link, found {roots}", path)
+        return cls(model, parts, roots[0], path, fixed_base)
+
+    # --------------------------------------------------------------- structure
+    def _build_coordinates(self) -> tuple[Coordinate, ...]:
+        model = self.model
+        out = []
+        first = 1 if self.fixed_base else 2
+        for j in range(first, model.njoints):
+            joint = model.joints[j]
+            if joint.nq == 0:  # mimic
+                continue
+            kind = "angle" if joint.nq == 2 else "scalar"
+            out.append(Coordinate(model.names[j], j, joint.idx_q, joint.idx_v, kind))
+        return tuple(out)
+
+    def _tangent_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        lower = np.full(self.model.nv, -np.inf)
+        upper = np.full(self.model.nv, np.inf)
+        for c in self._coordinates:
+            if c.kind == "scalar":
+                lower[c.idx_v] = self.model.lowerPositionLimit[c.idx_q]
+                upper[c.idx_v] = self.model.upperPositionLimit[c.idx_q]
+        return lower, upper
+
+    @property
+    def coordinates(self) -> tuple[Coordinate, ...]:
+        """The pose-table joint columns, in model order."""
+        return self._coordinates
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the pose-table joint columns, in model order."""
+        return [c.name for c in self._coordinates]
+
+    @property
+    def nv(self) -> int:
+        """Number of motion parameters (6 + K with a free-flyer, K fixed)."""
+        return self.model.nv
+
+    @property
+    def n_base(self) -> int:
+        """Number of base tangent coordinates: 6 (free-flyer) or 0 (fixed)."""
+        return 0 if self.fixed_base else 6
+
+    def tangent_names(self) -> list[str]:
+        """A name per tangent coordinate: base twist components, then joints."""
+        names = [""] * self.nv
+        if not self.fixed_base:
+            names[:6] = ["base_vx", "base_vy", "base_vz", "base_wx", "base_wy", "base_wz"]
+        for c in self._coordinates:
+            names[c.idx_v] = c.name
+        return names
+
+    def coordinate(self, name: str) -> Coordinate:
+        """The coordinate of joint ``name``; :class:`UnknownName` if there is none."""
+        for c in self._coordinates:
+            if c.name == name:
+                return c
+        raise UnknownName("joint", name, self.joint_names)
+
+    def part_of_link(self, link: str) -> Part:
+        """The part that carries ``link``."""
+        for part in self.parts:
+            if link in part.links:
+                return part
+        raise UnknownName("link with visuals", link, [ln for p in self.parts for ln in p.links])
+
+    # ----------------------------------------------------------- fixed base
+    def set_base_placement(self, oMb: pin.SE3) -> None:
+        """Place a fixed base's root link at ``oMb`` in the world.
+
+        Implemented by pre-multiplying the placements of the joints hanging off
+        the universe; part 0's mesh (if any) is handled by the callers through
+        :meth:`part_placements`. Only meaningful for fixed-base bodies.
+        """
+        if not self.fixed_base:
+            raise ValueError("set_base_placement is for fixed-base bodies; set q[:7] instead")
+        self.base_placement = oMb.copy()
+        for j, placement in zip(self._level0, self._level0_placements, strict=True):
+            self.model.jointPlacements[j] = oMb * placement
+
+    # ------------------------------------------------------------- kinematics
+    def neutral(self) -> np.ndarray:
+        """The neutral configuration, clipped into the joint limits."""
+        return self.clip(pin.neutral(self.model))
+
+    def random_configuration(self, rng: np.random.Generator, scale: float = 1.0) -> np.ndarray:
+        """A seeded random configuration inside the limits.
+
+        Each bounded joint is drawn around its range's centre, ``scale`` = 1
+        spanning the whole range; the base gets a random pose near the origin.
+        """
+        q = pin.neutral(self.model)
+        for c in self._coordinates:
+            lo, hi = self.model.lowerPositionLimit[c.idx_q], self.model.upperPositionLimit[c.idx_q]
+            if c.kind == "angle":
+                a = rng.uniform(-np.pi, np.pi) * scale
+                q[c.idx_q : c.idx_q + 2] = np.cos(a), np.sin(a)
+            elif np.isfinite(lo) and np.isfinite(hi):
+                mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * scale
+                q[c.idx_q] = rng.uniform(mid - half, mid + half)
+            else:
+                q[c.idx_q] = rng.uniform(-1.0, 1.0) * scale
+        if not self.fixed_base:
+            q[:3] = rng.normal(0.0, 0.3, 3)
+            quat = rng.normal(size=4)
+            q[3:7] = quat / np.linalg.norm(quat)
+        return q
+
+    def clip(self, q: np.ndarray) -> np.ndarray:
+        """``q`` with every bounded joint clipped into its limits (a copy)."""
+        q = np.array(q, dtype=float)
+        for c in self._coordinates:
+            if c.kind == "scalar":
+                lo = self.model.lowerPositionLimit[c.idx_q]
+                hi = self.model.upperPositionLimit[c.idx_q]
+                q[c.idx_q] = min(max(q[c.idx_q], lo), hi)
+        return q
+
+    def forward(self, q: np.ndarray) -> None:
+        """Forward kinematics and joint Jacobians at ``q`` into :attr:`data`."""
+        pin.computeJointJacobians(self.model, self.data, q)
+
+    def part_placements(self, q: np.ndarray | None = None) -> list[pin.SE3]:
+        """``oMi`` of every part, in :attr:`parts` order (after :meth:`forward` if ``q`` is None)."""
+        if q is not None:
+            pin.forwardKinematics(self.model, self.data, q)
+        out = []
+        for part in self.parts:
+            if part.joint_id == 0:
+                out.append(self.base_placement)
+            else:
+                out.append(self.data.oMi[part.joint_id])
+        return out
+
+    def part_jacobians(self) -> np.ndarray:
+        """WORLD-frame joint Jacobians of every part, shape ``(n_parts, 6, nv)``.
+
+        Row order is Pinocchio's: linear velocity of the point at the world
+        origin, then angular velocity. Requires :meth:`forward` first.
+        """
+        out = np.zeros((len(self.parts), 6, self.nv))
+        for k, part in enumerate(self.parts):
+            if part.joint_id != 0:
+                out[k] = pin.getJointJacobian(self.model, self.data, part.joint_id, pin.WORLD)
+        return out
+
+    def base_pose(self, q: np.ndarray) -> np.ndarray:
+        """The root link's world pose as ``[x, y, z, qx, qy, qz, qw]``."""
+        if self.fixed_base:
+            return pin.SE3ToXYZQUAT(self.base_placement)
+        oMi = pin.XYZQUATToSE3(q[:7])
+        return pin.SE3ToXYZQUAT(oMi * self.model.frames[self.root_frame].placement)
+
+    def set_base_pose(self, q: np.ndarray, pose: np.ndarray) -> None:
+        """Write the root link's world pose ``pose`` (xyz + quaternion xyzw) into ``q``."""
+        oMb = pin.XYZQUATToSE3(np.asarray(pose, dtype=float))
+        if self.fixed_base:
+            self.set_base_placement(oMb)
+        else:
+            oMi = oMb * self.model.frames[self.root_frame].placement.inverse()
+            q[:7] = pin.SE3ToXYZQUAT(oMi)
+
+    def joint_values(self, q: np.ndarray) -> np.ndarray:
+        """The pose-table joint values of ``q`` (continuous joints as one angle)."""
+        out = np.empty(len(self._coordinates))
+        for k, c in enumerate(self._coordinates):
+            if c.kind == "angle":
+                out[k] = np.arctan2(q[c.idx_q + 1], q[c.idx_q])
+            else:
+                out[k] = q[c.idx_q]
+        return out
+
+    def set_joint_values(self, q: np.ndarray, values: np.ndarray) -> None:
+        """Write pose-table joint ``values`` (model order) into ``q``."""
+        for c, value in zip(self._coordinates, values, strict=True):
+            if c.kind == "angle":
+                q[c.idx_q : c.idx_q + 2] = np.cos(value), np.sin(value)
+            else:
+                q[c.idx_q] = value
+
+
+def _group_parts(model: pin.Model, meshes: dict[str, trimesh.Trimesh], path: Path) -> list[Part]:
+    by_joint: dict[int, list[tuple[str, trimesh.Trimesh]]] = {}
+    for link, mesh in meshes.items():
+        if not model.existFrame(link, pin.BODY):
+            raise UrdfError(f"link {link!r} has no frame in the Pinocchio model", path)
+        frame = model.frames[model.getFrameId(link, pin.BODY)]
+        placed = mesh.copy()
+        placed.apply_transform(frame.placement.homogeneous)
+        by_joint.setdefault(frame.parentJoint, []).append((link, placed))
+    parts = []
+    for joint_id in sorted(by_joint):
+        links, pieces = zip(*by_joint[joint_id], strict=True)
+        mesh = trimesh.util.concatenate(list(pieces))
+        center = 0.5 * (mesh.vertices.min(axis=0) + mesh.vertices.max(axis=0))
+        radius = float(np.linalg.norm(mesh.vertices - center, axis=1).max())
+        parts.append(Part(joint_id, model.names[joint_id], tuple(links), mesh, center, radius))
+    if not parts:
+        raise UrdfError("URDF has no visual geometry to track", path)
+    return parts

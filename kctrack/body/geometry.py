@@ -1,0 +1,72 @@
+"""Visual geometry of a URDF as one triangle mesh per link, in the link frame."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import trimesh
+import yourdfpy
+
+from kctrack.body.packages import resolve_uri
+from kctrack.exceptions import MeshNotFound, UrdfError
+
+
+def _primitive(geometry: yourdfpy.Geometry) -> trimesh.Trimesh | None:
+    if geometry.box is not None:
+        return trimesh.creation.box(extents=np.asarray(geometry.box.size, dtype=float))
+    if geometry.cylinder is not None:
+        return trimesh.creation.cylinder(
+            radius=geometry.cylinder.radius, height=geometry.cylinder.length, sections=32
+        )
+    if geometry.sphere is not None:
+        return trimesh.creation.icosphere(subdivisions=3, radius=geometry.sphere.radius)
+    return None
+
+
+def _load_mesh(path: Path, urdf_path: Path) -> trimesh.Trimesh:
+    try:
+        loaded = trimesh.load(str(path), force="mesh", process=False)
+    except Exception as exc:  # trimesh raises many types for bad files
+        raise MeshNotFound(f"cannot read mesh {path}: {exc}", urdf_path) from exc
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise MeshNotFound(f"mesh {path} holds no triangles", urdf_path)
+    return loaded
+
+
+def link_meshes(
+    urdf: yourdfpy.URDF, urdf_path: Path, package_dirs: Sequence[Path]
+) -> dict[str, trimesh.Trimesh]:
+    """Every link's visuals merged into one mesh expressed in the link frame.
+
+    Links without visuals are absent from the result. A mesh file that cannot
+    be found raises :class:`MeshNotFound` naming the URDF and the URI.
+    """
+    meshes: dict[str, trimesh.Trimesh] = {}
+    for link in urdf.robot.links:
+        pieces = []
+        for visual in link.visuals:
+            geometry = visual.geometry
+            if geometry is None:
+                continue
+            mesh = _primitive(geometry)
+            if mesh is None and geometry.mesh is not None:
+                path = resolve_uri(geometry.mesh.filename, urdf_path.parent, package_dirs)
+                if path is None:
+                    raise MeshNotFound(
+                        f"link {link.name!r}: mesh {geometry.mesh.filename!r} not found "
+                        f"(searched package dirs: {', '.join(map(str, package_dirs)) or 'none'})",
+                        urdf_path,
+                    )
+                mesh = _load_mesh(path, urdf_path)
+                if geometry.mesh.scale is not None:
+                    mesh.apply_scale(np.broadcast_to(geometry.mesh.scale, 3))
+            if mesh is None:
+                raise UrdfError(f"link {link.name!r} has a visual without geometry", urdf_path)
+            if visual.origin is not None:
+                mesh.apply_transform(visual.origin)
+            pieces.append(mesh)
+        if pieces:
+            meshes[link.name] = trimesh.util.concatenate(pieces)
+    return meshes

@@ -1,0 +1,118 @@
+"""The calibration TOML of the contract (aniposelib writes it, Pose2Sim reads it)."""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+import numpy as np
+import tomli_w
+
+from kctrack.camera.camera import Camera
+from kctrack.exceptions import CalibrationError, UnknownName
+from kctrack.io_utils import atomic_write
+
+
+class Rig:
+    """Calibrated cameras, looked up by name, in file order."""
+
+    def __init__(self, cameras: Sequence[Camera]) -> None:
+        self.cameras = list(cameras)
+        names = [c.name for c in self.cameras]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise CalibrationError(f"duplicate camera name(s): {', '.join(sorted(dup))}")
+        self._index = {n: k for k, n in enumerate(names)}
+
+    def __len__(self) -> int:
+        return len(self.cameras)
+
+    def __iter__(self) -> Iterator[Camera]:
+        return iter(self.cameras)
+
+    def __getitem__(self, name: str) -> Camera:
+        return self.cameras[self.index(name)]
+
+    @property
+    def names(self) -> list[str]:
+        """Camera names in file order."""
+        return [c.name for c in self.cameras]
+
+    def index(self, name: str) -> int:
+        """Position of camera ``name``; :class:`UnknownName` if absent."""
+        try:
+            return self._index[name]
+        except KeyError:
+            raise UnknownName("camera", name, self._index) from None
+
+
+def _vector(table: dict, key: str, sizes: tuple[int, ...], where: str, path: Path) -> np.ndarray:
+    if key not in table:
+        raise CalibrationError(f"{where}: missing '{key}'", path)
+    try:
+        value = np.asarray(table[key], dtype=float)
+    except (TypeError, ValueError):
+        raise CalibrationError(f"{where}: '{key}' must be numbers", path) from None
+    if value.size not in sizes or (value.ndim != 1 and key != "matrix"):
+        raise CalibrationError(
+            f"{where}: '{key}' must hold {' or '.join(map(str, sizes))} numbers, "
+            f"got shape {value.shape}",
+            path,
+        )
+    if not np.all(np.isfinite(value)):
+        raise CalibrationError(f"{where}: '{key}' holds a non-finite value", path)
+    return value
+
+
+def read_calibration(path: str | Path) -> Rig:
+    """Read a rig from an aniposelib/Pose2Sim calibration TOML."""
+    path = Path(path)
+    if not path.is_file():
+        raise CalibrationError("calibration file not found", path)
+    try:
+        doc = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise CalibrationError(f"malformed TOML: {exc}", path) from exc
+    cameras = []
+    for key, table in doc.items():
+        if not isinstance(table, dict) or "matrix" not in table:
+            continue
+        where = f"[{key}]"
+        if table.get("fisheye", False):
+            raise CalibrationError(f"{where}: fisheye cameras are not supported yet", path)
+        matrix = _vector(table, "matrix", (9,), where, path)
+        if matrix.shape != (3, 3):
+            raise CalibrationError(f"{where}: 'matrix' must be 3x3", path)
+        if matrix[0, 0] <= 0 or matrix[1, 1] <= 0:
+            raise CalibrationError(f"{where}: focal lengths must be positive", path)
+        size = _vector(table, "size", (2,), where, path)
+        dist = _vector(table, "distortions", (4, 5), where, path)
+        rvec = _vector(table, "rotation", (3,), where, path)
+        tvec = _vector(table, "translation", (3,), where, path)
+        name = str(table.get("name", key))
+        cameras.append(Camera(name, (float(size[0]), float(size[1])), matrix, dist, rvec, tvec))
+    if not cameras:
+        raise CalibrationError("no camera table (a table with 'matrix') found", path)
+    try:
+        return Rig(cameras)
+    except CalibrationError as exc:
+        raise CalibrationError(str(exc), path) from None
+
+
+def write_calibration(path: str | Path, rig: Rig) -> None:
+    """Write ``rig`` as a calibration TOML (atomically)."""
+    doc = {}
+    for k, cam in enumerate(rig, start=1):
+        doc[f"cam_{k}"] = {
+            "name": cam.name,
+            "size": [float(s) for s in cam.size],
+            "matrix": cam.matrix.tolist(),
+            "distortions": cam.distortion.tolist(),
+            "rotation": cam.rvec.tolist(),
+            "translation": cam.tvec.tolist(),
+            "fisheye": False,
+        }
+    doc["metadata"] = {"generator": "kctrack"}
+    with atomic_write(path, "wb") as handle:
+        tomli_w.dump(doc, handle)

@@ -1,0 +1,78 @@
+r"""Jacobians of the distorted pixel with respect to the 3D point.
+
+The paper's C^c of eq. (7) is the pinhole part; real calibrations add the
+OpenCV distortion model, so the full Jacobian composes
+
+.. math::
+
+    \frac{\partial x}{\partial X_o} = K_{2\times2}\, D(x_n)\, P(X_c)\, R
+
+with ``P`` the derivative of the normalised projection (eq. 7 without K),
+``D`` that of the distortion and ``R`` the world -> camera rotation. Each
+factor is a small vectorised function with its shape contract.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kctrack.camera.camera import Camera
+
+
+def dx_project_z1(points_c: np.ndarray) -> np.ndarray:
+    r"""Derivative of :math:`x_n = (X/Z, Y/Z)` w.r.t. the camera-frame point.
+
+    ``(N, 3) -> (N, 2, 3)``. Precondition: Z > 0. This is eq. (7) written in
+    normalised camera coordinates:
+    :math:`\frac{1}{Z}\begin{bmatrix}1 & 0 & -X/Z\\ 0 & 1 & -Y/Z\end{bmatrix}`.
+    """
+    inv_z = 1.0 / points_c[:, 2]
+    x, y = points_c[:, 0] * inv_z, points_c[:, 1] * inv_z
+    out = np.zeros((len(points_c), 2, 3))
+    out[:, 0, 0] = inv_z
+    out[:, 1, 1] = inv_z
+    out[:, 0, 2] = -x * inv_z
+    out[:, 1, 2] = -y * inv_z
+    return out
+
+
+def distort_normalized(xn: np.ndarray, dist: np.ndarray) -> np.ndarray:
+    """OpenCV's radial-tangential distortion of normalised coordinates, ``(N, 2) -> (N, 2)``."""
+    k1, k2, p1, p2, k3 = dist
+    x, y = xn[:, 0], xn[:, 1]
+    r2 = x * x + y * y
+    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+    return np.stack([xd, yd], axis=1)
+
+
+def dx_distort(xn: np.ndarray, dist: np.ndarray) -> np.ndarray:
+    """Derivative of :func:`distort_normalized` w.r.t. ``xn``, ``(N, 2) -> (N, 2, 2)``."""
+    k1, k2, p1, p2, k3 = dist
+    x, y = xn[:, 0], xn[:, 1]
+    r2 = x * x + y * y
+    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    d_radial = k1 + r2 * (2 * k2 + 3 * k3 * r2)  # d radial / d r2
+    out = np.empty((len(xn), 2, 2))
+    out[:, 0, 0] = radial + 2 * x * x * d_radial + 2 * p1 * y + 6 * p2 * x
+    out[:, 0, 1] = 2 * x * y * d_radial + 2 * p1 * x + 2 * p2 * y
+    out[:, 1, 0] = 2 * x * y * d_radial + 2 * p1 * x + 2 * p2 * y
+    out[:, 1, 1] = radial + 2 * y * y * d_radial + 6 * p1 * y + 2 * p2 * x
+    return out
+
+
+def pixel_jacobian_wrt_point(camera: Camera, points_o: np.ndarray) -> np.ndarray:
+    r"""C^c of eq. (7) extended by distortion: d(distorted pixel)/d(world point).
+
+    ``(N, 3) -> (N, 2, 3)`` in [px/m]. Precondition: every point in front of
+    the camera (see :meth:`Camera.in_front`).
+    """
+    points_c = camera.to_camera(points_o)
+    P = dx_project_z1(points_c)
+    K2 = camera.matrix[:2, :2]
+    if np.any(camera.distortion):
+        xn = points_c[:, :2] / points_c[:, 2:3]
+        KD = K2 @ dx_distort(xn, camera.distortion)
+        return KD @ P @ camera.R
+    return K2 @ P @ camera.R

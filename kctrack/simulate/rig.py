@@ -1,0 +1,37 @@
+"""Camera rigs for simulation: cameras on a ring looking at the body."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kctrack.camera.calibration import Rig
+from kctrack.camera.camera import Camera
+
+
+def ring_rig(
+    n_cameras: int = 3,
+    distance: float = 3.0,
+    target: np.ndarray | None = None,
+    height: float = 0.3,
+    size: tuple[float, float] = (640.0, 480.0),
+    focal: float = 800.0,
+    distortion: np.ndarray | None = None,
+    start_angle: float = 0.0,
+) -> Rig:
+    """``n_cameras`` evenly spaced on a horizontal circle of radius ``distance`` [m].
+
+    Every camera looks at ``target`` (default the origin) from ``height`` [m]
+    above it, with image ``size`` [px], focal length ``focal`` [px] and OpenCV
+    ``distortion`` (k1, k2, p1, p2[, k3]).
+    """
+    if n_cameras < 1:
+        raise ValueError("a rig needs at least one camera")
+    target = np.zeros(3) if target is None else np.asarray(target, float)
+    cameras = []
+    for k in range(n_cameras):
+        a = start_angle + 2 * np.pi * k / n_cameras
+        eye = target + np.array([distance * np.cos(a), distance * np.sin(a), height])
+        cameras.append(
+            Camera.look_at(f"cam{k + 1}", eye, target, size, focal, distortion=distortion)
+        )
+    return Rig(cameras)

@@ -1,0 +1,43 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from kctrack import Body
+from kctrack.data import body_urdf
+
+BODIES = {
+    "paper_chain": dict(fixed_base=False),
+    "human": dict(fixed_base=False),
+    "erd_human": dict(fixed_base=False),
+    "panda": dict(fixed_base=True),
+    "human_fixed": dict(fixed_base=True),
+}
+
+
+@pytest.fixture(scope="session")
+def body_cache() -> dict[str, Body]:
+    return {}
+
+
+def load_body(cache: dict[str, Body], name: str) -> Body:
+    if name not in cache:
+        urdf = body_urdf(name.replace("_fixed", ""))
+        cache[name] = Body.from_urdf(urdf, **BODIES[name])
+    return cache[name]
+
+
+@pytest.fixture(params=sorted(BODIES))
+def any_body(request, body_cache) -> Body:
+    return load_body(body_cache, request.param)
+
+
+def surface_samples(body: Body, per_part: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Seeded points on every part's mesh: part index (N,) and local points (N, 3)."""
+    parts, local = [], []
+    for k, part in enumerate(body.parts):
+        pts, _ = trimesh.sample.sample_surface(part.mesh, per_part, seed=seed + k)
+        parts.append(np.full(len(pts), k))
+        local.append(pts)
+    return np.concatenate(parts), np.concatenate(local)

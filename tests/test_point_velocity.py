@@ -1,0 +1,70 @@
+"""W, E and M blocks (eqs. 3-6) against central finite differences on the manifold."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import surface_samples
+
+from kctrack.motion.point_velocity import placements_arrays, point_jacobian, w_block, world_points
+
+H = 1e-6
+
+
+def positions(body, q, part, local):
+    R, t = placements_arrays(body.part_placements(q))
+    return world_points(R, t, part, local)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_point_jacobian_matches_finite_differences(any_body, seed):
+    body = any_body
+    rng = np.random.default_rng(seed)
+    q = body.random_configuration(rng)
+    if body.fixed_base:  # the fixed base sits anywhere in the world
+        body.set_base_placement(pin.SE3.Random())
+    part, local = surface_samples(body, 5, seed)
+    body.forward(q)
+    X = world_points(*placements_arrays(body.part_placements()), part, local)
+    M = point_jacobian(X, part, body.part_jacobians())
+    fd = np.empty_like(M)
+    for k in range(body.nv):
+        e = np.zeros(body.nv)
+        e[k] = H
+        plus = positions(body, pin.integrate(body.model, q, e), part, local)
+        minus = positions(body, pin.integrate(body.model, q, -e), part, local)
+        fd[:, :, k] = (plus - minus) / (2 * H)
+    assert body.model.nq != body.model.nv or body.fixed_base
+    np.testing.assert_allclose(M, fd, atol=1e-7)
+    if body.fixed_base:
+        body.set_base_placement(pin.SE3.Identity())
+
+
+def test_explicit_w_block_is_pinocchio_base_columns(body_cache):
+    """At a base placed at the world frame (frames a and 0 coincide), M's base columns are W."""
+    from conftest import load_body
+
+    body = load_body(body_cache, "human")
+    rng = np.random.default_rng(3)
+    q = body.random_configuration(rng)
+    q[:7] = [0, 0, 0, 0, 0, 0, 1]
+    part, local = surface_samples(body, 4, 3)
+    body.forward(q)
+    X = world_points(*placements_arrays(body.part_placements()), part, local)
+    M = point_jacobian(X, part, body.part_jacobians())
+    np.testing.assert_allclose(M[:, :, :6], w_block(X), atol=1e-12)
+
+
+def test_e_block_is_zero_for_non_ancestor_joints(body_cache):
+    from conftest import load_body
+
+    body = load_body(body_cache, "paper_chain")
+    q = body.random_configuration(np.random.default_rng(4))
+    part, local = surface_samples(body, 3, 4)
+    body.forward(q)
+    X = world_points(*placements_arrays(body.part_placements()), part, local)
+    M = point_jacobian(X, part, body.part_jacobians())
+    base_points = part == 0  # the base part is an ancestor of no joint
+    assert np.all(M[base_points][:, :, 6:] == 0.0)
+    assert np.abs(M[~base_points][:, :, 6:]).max() > 0.01
