@@ -1,0 +1,167 @@
+"""The observation table of the contract: one row per tracked pixel.
+
+Columns ``frame, camera, u, v, du, dv[, weight]``, as ``.npz`` or ``.csv``.
+``(u, v)`` is the pixel's distorted position in image ``frame`` and
+``(du, dv)`` its displacement to image ``frame + 1``, in [px].
+"""
+
+from __future__ import annotations
+
+import csv
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from kctrack.camera.calibration import Rig
+from kctrack.exceptions import ObservationError
+from kctrack.io_utils import atomic_write
+
+COLUMNS = ("frame", "camera", "u", "v", "du", "dv")
+
+
+@dataclass
+class Observations:
+    """Rows sorted by frame. ``camera`` holds indices into :attr:`camera_names`."""
+
+    frame: np.ndarray
+    camera: np.ndarray
+    uv: np.ndarray
+    duv: np.ndarray
+    weight: np.ndarray
+    camera_names: list[str]
+
+    def __post_init__(self) -> None:
+        order = np.argsort(self.frame, kind="stable")
+        for name in ("frame", "camera", "uv", "duv", "weight"):
+            setattr(self, name, np.asarray(getattr(self, name))[order])
+        self._starts = np.searchsorted(self.frame, np.arange(self.last_frame + 2))
+
+    def __len__(self) -> int:
+        return len(self.frame)
+
+    @property
+    def last_frame(self) -> int:
+        """The last frame that has observations (-1 when empty)."""
+        return int(self.frame[-1]) if len(self.frame) else -1
+
+    def rows(self, frame: int) -> slice:
+        """The rows of image ``frame`` (an empty slice for a frame without rows)."""
+        if frame < 0 or frame > self.last_frame:
+            return slice(0, 0)
+        return slice(int(self._starts[frame]), int(self._starts[frame + 1]))
+
+
+def read_observations(path: str | Path, rig: Rig) -> Observations:
+    """Read and validate an observation table; camera names must be in ``rig``."""
+    path = Path(path)
+    if not path.is_file():
+        raise ObservationError("observation file not found", path)
+    if path.suffix.lower() == ".npz":
+        columns = _read_npz(path)
+    elif path.suffix.lower() == ".csv":
+        columns = _read_csv(path)
+    else:
+        raise ObservationError("observations must be a .npz or .csv file", path)
+    missing = [c for c in COLUMNS if c not in columns]
+    if missing:
+        raise ObservationError(f"missing column(s): {', '.join(missing)}", path)
+    n = len(columns["frame"])
+    for name, values in columns.items():
+        if name in (*COLUMNS, "weight") and len(values) != n:
+            raise ObservationError(
+                f"column {name!r} has {len(values)} rows, 'frame' has {n}", path
+            )
+    numeric = {}
+    for name in ("frame", "u", "v", "du", "dv", "weight"):
+        if name not in columns:
+            continue
+        try:
+            values = np.asarray(columns[name], dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise ObservationError(f"column {name!r} holds a non-numeric value", path) from None
+        bad = ~np.isfinite(values)
+        if bad.any():
+            raise ObservationError(
+                f"column {name!r}, row {int(np.flatnonzero(bad)[0])}: value is not finite "
+                f"({np.count_nonzero(bad)} such rows)",
+                path,
+            )
+        numeric[name] = values
+    frame = numeric["frame"]
+    if np.any(frame != np.round(frame)) or np.any(frame < 0):
+        raise ObservationError("column 'frame' must hold non-negative integers", path)
+    weight = numeric.get("weight", np.ones(n))
+    if np.any((weight <= 0) | (weight > 1)):
+        raise ObservationError("column 'weight' must lie in (0, 1]", path)
+    names = np.asarray(columns["camera"]).astype(str).ravel()
+    known = set(rig.names)
+    unknown = sorted(set(np.unique(names)) - known)
+    if unknown:
+        raise ObservationError(
+            f"unknown camera name(s) {', '.join(map(repr, unknown))}; "
+            f"the calibration has {', '.join(rig.names)}",
+            path,
+        )
+    lookup = {name: k for k, name in enumerate(rig.names)}
+    uniq, inverse = np.unique(names, return_inverse=True)
+    camera = np.array([lookup[u] for u in uniq], dtype=int)[inverse] if n else np.zeros(0, int)
+    return Observations(
+        frame=frame.astype(int),
+        camera=camera,
+        uv=np.column_stack([numeric["u"], numeric["v"]]),
+        duv=np.column_stack([numeric["du"], numeric["dv"]]),
+        weight=weight,
+        camera_names=rig.names,
+    )
+
+
+def _read_npz(path: Path) -> dict[str, np.ndarray]:
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            return {name: archive[name] for name in archive.files}
+    except (OSError, ValueError, zipfile.BadZipFile) as exc:
+        raise ObservationError(f"cannot read .npz: {exc}", path) from exc
+
+
+def _read_csv(path: Path) -> dict[str, list[str]]:
+    try:
+        with path.open(newline="") as handle:
+            reader = csv.reader(handle)
+            header = next(reader, None)
+            if header is None:
+                raise ObservationError("empty CSV (no header row)", path)
+            header = [h.strip() for h in header]
+            rows = [row for row in reader if row]
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ObservationError(f"cannot read CSV: {exc}", path) from exc
+    width = len(header)
+    short = [k for k, row in enumerate(rows) if len(row) != width]
+    if short:
+        raise ObservationError(f"row {short[0] + 2} has a different number of cells", path)
+    cols = list(zip(*rows, strict=True)) if rows else [()] * width
+    return {name: list(col) for name, col in zip(header, cols, strict=True)}
+
+
+def write_observations(path: str | Path, obs: Observations) -> None:
+    """Write ``obs`` as ``.npz`` or ``.csv`` (by suffix), atomically."""
+    path = Path(path)
+    names = np.asarray(obs.camera_names, dtype=str)[obs.camera] if len(obs) else np.zeros(0, str)
+    columns = {
+        "frame": obs.frame,
+        "camera": names,
+        "u": obs.uv[:, 0],
+        "v": obs.uv[:, 1],
+        "du": obs.duv[:, 0],
+        "dv": obs.duv[:, 1],
+        "weight": obs.weight,
+    }
+    if path.suffix.lower() == ".csv":
+        with atomic_write(path) as handle:
+            writer = csv.writer(handle, lineterminator="\n")
+            writer.writerow(columns)
+            writer.writerows(zip(*(c.tolist() for c in columns.values()), strict=True))
+    else:
+        with atomic_write(path, "wb") as handle:
+            np.savez_compressed(handle, **columns)

@@ -1,0 +1,103 @@
+r"""Each refinement as a box-constrained QP, solved by proxsuite.
+
+The Gauss-Newton step :math:`\delta` (tangent, nv) minimises
+
+.. math::
+
+    \tfrac12 \delta^\top (H + \lambda D) \delta - g^\top \delta
+    \quad \text{s.t.} \quad l - q_j \le \delta_j \le u - q_j
+
+for every bounded joint j (revolute and prismatic joints integrate
+linearly, so the box on :math:`\delta` is exactly the URDF limit on the
+updated configuration). ``D`` is the diagonal of ``H`` (Levenberg-Marquardt
+damping, which leaves the converged estimate unbiased); joints that no pixel
+observes are pinned with :math:`\delta_j = 0`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import proxsuite
+
+from kctrack.exceptions import NoSolutionFound
+
+#: proxsuite's stand-in for an infinite bound.
+INFINITY = 1e20
+
+
+@dataclass(frozen=True)
+class BoxQP:
+    """``min 1/2 x^T P x - q^T x`` subject to ``lower <= x <= upper``; P (n, n)."""
+
+    P: np.ndarray
+    q: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+def build_step_qp(
+    H: np.ndarray,
+    g: np.ndarray,
+    q_lower_gap: np.ndarray,
+    q_upper_gap: np.ndarray,
+    damping: float,
+    pinned: np.ndarray,
+) -> BoxQP:
+    """The refinement QP from normal equations ``H, g`` and the distances to the limits.
+
+    Args:
+        H, g: Gauss-Newton normal equations (nv, nv), (nv,).
+        q_lower_gap, q_upper_gap: ``lower - q`` and ``upper - q`` per tangent
+            coordinate (-inf / +inf where unbounded).
+        damping: Levenberg-Marquardt factor lambda (dimensionless).
+        pinned: mask (nv,) of coordinates held fixed.
+    """
+    diag = np.diag(H).copy()
+    floor = 1e-9 * max(float(diag.max(initial=0.0)), 1e-12)
+    P = H + np.diag(damping * np.maximum(diag, floor) + floor)
+    lower = np.clip(q_lower_gap, -INFINITY, 0.0)
+    upper = np.clip(q_upper_gap, 0.0, INFINITY)
+    lower = np.where(pinned, 0.0, lower)
+    upper = np.where(pinned, 0.0, upper)
+    return BoxQP(0.5 * (P + P.T), g, lower, upper)
+
+
+class StepSolver:
+    """A proxsuite dense QP with box constraints, warm-started across solves.
+
+    The cost is divided by the largest diagonal entry of ``P`` before solving
+    (the minimiser is unchanged), so ``eps_abs`` is a relative accuracy.
+    """
+
+    def __init__(self, n: int, eps_abs: float = 1e-12) -> None:
+        self.n = n
+        self._qp = proxsuite.proxqp.dense.QP(n, 0, 0, True)
+        self._qp.settings.eps_abs = eps_abs
+        self._qp.settings.eps_rel = 0.0
+        self._qp.settings.max_iter = 1000
+        self._initialised = False
+
+    def solve(self, problem: BoxQP) -> np.ndarray:
+        """The minimiser of ``problem``; :class:`NoSolutionFound` if proxsuite fails."""
+        qp = self._qp
+        scale = max(float(np.abs(np.diag(problem.P)).max(initial=0.0)), 1e-300)
+        args = (
+            problem.P / scale, -problem.q / scale, None, None, None, None, None,
+            problem.lower, problem.upper,
+        )
+        if self._initialised:
+            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            qp.update(*args, update_preconditioner=True)
+        else:
+            qp.init(*args)
+            self._initialised = True
+        qp.solve()
+        status = qp.results.info.status
+        if status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+            raise NoSolutionFound(
+                f"proxsuite returned {status} after {qp.results.info.iter} iterations "
+                f"on the {self.n}-variable step QP"
+            )
+        return np.clip(qp.results.x, problem.lower, problem.upper)

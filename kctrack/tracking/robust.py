@@ -1,0 +1,63 @@
+r"""Robust losses by iterative reweighting (IRLS).
+
+Per pixel the residual norm :math:`e = \|r\|` [px] gets the weight of a
+robust loss :math:`\rho` with threshold :math:`c = k \sigma`:
+
+* ``huber``: :math:`w = \min(1, c / e)`, k = 2.5 (convex; junk keeps a
+  bounded pull);
+* ``cauchy``: :math:`w = 1 / (1 + (e / c)^2)`, k = 2.385 (redescending: a
+  junk displacement's pull falls off as 1/e, so 5 % junk of +-20 px no longer
+  biases the estimate).
+
+The scale is re-estimated at every step from the median of the 2D residual
+norms: for isotropic Gaussian pixel noise of standard deviation s per axis,
+``e`` is Rayleigh distributed with median 1.1774 s, so
+:math:`\sigma = \mathrm{median}(e) / 1.1774` estimates s, robustly to up to
+half the pixels being outliers. ``sigma_min`` (0.05 px by default) stops the
+scale collapsing on exact data, where residuals vanish.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+RAYLEIGH_MEDIAN = 1.1774
+
+Loss = Literal["huber", "cauchy", "none"]
+
+#: Threshold k of each loss, in units of the residual scale (95 % efficiency).
+DEFAULT_K = {"huber": 2.5, "cauchy": 4.0, "none": np.inf}
+
+
+def residual_scale(norms: np.ndarray, floor: float) -> float:
+    """Robust per-axis noise scale [px] from 2D residual norms ``(N,)``."""
+    if len(norms) == 0:
+        return floor
+    return max(floor, float(np.median(norms)) / RAYLEIGH_MEDIAN)
+
+
+def robust_weights(norms: np.ndarray, threshold: float, loss: Loss) -> np.ndarray:
+    """IRLS weights ``(N,)`` of ``loss`` with threshold ``c`` [px]."""
+    if loss == "none":
+        return np.ones_like(norms)
+    if loss == "huber":
+        return np.minimum(1.0, threshold / np.maximum(norms, 1e-300))
+    if loss == "cauchy":
+        return 1.0 / (1.0 + (norms / threshold) ** 2)
+    raise ValueError(f"unknown robust loss {loss!r}")
+
+
+def robust_cost(norms: np.ndarray, threshold: float, loss: Loss, weights: np.ndarray) -> float:
+    """Objective ``sum_p w_p rho(e_p)`` [px^2]; ``rho(e) ~ e^2 / 2`` near zero."""
+    if loss == "none":
+        rho = 0.5 * norms**2
+    elif loss == "huber":
+        quad = norms <= threshold
+        rho = np.where(quad, 0.5 * norms**2, threshold * (norms - 0.5 * threshold))
+    elif loss == "cauchy":
+        rho = 0.5 * threshold**2 * np.log1p((norms / threshold) ** 2)
+    else:
+        raise ValueError(f"unknown robust loss {loss!r}")
+    return float(np.dot(weights, rho))

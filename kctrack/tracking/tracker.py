@@ -1,0 +1,320 @@
+r"""The tracker: association, then the linear or the iterative estimator per frame.
+
+Frame f -> f + 1. Pixels ``x`` of image f are associated with surface points
+``p`` of the body at the current estimate :math:`q_f`; each must move to
+``x + dx`` in image f + 1.
+
+* ``linear`` (the paper's non-iterative estimator, eq. 10): the displacements
+  are taken as velocities, :math:`\delta = \arg\min \|A(q_f) \delta - dx\|^2`
+  with the joint limits, :math:`q_{f+1} = q_f \oplus \delta`. It ignores the
+  :math:`O(dt^2)` term and drifts.
+* ``iterative`` (the paper's bias-removing algorithm): predict the exact
+  pixel :math:`\pi(q \oplus \cdot\,, p)` of every point at the current
+  iterate, re-estimate a correction from the residual
+  :math:`r = x + dx - \pi(q, p)` (Gauss-Newton, each step a proxsuite QP with
+  the limits), repeat until the correction vanishes. With the robust loss the
+  residuals are reweighted (Huber) at every step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import pinocchio as pin
+
+from kctrack.association import RayCaster
+from kctrack.body.body import Body
+from kctrack.camera.calibration import Rig
+from kctrack.motion.pixel_jacobian import normal_equations, twist_to_pixel
+from kctrack.motion.point_velocity import placements_arrays, world_points
+from kctrack.camera.projection_jacobian import pixel_jacobian_wrt_point
+from kctrack.tracking.covariance import motion_covariance
+from kctrack.tracking.qp import StepSolver, build_step_qp
+from kctrack.tracking.robust import DEFAULT_K, Loss, residual_scale, robust_cost, robust_weights
+
+
+@dataclass
+class TrackerOptions:
+    """Settings of :class:`Tracker`.
+
+    Attributes:
+        method: ``"iterative"`` (default) or ``"linear"``.
+        order: ``"simultaneous"`` (all parameters at once) or ``"root-first"``
+            (the paper's remark: base first, then each level of the tree).
+        max_iterations: Gauss-Newton steps per frame (per stage when root-first).
+        step_tolerance: stop when the step's largest component is below [rad|m].
+        loss: robust loss, ``"cauchy"``, ``"huber"`` or ``"none"`` (see
+            :mod:`kctrack.tracking.robust`).
+        loss_k: threshold in units of the residual scale (None: the loss's default).
+        min_scale: floor of the residual scale [px].
+        damping: Levenberg-Marquardt factor on diag(H).
+        min_pixels: a joint with fewer pixels on the parts it moves is pinned.
+    """
+
+    method: Literal["iterative", "linear"] = "iterative"
+    order: Literal["simultaneous", "root-first"] = "simultaneous"
+    max_iterations: int = 15
+    step_tolerance: float = 1e-9
+    loss: Loss = "cauchy"
+    loss_k: float | None = None
+    min_scale: float = 0.05
+    damping: float = 1e-6
+    min_pixels: int = 6
+
+    def __post_init__(self) -> None:
+        if self.method not in ("iterative", "linear"):
+            raise ValueError(f"method must be 'iterative' or 'linear', got {self.method!r}")
+        if self.order not in ("simultaneous", "root-first"):
+            raise ValueError(f"order must be 'simultaneous' or 'root-first', got {self.order!r}")
+        if self.loss not in DEFAULT_K:
+            raise ValueError(f"loss must be one of {', '.join(DEFAULT_K)}, got {self.loss!r}")
+        if self.loss_k is None:
+            self.loss_k = DEFAULT_K[self.loss]
+
+
+@dataclass
+class FrameResult:
+    """What one :meth:`Tracker.step` found.
+
+    ``q`` is the estimate at image ``frame + 1``; ``covariance`` (nv, nv) that
+    of the tangent step (the paper's R_phi); ``costs`` the objective after
+    each accepted step, starting with the value at the start of the frame.
+    """
+
+    frame: int
+    q: np.ndarray
+    n_pixels: int
+    n_used: int
+    residual_median: float
+    iterations: int
+    scale: float
+    costs: list[float] = field(default_factory=list)
+    pinned: list[str] = field(default_factory=list)
+    covariance: np.ndarray | None = None
+
+
+@dataclass
+class _Points:
+    """Associated points of one frame and their targets."""
+
+    camera: np.ndarray
+    part: np.ndarray
+    local: np.ndarray
+    target: np.ndarray
+    displacement: np.ndarray
+    weight: np.ndarray
+
+
+class Tracker:
+    """Tracks a body frame after frame from pixel displacements.
+
+    >>> tracker = Tracker(body, rig, q0)                      # doctest: +SKIP
+    >>> result = tracker.step(frame, uv, duv, camera, weight)  # doctest: +SKIP
+    """
+
+    def __init__(
+        self, body: Body, rig: Rig, q0: np.ndarray, options: TrackerOptions | None = None
+    ) -> None:
+        self.body, self.rig = body, rig
+        self.options = options or TrackerOptions()
+        q0 = np.asarray(q0, dtype=float)
+        if q0.shape != (body.model.nq,):
+            raise ValueError(f"q0 must have shape ({body.model.nq},), got {q0.shape}")
+        self.q = body.clip(q0)
+        self.caster = RayCaster(body)
+        self.solver = StepSolver(body.nv)
+        self._support = self._part_support()
+        self._stages = self._root_first_stages()
+        self._names = body.tangent_names()
+
+    # ----------------------------------------------------------- structure
+    def _part_support(self) -> np.ndarray:
+        """Mask (n_parts, nv): which tangent coordinates move each part."""
+        body = self.body
+        q = body.random_configuration(np.random.default_rng(0))
+        body.forward(q)
+        return np.any(body.part_jacobians() != 0.0, axis=1)
+
+    def _root_first_stages(self) -> list[np.ndarray]:
+        """Masks of the coordinates freed at each root-first stage (cumulative)."""
+        # A coordinate's depth is the number of parts strictly above it: the parts
+        # whose support lies inside the support of the shallowest part it moves,
+        # and which it does not move itself.
+        depth = np.full(self.body.nv, np.inf)
+        n_supp = self._support.sum(axis=1)
+        for v in range(self.body.nv):
+            moved = self._support[:, v]
+            if not moved.any():
+                continue
+            shallow = int(np.argmin(np.where(moved, n_supp, np.iinfo(int).max)))
+            ancestors = self._support[shallow]
+            above = np.all(self._support <= ancestors, axis=1) & ~self._support[:, v]
+            depth[v] = np.count_nonzero(above)
+        levels = sorted({d for d in depth if np.isfinite(d)})
+        return [depth <= d for d in levels] or [np.ones(self.body.nv, bool)]
+
+    # ---------------------------------------------------------- association
+    def associate(self, q: np.ndarray, uv: np.ndarray, camera: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Rows that hit the body at ``q``, their part indices and part-frame points."""
+        placements = self.body.part_placements(q)
+        rows, parts, locals_ = [], [], []
+        for k, cam in enumerate(self.rig):
+            sel = np.flatnonzero(camera == k)
+            if len(sel) == 0:
+                continue
+            origin, directions = cam.rays(uv[sel])
+            hits = self.caster.cast(placements, origin, directions)
+            rows.append(sel[hits.hit])
+            parts.append(hits.part[hits.hit])
+            locals_.append(hits.local[hits.hit])
+        if not rows:
+            return np.zeros(0, int), np.zeros(0, int), np.zeros((0, 3))
+        return np.concatenate(rows), np.concatenate(parts), np.concatenate(locals_)
+
+    # ----------------------------------------------------------- evaluation
+    def _evaluate(self, q: np.ndarray, pts: _Points, need_jacobian: bool = True):
+        """Predicted pixels, residuals, and (optionally) B blocks and part Jacobians at q."""
+        body = self.body
+        if need_jacobian:
+            body.forward(q)
+            placements = body.part_placements()
+        else:
+            placements = body.part_placements(q)
+        X = world_points(*placements_arrays(placements), pts.part, pts.local)
+        pixels = np.zeros((len(X), 2))
+        valid = np.ones(len(X), bool)
+        C = np.zeros((len(X), 2, 3)) if need_jacobian else None
+        for k, cam in enumerate(self.rig):
+            sel = np.flatnonzero(pts.camera == k)
+            if len(sel) == 0:
+                continue
+            front = cam.in_front(X[sel])
+            valid[sel[~front]] = False
+            sel = sel[front]
+            pixels[sel] = cam.project(X[sel])
+            if need_jacobian:
+                C[sel] = pixel_jacobian_wrt_point(cam, X[sel])
+        residual = np.where(valid[:, None], pts.target - pixels, 0.0)
+        if not need_jacobian:
+            return residual, valid, None, None
+        return residual, valid, twist_to_pixel(C, X), body.part_jacobians()
+
+    def _pinned(self, pts: _Points) -> np.ndarray:
+        """Coordinates moved by fewer than ``min_pixels`` associated pixels."""
+        per_part = np.bincount(pts.part, minlength=len(self.body.parts))
+        per_coord = per_part @ self._support
+        return per_coord < self.options.min_pixels
+
+    def _gaps(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        lower = self.body.lower.copy()
+        upper = self.body.upper.copy()
+        for c in self.body.coordinates:
+            if c.kind == "scalar":
+                lower[c.idx_v] -= q[c.idx_q]
+                upper[c.idx_v] -= q[c.idx_q]
+        return lower, upper
+
+    # ----------------------------------------------------------------- step
+    def step(
+        self,
+        frame: int,
+        uv: np.ndarray,
+        duv: np.ndarray,
+        camera: np.ndarray,
+        weight: np.ndarray | None = None,
+    ) -> FrameResult:
+        """Estimate the pose at image ``frame + 1`` from image ``frame``'s pixels.
+
+        Args:
+            frame: index of the image the pixels are in.
+            uv: distorted pixel positions (N, 2) [px].
+            duv: their displacements to image ``frame + 1`` (N, 2) [px].
+            camera: rig index of each pixel's camera (N,).
+            weight: confidences in (0, 1] (N,), default 1.
+        """
+        uv = np.asarray(uv, float).reshape(-1, 2)
+        duv = np.asarray(duv, float).reshape(-1, 2)
+        camera = np.asarray(camera, int).ravel()
+        weight = np.ones(len(uv)) if weight is None else np.asarray(weight, float).ravel()
+        rows, part, local = self.associate(self.q, uv, camera)
+        pts = _Points(camera[rows], part, local, uv[rows] + duv[rows], duv[rows], weight[rows])
+        pinned = self._pinned(pts)
+        if self.options.method == "linear":
+            result = self._linear(frame, pts, pinned)
+        else:
+            result = self._iterative(frame, pts, pinned)
+        result.n_pixels = len(uv)
+        result.pinned = [self._names[v] for v in np.flatnonzero(pinned)]
+        self.q = result.q
+        return result
+
+    def _solve(self, H, g, q, pinned) -> np.ndarray:
+        lower, upper = self._gaps(q)
+        return self.solver.solve(build_step_qp(H, g, lower, upper, self.options.damping, pinned))
+
+    def _linear(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
+        q = self.q
+        _, valid, B, J = self._evaluate(q, pts)
+        w = pts.weight * valid
+        ne = normal_equations(B, pts.part, J, pts.displacement, w)
+        delta = self._solve(ne.H, ne.g, q, pinned)
+        q_next = self.body.clip(pin.integrate(self.body.model, q, delta))
+        residual = pts.displacement - np.einsum("nij,nj->ni", B, np.einsum("nij,j->ni", J[pts.part], delta))
+        norms = np.linalg.norm(residual, axis=1)[valid]
+        sigma = residual_scale(norms, 1e-12)
+        ne2 = normal_equations(B, pts.part, J, pts.displacement, w**2)
+        cov = motion_covariance(ne.H, ne2.H, sigma**2, ~pinned)
+        med = float(np.median(norms)) if len(norms) else float("nan")
+        return FrameResult(frame, q_next, 0, int(valid.sum()), med, 1, sigma, [], [], cov)
+
+    def _iterative(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
+        opt = self.options
+        model = self.body.model
+        q = self.q.copy()
+        residual, valid, B, J = self._evaluate(q, pts)
+        stages = self._stages if opt.order == "root-first" else [np.ones(self.body.nv, bool)]
+        iterations = 0
+        costs: list[float] = []
+        for free in stages:
+            stage_pinned = pinned | ~free
+            for _ in range(opt.max_iterations):
+                norms = np.linalg.norm(residual, axis=1)
+                base_w = pts.weight * valid
+                sigma = residual_scale(norms[valid], opt.min_scale)
+                c = opt.loss_k * sigma
+                w = base_w * robust_weights(norms, c, opt.loss)
+                cost = robust_cost(norms, c, opt.loss, base_w)
+                if not costs:
+                    costs.append(cost)
+                ne = normal_equations(B, pts.part, J, residual, w)
+                delta = self._solve(ne.H, ne.g, q, stage_pinned)
+                iterations += 1
+                # backtracking: accept the largest step that does not increase the cost
+                alpha = 1.0
+                for _ in range(8):
+                    q_try = pin.integrate(model, q, alpha * delta)
+                    r_try, v_try, B_try, J_try = self._evaluate(q_try, pts)
+                    n_try = np.linalg.norm(r_try, axis=1)
+                    c_try = robust_cost(n_try, c, opt.loss, pts.weight * v_try)
+                    if c_try <= cost:
+                        break
+                    alpha *= 0.5
+                else:
+                    break  # no decrease along the step: converged to numerical precision
+                q, residual, valid, B, J = q_try, r_try, v_try, B_try, J_try
+                costs.append(c_try)
+                if np.abs(alpha * delta).max() < opt.step_tolerance:
+                    break
+        q = self.body.clip(q)
+        norms = np.linalg.norm(residual, axis=1)
+        base_w = pts.weight * valid
+        sigma = residual_scale(norms[valid], opt.min_scale)
+        w = base_w * robust_weights(norms, opt.loss_k * sigma, opt.loss)
+        ne = normal_equations(B, pts.part, J, residual, w)
+        ne2 = normal_equations(B, pts.part, J, residual, w**2)
+        noise = residual_scale(norms[valid], 1e-12)
+        cov = motion_covariance(ne.H, ne2.H, noise**2, ~pinned)
+        med = float(np.median(norms[valid])) if valid.any() else float("nan")
+        return FrameResult(frame, q, 0, int(valid.sum()), med, iterations, sigma, costs, [], cov)
