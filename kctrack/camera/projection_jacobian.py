@@ -76,3 +76,31 @@ def pixel_jacobian_wrt_point(camera: Camera, points_o: np.ndarray) -> np.ndarray
         KD = K2 @ dx_distort(xn, camera.distortion)
         return KD @ P @ camera.R
     return K2 @ P @ camera.R
+
+
+def project_with_jacobian(camera: Camera, points_o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r"""Distorted pixels ``(N, 2)`` and C^c ``(N, 2, 3)`` in one pass (the tracker's hot path).
+
+    Same maths as :meth:`Camera.project` (OpenCV) and
+    :func:`pixel_jacobian_wrt_point`, sharing the camera-frame points:
+    :math:`P R = \frac{1}{Z} (R_{1:2} - x_n \otimes R_3)`. Precondition:
+    every point in front of the camera.
+    """
+    R, K = camera.R, camera.matrix
+    points_c = points_o @ R.T + camera.tvec
+    inv_z = 1.0 / points_c[:, 2]
+    xn = points_c[:, :2] * inv_z[:, None]
+    PR = inv_z[:, None, None] * (R[None, :2, :] - xn[:, :, None] * R[None, 2:3, :])
+    if np.any(camera.distortion):
+        xd = distort_normalized(xn, camera.distortion)
+        D = dx_distort(xn, camera.distortion)
+        PR = D[:, :, 0:1] * PR[:, 0:1, :] + D[:, :, 1:2] * PR[:, 1:2, :]
+    else:
+        xd = xn
+    C = np.empty_like(PR)
+    C[:, 0, :] = K[0, 0] * PR[:, 0, :] + K[0, 1] * PR[:, 1, :]
+    C[:, 1, :] = K[1, 1] * PR[:, 1, :]
+    pixels = np.empty_like(xd)
+    pixels[:, 0] = K[0, 0] * xd[:, 0] + K[0, 1] * xd[:, 1] + K[0, 2]
+    pixels[:, 1] = K[1, 1] * xd[:, 1] + K[1, 2]
+    return pixels, C

@@ -40,7 +40,11 @@ def twist_to_pixel(C: np.ndarray, points_o: np.ndarray) -> np.ndarray:
     """
     B = np.empty((len(C), 2, 6))
     B[:, :, :3] = C
-    B[:, :, 3:] = np.cross(points_o[:, None, :], C)
+    x, y, z = points_o[:, 0:1], points_o[:, 1:2], points_o[:, 2:3]
+    cx, cy, cz = C[:, :, 0], C[:, :, 1], C[:, :, 2]
+    B[:, :, 3] = y * cz - z * cy
+    B[:, :, 4] = z * cx - x * cz
+    B[:, :, 5] = x * cy - y * cx
     return B
 
 
@@ -75,22 +79,28 @@ def normal_equations(
 
     Args:
         B: twist-to-pixel blocks (N, 2, 6).
-        part: part index of each point (N,).
+        part: part index of each point (N,); sorting the points by part makes
+            this faster (one BLAS product per part) but is not required.
         part_jacobians: WORLD joint Jacobians (P, 6, nv).
         residual: pixel residuals r (N, 2).
         weights: per-point weights (N,), default 1.
     """
-    n_parts = part_jacobians.shape[0]
-    wB = B if weights is None else B * weights[:, None, None]
-    outer = np.einsum("nki,nkj->nij", wB, B).reshape(-1, 36)
-    grad = np.einsum("nki,nk->ni", wB, residual)
-    G = np.zeros((n_parts, 36))
-    b = np.zeros((n_parts, 6))
-    for col in range(36):
-        G[:, col] = np.bincount(part, outer[:, col], minlength=n_parts)
-    for col in range(6):
-        b[:, col] = np.bincount(part, grad[:, col], minlength=n_parts)
-    G = G.reshape(n_parts, 6, 6)
-    H = np.einsum("pki,pkl,plj->ij", part_jacobians, G, part_jacobians, optimize=True)
-    g = np.einsum("pki,pk->i", part_jacobians, b)
+    n_parts, _, nv = part_jacobians.shape
+    H = np.zeros((nv, nv))
+    g = np.zeros(nv)
+    order = np.argsort(part, kind="stable") if np.any(np.diff(part) < 0) else None
+    if order is not None:
+        B, part, residual = B[order], part[order], residual[order]
+        weights = None if weights is None else weights[order]
+    starts = np.searchsorted(part, np.arange(n_parts + 1))
+    for k in range(n_parts):
+        lo, hi = starts[k], starts[k + 1]
+        if lo == hi:
+            continue
+        Bk = B[lo:hi].reshape(-1, 6)
+        wBk = Bk if weights is None else Bk * np.repeat(weights[lo:hi], 2)[:, None]
+        Jk = part_jacobians[k]
+        G = wBk.T @ Bk
+        H += Jk.T @ G @ Jk
+        g += Jk.T @ (wBk.T @ residual[lo:hi].reshape(-1))
     return NormalEquations(H, g)

@@ -51,7 +51,17 @@ def placements_arrays(placements: list[pin.SE3]) -> tuple[np.ndarray, np.ndarray
 def world_points(
     rotations: np.ndarray, translations: np.ndarray, part: np.ndarray, local: np.ndarray
 ) -> np.ndarray:
-    """:math:`X_o = {}^oM_i\\, p_i` for points ``local`` (N, 3) in parts ``part`` (N,)."""
+    """:math:`X_o = {}^oM_i\\, p_i` for points ``local`` (N, 3) in parts ``part`` (N,).
+
+    One matrix product per part when ``part`` is sorted (the tracker sorts it).
+    """
+    if len(part) and np.all(np.diff(part) >= 0):
+        out = np.empty_like(local)
+        starts = np.searchsorted(part, np.arange(len(rotations) + 1))
+        for k in np.flatnonzero(np.diff(starts)):
+            seg = slice(starts[k], starts[k + 1])
+            out[seg] = local[seg] @ rotations[k].T + translations[k]
+        return out
     return np.einsum("nij,nj->ni", rotations[part], local) + translations[part]
 
 

@@ -27,9 +27,9 @@ import pinocchio as pin
 from kctrack.association import RayCaster
 from kctrack.body.body import Body
 from kctrack.camera.calibration import Rig
+from kctrack.camera.projection_jacobian import project_with_jacobian
 from kctrack.motion.pixel_jacobian import normal_equations, twist_to_pixel
 from kctrack.motion.point_velocity import placements_arrays, world_points
-from kctrack.camera.projection_jacobian import pixel_jacobian_wrt_point
 from kctrack.tracking.covariance import motion_covariance
 from kctrack.tracking.qp import StepSolver, build_step_qp
 from kctrack.tracking.robust import DEFAULT_K, Loss, residual_scale, robust_cost, robust_weights
@@ -45,6 +45,8 @@ class TrackerOptions:
             (the paper's remark: base first, then each level of the tree).
         max_iterations: Gauss-Newton steps per frame (per stage when root-first).
         step_tolerance: stop when the step's largest component is below [rad|m].
+        cost_tolerance: stop when a step lowers the cost by less than this fraction.
+        residual_tolerance: stop when the RMS residual is below this [px].
         loss: robust loss, ``"cauchy"``, ``"huber"`` or ``"none"`` (see
             :mod:`kctrack.tracking.robust`).
         loss_k: threshold in units of the residual scale (None: the loss's default).
@@ -57,6 +59,8 @@ class TrackerOptions:
     order: Literal["simultaneous", "root-first"] = "simultaneous"
     max_iterations: int = 15
     step_tolerance: float = 1e-9
+    cost_tolerance: float = 1e-6
+    residual_tolerance: float = 1e-6
     loss: Loss = "cauchy"
     loss_k: float | None = None
     min_scale: float = 0.05
@@ -105,6 +109,7 @@ class _Points:
     target: np.ndarray
     displacement: np.ndarray
     weight: np.ndarray
+    by_camera: list[np.ndarray] = field(default_factory=list)
 
 
 class Tracker:
@@ -128,6 +133,7 @@ class Tracker:
         self._support = self._part_support()
         self._stages = self._root_first_stages()
         self._names = body.tangent_names()
+        self._velocity = np.zeros(body.nv)  # last frame's tangent step, to predict the next
 
     # ----------------------------------------------------------- structure
     def _part_support(self) -> np.ndarray:
@@ -174,31 +180,25 @@ class Tracker:
         return np.concatenate(rows), np.concatenate(parts), np.concatenate(locals_)
 
     # ----------------------------------------------------------- evaluation
-    def _evaluate(self, q: np.ndarray, pts: _Points, need_jacobian: bool = True):
-        """Predicted pixels, residuals, and (optionally) B blocks and part Jacobians at q."""
+    def _evaluate(self, q: np.ndarray, pts: _Points):
+        """Residuals (N, 2), validity (N,), B blocks (N, 2, 6) and part Jacobians at ``q``."""
         body = self.body
-        if need_jacobian:
-            body.forward(q)
-            placements = body.part_placements()
-        else:
-            placements = body.part_placements(q)
-        X = world_points(*placements_arrays(placements), pts.part, pts.local)
+        body.forward(q)
+        X = world_points(*placements_arrays(body.part_placements()), pts.part, pts.local)
         pixels = np.zeros((len(X), 2))
+        C = np.zeros((len(X), 2, 3))
         valid = np.ones(len(X), bool)
-        C = np.zeros((len(X), 2, 3)) if need_jacobian else None
         for k, cam in enumerate(self.rig):
-            sel = np.flatnonzero(pts.camera == k)
+            sel = pts.by_camera[k]
             if len(sel) == 0:
                 continue
             front = cam.in_front(X[sel])
-            valid[sel[~front]] = False
-            sel = sel[front]
-            pixels[sel] = cam.project(X[sel])
-            if need_jacobian:
-                C[sel] = pixel_jacobian_wrt_point(cam, X[sel])
-        residual = np.where(valid[:, None], pts.target - pixels, 0.0)
-        if not need_jacobian:
-            return residual, valid, None, None
+            if not front.all():
+                valid[sel[~front]] = False
+                sel = sel[front]
+            pixels[sel], C[sel] = project_with_jacobian(cam, X[sel])
+        residual = pts.target - pixels
+        residual[~valid] = 0.0
         return residual, valid, twist_to_pixel(C, X), body.part_jacobians()
 
     def _pinned(self, pts: _Points) -> np.ndarray:
@@ -239,7 +239,13 @@ class Tracker:
         camera = np.asarray(camera, int).ravel()
         weight = np.ones(len(uv)) if weight is None else np.asarray(weight, float).ravel()
         rows, part, local = self.associate(self.q, uv, camera)
-        pts = _Points(camera[rows], part, local, uv[rows] + duv[rows], duv[rows], weight[rows])
+        order = np.argsort(part, kind="stable")  # grouped by part for the normal equations
+        rows, part, local = rows[order], part[order], local[order]
+        cams = camera[rows]
+        pts = _Points(
+            cams, part, local, uv[rows] + duv[rows], duv[rows], weight[rows],
+            [np.flatnonzero(cams == k) for k in range(len(self.rig))],
+        )
         pinned = self._pinned(pts)
         if self.options.method == "linear":
             result = self._linear(frame, pts, pinned)
@@ -247,6 +253,7 @@ class Tracker:
             result = self._iterative(frame, pts, pinned)
         result.n_pixels = len(uv)
         result.pinned = [self._names[v] for v in np.flatnonzero(pinned)]
+        self._velocity = pin.difference(self.body.model, self.q, result.q)
         self.q = result.q
         return result
 
@@ -272,8 +279,17 @@ class Tracker:
     def _iterative(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
         opt = self.options
         model = self.body.model
+        # start from a constant-velocity prediction when it fits the pixels better
         q = self.q.copy()
         residual, valid, B, J = self._evaluate(q, pts)
+        if np.any(self._velocity):
+            q_pred = self.body.clip(pin.integrate(model, q, self._velocity))
+            r_pred, v_pred, B_pred, J_pred = self._evaluate(q_pred, pts)
+            k = opt.loss_k * residual_scale(np.linalg.norm(residual[valid], axis=1), opt.min_scale)
+            now = robust_cost(np.linalg.norm(residual, axis=1), k, opt.loss, pts.weight * valid)
+            pred = robust_cost(np.linalg.norm(r_pred, axis=1), k, opt.loss, pts.weight * v_pred)
+            if pred < now:
+                q, residual, valid, B, J = q_pred, r_pred, v_pred, B_pred, J_pred
         stages = self._stages if opt.order == "root-first" else [np.ones(self.body.nv, bool)]
         iterations = 0
         costs: list[float] = []
@@ -291,6 +307,8 @@ class Tracker:
                 ne = normal_equations(B, pts.part, J, residual, w)
                 delta = self._solve(ne.H, ne.g, q, stage_pinned)
                 iterations += 1
+                if np.abs(delta).max() < opt.step_tolerance:
+                    break
                 # backtracking: accept the largest step that does not increase the cost
                 alpha = 1.0
                 for _ in range(8):
@@ -298,7 +316,7 @@ class Tracker:
                     r_try, v_try, B_try, J_try = self._evaluate(q_try, pts)
                     n_try = np.linalg.norm(r_try, axis=1)
                     c_try = robust_cost(n_try, c, opt.loss, pts.weight * v_try)
-                    if c_try <= cost:
+                    if c_try <= cost * (1.0 + 1e-12) + 1e-20 * len(norms):
                         break
                     alpha *= 0.5
                 else:
@@ -307,6 +325,10 @@ class Tracker:
                 costs.append(c_try)
                 if np.abs(alpha * delta).max() < opt.step_tolerance:
                     break
+                if cost - c_try < opt.cost_tolerance * cost:
+                    break
+                if 2.0 * c_try < opt.residual_tolerance**2 * max(len(norms), 1):
+                    break  # exact data: the residual is at numerical precision
         q = self.body.clip(q)
         norms = np.linalg.norm(residual, axis=1)
         base_w = pts.weight * valid
