@@ -3,9 +3,12 @@
 Each pixel's ray (undistorted with its camera's model) is cast onto the body
 at a pose; the first hit over all parts wins, so occlusions between parts
 and self-occlusion fall out. Every part keeps a static embree acceleration
-structure in its own joint frame; rays are moved into the part frame
-(``iMo``) instead of moving meshes. A bounding-sphere test first sends each
-ray only to the parts it can hit.
+structure (embree, through embreex) in its own joint frame; rays are moved
+into the part frame (``iMo``) instead of moving meshes. Each ray is first
+sent only to the parts it can hit: the image of a part's bounding box (in the
+part frame) lies inside the rectangle spanned by its eight projected corners,
+so a comparison in undistorted normalised coordinates culls the rest. Embree reports the triangle in float32;
+the hit point is then recomputed in float64 on that triangle.
 """
 
 from __future__ import annotations
@@ -14,14 +17,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-import trimesh
+from embreex import rtcore_scene
+from embreex.mesh_construction import TriangleMesh
 
 from kctrack.body.body import Body
-
-try:  # embree through embreex when available, trimesh's own caster otherwise
-    from trimesh.ray.ray_pyembree import RayMeshIntersector
-except ImportError:  # pragma: no cover - depends on the platform's wheels
-    from trimesh.ray.ray_triangle import RayMeshIntersector
+from kctrack.camera.calibration import Rig
+from kctrack.camera.camera import MIN_DEPTH, Camera
+from kctrack.motion.point_velocity import placements_arrays
 
 
 @dataclass(frozen=True)
@@ -42,20 +44,59 @@ class RayCaster:
 
     def __init__(self, body: Body) -> None:
         self.body = body
-        self._meshes: list[trimesh.Trimesh] = [p.mesh for p in body.parts]
-        self._casters = [RayMeshIntersector(m) for m in self._meshes]
-        for caster in self._casters:  # build the acceleration structures now, not mid-run
-            caster.intersects_id(np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]))
-        self._triangles = [np.asarray(m.triangles, dtype=float) for m in self._meshes]
-        self._centers = np.array([p.center for p in body.parts])
-        self._radii = np.array([p.radius for p in body.parts])
+        triangles = [np.asarray(p.mesh.triangles, dtype=float) for p in body.parts]
+        self._scenes = []
+        for tri in triangles:
+            scene = rtcore_scene.EmbreeScene()
+            TriangleMesh(scene, tri.astype(np.float32))
+            self._scenes.append(scene)
+        # float64 supporting planes n . x = c of every triangle, all parts concatenated
+        every = np.concatenate(triangles)
+        self._normals = np.cross(every[:, 1] - every[:, 0], every[:, 2] - every[:, 0])
+        self._offsets = np.einsum("ti,ti->t", self._normals, every[:, 0])
+        self._first = np.cumsum([0] + [len(tri) for tri in triangles])[:-1]
+        lo_hi = np.array([p.mesh.bounds for p in body.parts])  # (P, 2, 3)
+        pick = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+        self._corners = np.stack(
+            [lo_hi[:, pick[:, a], a] for a in range(3)], axis=2
+        )  # (P, 8, 3) box corners in each part frame
+
+    def cast_pixels(
+        self, placements: list[pin.SE3], rig: Rig, camera: np.ndarray, pixels: np.ndarray
+    ) -> Hits:
+        """First hits of the rays through distorted ``pixels`` (N, 2) of cameras ``camera`` (N,).
+
+        ``camera`` holds indices into ``rig``; ``placements`` are the parts'
+        ``oMi`` (see :meth:`Body.part_placements`). All cameras' rays go to a
+        part's acceleration structure in one call.
+        """
+        n = len(pixels)
+        origins = np.empty((n, 3))
+        directions = np.empty((n, 3))
+        candidate = np.zeros((len(placements), n), bool)
+        R, t = placements_arrays(placements)
+        corners = np.einsum("pij,pkj->pki", R, self._corners) + t[:, None, :]  # (P, 8, 3)
+        for c, cam in enumerate(rig):
+            sel = np.flatnonzero(camera == c)
+            if len(sel) == 0:
+                continue
+            xn = cam.undistort(pixels[sel])
+            d = np.column_stack([xn, np.ones(len(xn))]) @ cam.R
+            directions[sel] = d / np.linalg.norm(d, axis=1, keepdims=True)
+            origins[sel] = cam.center
+            candidate[:, sel] = _image_box_test(corners, cam, xn)
+        return self.cast(placements, origins, directions, candidate)
 
     def cast(
-        self, placements: list[pin.SE3], origin: np.ndarray, directions: np.ndarray
+        self,
+        placements: list[pin.SE3],
+        origins: np.ndarray,
+        directions: np.ndarray,
+        candidate: np.ndarray | None = None,
     ) -> Hits:
-        """Cast rays from ``origin`` (3,) along unit ``directions`` (N, 3), world frame.
+        """Cast rays from ``origins`` (N, 3) along unit ``directions`` (N, 3), world frame.
 
-        ``placements`` are the parts' ``oMi`` (see :meth:`Body.part_placements`).
+        ``candidate`` (P, N), if given, restricts which parts each ray is tested on.
         """
         n = len(directions)
         best = np.full(n, np.inf)
@@ -63,37 +104,51 @@ class RayCaster:
         local = np.zeros((n, 3))
         if n == 0:
             return Hits(np.zeros(0, bool), part, local, best)
-        R = np.array([M.rotation for M in placements])
-        t = np.array([M.translation for M in placements])
-        centers = np.einsum("pij,pj->pi", R, self._centers) + t
-        to_c = centers - origin  # (P, 3)
-        along = directions @ to_c.T  # (N, P)
-        miss2 = np.einsum("pi,pi->p", to_c, to_c)[None, :] - along**2
-        candidate = (miss2 <= self._radii**2) & (along + self._radii > 0)
-        for k in np.flatnonzero(candidate.any(axis=0)):
-            rays = np.flatnonzero(candidate[:, k])
-            o_local = R[k].T @ (origin - t[k])
-            d_local = directions[rays] @ R[k]  # R^T d, row-wise
-            tri, idx = self._casters[k].intersects_id(
-                np.broadcast_to(o_local, d_local.shape), d_local, multiple_hits=False
-            )
-            if len(idx) == 0:
+        R, t = placements_arrays(placements)
+        if candidate is None:
+            candidate = np.ones((len(R), n), bool)
+        for k in np.flatnonzero(candidate.any(axis=1)):
+            rays = np.flatnonzero(candidate[k])
+            d_k = directions[rays] @ R[k]  # iMo: R^T d, row-wise
+            o_k = (origins[rays] - t[k]) @ R[k]
+            prim = self._scenes[k].run(o_k.astype(np.float32), d_k.astype(np.float32))
+            hit = prim >= 0
+            if not hit.any():
                 continue
-            rays_hit = rays[idx]
-            depth, point = _exact_hit(self._triangles[k][tri], o_local, d_local[idx])
+            tri = self._first[k] + prim[hit]
+            normal = self._normals[tri]
+            depth = (
+                self._offsets[tri] - np.einsum("ni,ni->n", normal, o_k[hit])
+            ) / np.einsum("ni,ni->n", normal, d_k[hit])
+            rays_hit = rays[hit]
             closer = depth < best[rays_hit]
-            rays_hit = rays_hit[closer]
-            best[rays_hit] = depth[closer]
-            part[rays_hit] = k
-            local[rays_hit] = point[closer]
-        return Hits(np.isfinite(best), part, local, best)
+            best[rays_hit[closer]] = depth[closer]
+            part[rays_hit[closer]] = k
+        hit = np.isfinite(best)
+        # the hit point, on the float64 plane of the triangle embree reported
+        w = np.flatnonzero(hit)
+        Rw = R[part[w]]
+        p_w = origins[w] + best[w, None] * directions[w] - t[part[w]]
+        local[w] = np.einsum("nj,nji->ni", p_w, Rw)
+        return Hits(hit, part, local, best)
 
 
-def _exact_hit(
-    triangles: np.ndarray, origin: np.ndarray, directions: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Ray-plane intersection in float64 with the triangles embree reported (float32)."""
-    v0 = triangles[:, 0]
-    normal = np.cross(triangles[:, 1] - v0, triangles[:, 2] - v0)
-    depth = np.einsum("ni,ni->n", normal, v0 - origin) / np.einsum("ni,ni->n", normal, directions)
-    return depth, origin + depth[:, None] * directions
+def _image_box_test(corners: np.ndarray, camera: Camera, xn: np.ndarray) -> np.ndarray:
+    """Mask (P, N): can the ray of normalised point ``xn[n]`` hit part p's box?
+
+    The image of a box under a pinhole lies inside the rectangle spanned by
+    its projected corners; a box with a corner behind the camera is kept.
+    """
+    corners_c = corners @ camera.R.T + camera.tvec
+    depth = corners_c[:, :, 2:]
+    in_front = np.all(depth[:, :, 0] > MIN_DEPTH, axis=1)
+    corners_n = corners_c[:, :, :2] / np.where(depth > MIN_DEPTH, depth, 1.0)
+    lo, hi = corners_n.min(axis=1), corners_n.max(axis=1)  # (P, 2)
+    inside = (
+        (xn[None, :, 0] >= lo[:, None, 0])
+        & (xn[None, :, 0] <= hi[:, None, 0])
+        & (xn[None, :, 1] >= lo[:, None, 1])
+        & (xn[None, :, 1] <= hi[:, None, 1])
+    )
+    inside[~in_front] = True
+    return inside

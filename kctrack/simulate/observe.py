@@ -39,27 +39,32 @@ def observe(
     caster = RayCaster(body)
     columns: dict[str, list[np.ndarray]] = {k: [] for k in ("frame", "camera", "uv", "duv")}
     for f in range(len(qs) - 1):
-        now = body.part_placements(qs[f])
-        now = [M.copy() for M in now]
+        now = [M.copy() for M in body.part_placements(qs[f])]
         later = placements_arrays([M.copy() for M in body.part_placements(qs[f + 1])])
+        grids = []
         for k, cam in enumerate(rig):
             w, h = cam.size
             off = rng.uniform(0, stride, 2)
-            u, v = np.meshgrid(np.arange(off[0] - 0.5, w - 0.5, stride),
-                               np.arange(off[1] - 0.5, h - 0.5, stride))
-            pixels = np.column_stack([u.ravel(), v.ravel()])
-            origin, directions = cam.rays(pixels)
-            hits = caster.cast(now, origin, directions)
-            X1 = world_points(*later, hits.part[hits.hit], hits.local[hits.hit])
-            uv = pixels[hits.hit]
-            front = cam.in_front(X1)
-            uv, X1 = uv[front], X1[front]
-            uv1 = cam.project(X1)
+            u, v = np.meshgrid(
+                np.arange(off[0] - 0.5, w - 0.5, stride), np.arange(off[1] - 0.5, h - 0.5, stride)
+            )
+            grids.append(np.column_stack([u.ravel(), v.ravel()]))
+        cam_idx = np.concatenate([np.full(len(g), k) for k, g in enumerate(grids)])
+        pixels = np.concatenate(grids)
+        hits = caster.cast_pixels(now, rig, cam_idx, pixels)
+        X1 = world_points(*later, hits.part[hits.hit], hits.local[hits.hit])
+        uv, cam_idx = pixels[hits.hit], cam_idx[hits.hit]
+        for k, cam in enumerate(rig):
+            sel = cam_idx == k
+            uv_k, X1_k = uv[sel], X1[sel]
+            front = cam.in_front(X1_k)
+            uv_k, X1_k = uv_k[front], X1_k[front]
+            uv1 = cam.project(X1_k)
             keep = cam.in_image(uv1)
             columns["frame"].append(np.full(np.count_nonzero(keep), f))
             columns["camera"].append(np.full(np.count_nonzero(keep), k))
-            columns["uv"].append(uv[keep])
-            columns["duv"].append(uv1[keep] - uv[keep])
+            columns["uv"].append(uv_k[keep])
+            columns["duv"].append(uv1[keep] - uv_k[keep])
     frame = np.concatenate(columns["frame"]) if columns["frame"] else np.zeros(0, int)
     uv = np.concatenate(columns["uv"]) if columns["uv"] else np.zeros((0, 2))
     duv = np.concatenate(columns["duv"]) if columns["duv"] else np.zeros((0, 2))

@@ -162,22 +162,13 @@ class Tracker:
         return [depth <= d for d in levels] or [np.ones(self.body.nv, bool)]
 
     # ---------------------------------------------------------- association
-    def associate(self, q: np.ndarray, uv: np.ndarray, camera: np.ndarray) -> tuple[np.ndarray, ...]:
+    def associate(
+        self, q: np.ndarray, uv: np.ndarray, camera: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Rows that hit the body at ``q``, their part indices and part-frame points."""
-        placements = self.body.part_placements(q)
-        rows, parts, locals_ = [], [], []
-        for k, cam in enumerate(self.rig):
-            sel = np.flatnonzero(camera == k)
-            if len(sel) == 0:
-                continue
-            origin, directions = cam.rays(uv[sel])
-            hits = self.caster.cast(placements, origin, directions)
-            rows.append(sel[hits.hit])
-            parts.append(hits.part[hits.hit])
-            locals_.append(hits.local[hits.hit])
-        if not rows:
-            return np.zeros(0, int), np.zeros(0, int), np.zeros((0, 3))
-        return np.concatenate(rows), np.concatenate(parts), np.concatenate(locals_)
+        hits = self.caster.cast_pixels(self.body.part_placements(q), self.rig, camera, uv)
+        rows = np.flatnonzero(hits.hit)
+        return rows, hits.part[rows], hits.local[rows]
 
     # ----------------------------------------------------------- evaluation
     def _evaluate(self, q: np.ndarray, pts: _Points):
@@ -279,17 +270,9 @@ class Tracker:
     def _iterative(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
         opt = self.options
         model = self.body.model
-        # start from a constant-velocity prediction when it fits the pixels better
-        q = self.q.copy()
+        # start Gauss-Newton from a constant-velocity prediction (last frame's step)
+        q = self.body.clip(pin.integrate(model, self.q, self._velocity))
         residual, valid, B, J = self._evaluate(q, pts)
-        if np.any(self._velocity):
-            q_pred = self.body.clip(pin.integrate(model, q, self._velocity))
-            r_pred, v_pred, B_pred, J_pred = self._evaluate(q_pred, pts)
-            k = opt.loss_k * residual_scale(np.linalg.norm(residual[valid], axis=1), opt.min_scale)
-            now = robust_cost(np.linalg.norm(residual, axis=1), k, opt.loss, pts.weight * valid)
-            pred = robust_cost(np.linalg.norm(r_pred, axis=1), k, opt.loss, pts.weight * v_pred)
-            if pred < now:
-                q, residual, valid, B, J = q_pred, r_pred, v_pred, B_pred, J_pred
         stages = self._stages if opt.order == "root-first" else [np.ones(self.body.nv, bool)]
         iterations = 0
         costs: list[float] = []
