@@ -284,6 +284,12 @@ class Body:
         oMi = pin.XYZQUATToSE3(q[:7])
         return pin.SE3ToXYZQUAT(oMi * self.model.frames[self.root_frame].placement)
 
+    def base_pose_rotation(self, q: np.ndarray) -> np.ndarray:
+        """Rotation (3, 3) of the free-flyer joint in the world (the base tangent's frame)."""
+        if self.fixed_base:
+            return self.base_placement.rotation.copy()
+        return pin.XYZQUATToSE3(q[:7]).rotation
+
     def set_base_pose(self, q: np.ndarray, pose: np.ndarray) -> None:
         """Write the root link's world pose ``pose`` (xyz + quaternion xyzw) into ``q``."""
         oMb = pin.XYZQUATToSE3(np.asarray(pose, dtype=float))

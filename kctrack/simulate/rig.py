@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from kctrack.body.body import Body
 from kctrack.camera.calibration import Rig
 from kctrack.camera.camera import Camera
 
@@ -35,3 +36,16 @@ def ring_rig(
             Camera.look_at(f"cam{k + 1}", eye, target, size, focal, distortion=distortion)
         )
     return Rig(cameras)
+
+
+def body_center(body: Body, q: np.ndarray) -> np.ndarray:
+    """Centre of the axis-aligned world box around the posed body's meshes [m]."""
+    corners = []
+    for part, oMi in zip(body.parts, body.part_placements(q), strict=True):
+        lo, hi = part.mesh.bounds
+        box = np.array(
+            [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+        )
+        corners.append(box @ oMi.rotation.T + oMi.translation)
+    every = np.concatenate(corners)
+    return 0.5 * (every.min(axis=0) + every.max(axis=0))

@@ -270,8 +270,9 @@ class Tracker:
     def _iterative(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
         opt = self.options
         model = self.body.model
-        # start Gauss-Newton from a constant-velocity prediction (last frame's step)
-        q = self.body.clip(pin.integrate(model, self.q, self._velocity))
+        # start Gauss-Newton from a constant-velocity prediction (last frame's step),
+        # except for pinned coordinates, which stay put
+        q = self.body.clip(pin.integrate(model, self.q, np.where(pinned, 0.0, self._velocity)))
         residual, valid, B, J = self._evaluate(q, pts)
         stages = self._stages if opt.order == "root-first" else [np.ones(self.body.nv, bool)]
         iterations = 0

@@ -1,0 +1,53 @@
+"""Comparing tracked poses with the truth."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from kctrack.body.pose_table import PoseTable
+
+
+@dataclass
+class PoseErrors:
+    """Errors of ``estimate`` against ``truth`` on their common frames.
+
+    ``joints`` (n, K) [rad or m], ``base_position`` (n,) [m], ``base_rotation`` (n,) [rad].
+    """
+
+    frames: np.ndarray
+    joints: np.ndarray
+    base_position: np.ndarray
+    base_rotation: np.ndarray
+
+    @property
+    def joint_rms(self) -> float:
+        """RMS over frames and joints."""
+        return float(np.sqrt(np.mean(self.joints**2))) if self.joints.size else 0.0
+
+    @property
+    def joint_worst(self) -> float:
+        """Largest absolute joint error over the sequence."""
+        return float(np.abs(self.joints).max()) if self.joints.size else 0.0
+
+
+def pose_errors(truth: PoseTable, estimate: PoseTable) -> PoseErrors:
+    """Per-frame errors; continuous joints are compared modulo 2 pi."""
+    common, it, ie = np.intersect1d(truth.frames, estimate.frames, return_indices=True)
+    dj = estimate.joints[ie] - truth.joints[it]
+    dj = np.where(np.abs(dj) > np.pi, (dj + np.pi) % (2 * np.pi) - np.pi, dj)
+    dp = np.linalg.norm(estimate.base[ie, :3] - truth.base[it, :3], axis=1)
+    dr = np.array(
+        [
+            np.linalg.norm(pin.log3(_rotation(a).T @ _rotation(b)))
+            for a, b in zip(truth.base[it], estimate.base[ie], strict=True)
+        ]
+    ).reshape(-1)
+    return PoseErrors(common, dj, dp, dr)
+
+
+def _rotation(pose: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a pose row ``[x, y, z, qx, qy, qz, qw]``."""
+    return pin.Quaternion(np.asarray(pose[3:7], float)).normalized().toRotationMatrix()

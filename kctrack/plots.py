@@ -1,0 +1,65 @@
+"""Figures: tracked against true joint angles, and tracking errors over time."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from kctrack.body.pose_table import PoseTable  # noqa: E402
+from kctrack.evaluation import pose_errors  # noqa: E402
+
+
+def plot_tracking(
+    path: str | Path,
+    joint_names: Sequence[str],
+    truth: PoseTable,
+    estimates: Mapping[str, PoseTable],
+    joints: Sequence[str] | None = None,
+    fps: float = 30.0,
+    title: str = "",
+) -> Path:
+    """Estimated vs true angles for a few joints, and the RMS joint error per frame.
+
+    ``estimates`` maps a label (for example "iterative", "linear") to poses.
+    """
+    path = Path(path)
+    joints = list(joints or _most_moving(joint_names, truth, 4))
+    fig, axes = plt.subplots(len(joints) + 1, 1, figsize=(8, 1.9 * (len(joints) + 1)), sharex=True)
+    t = truth.frames / fps
+    colors = ["tab:blue", "tab:red", "tab:green", "tab:purple"]
+    for ax, name in zip(axes, joints, strict=False):
+        k = list(joint_names).index(name)
+        ax.plot(t, np.degrees(truth.joints[:, k]), "k-", lw=2.5, alpha=0.35, label="true")
+        for (label, est), color in zip(estimates.items(), colors, strict=False):
+            ax.plot(est.frames / fps, np.degrees(est.joints[:, k]), "--", color=color, label=label)
+        ax.set_ylabel(f"{name}\n[deg]", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, loc="best")
+    ax = axes[-1]
+    for (label, est), color in zip(estimates.items(), colors, strict=False):
+        err = pose_errors(truth, est)
+        rms = np.degrees(np.sqrt(np.mean(err.joints**2, axis=1)))
+        ax.semilogy(err.frames / fps, np.maximum(rms, 1e-6), color=color, label=f"{label} RMS error")
+    ax.set_ylabel("joint error\n[deg]", fontsize=8)
+    ax.set_xlabel("time [s]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _most_moving(joint_names: Sequence[str], truth: PoseTable, count: int) -> list[str]:
+    spread = np.ptp(truth.joints, axis=0) if len(truth.frames) else np.zeros(len(joint_names))
+    order = np.argsort(-spread)[:count]
+    return [joint_names[k] for k in sorted(order)]

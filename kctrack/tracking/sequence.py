@@ -1,0 +1,91 @@
+"""Tracking a whole observation table from a start pose (what ``kctrack track`` runs)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from kctrack.body.body import Body
+from kctrack.body.pose_table import PoseTable
+from kctrack.camera.calibration import Rig
+from kctrack.observations import Observations
+from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
+
+
+@dataclass
+class TrackedSequence:
+    """Poses from the start frame to the last observed frame + 1, and per-frame results."""
+
+    table: PoseTable
+    results: list[FrameResult] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+def pose_std_columns(body: Body, q: np.ndarray, covariance: np.ndarray) -> dict[str, float]:
+    """Per-parameter standard deviations named after the pose columns.
+
+    The base step's covariance (tangent, base frame) is rotated into the
+    world: ``base_x_std..base_z_std`` [m] and ``base_rx_std..base_rz_std``
+    [rad] (world rotation vector); joints get ``<joint>_std``.
+    """
+    out: dict[str, float] = {}
+    if not body.fixed_base:
+        Rb = np.asarray(body.base_pose_rotation(q))
+        for block, names in ((slice(0, 3), "xyz"), (slice(3, 6), ("rx", "ry", "rz"))):
+            cov = Rb @ covariance[block, block] @ Rb.T
+            for axis, name in enumerate(names):
+                out[f"base_{name}_std"] = float(np.sqrt(max(cov[axis, axis], 0.0)))
+    for c in body.coordinates:
+        var = covariance[c.idx_v, c.idx_v]
+        out[f"{c.name}_std"] = float(np.sqrt(var)) if np.isfinite(var) else float("nan")
+    return out
+
+
+def track_sequence(
+    body: Body,
+    rig: Rig,
+    observations: Observations,
+    initial: PoseTable,
+    options: TrackerOptions | None = None,
+    with_std: bool = False,
+    progress: Callable[[int, int, FrameResult], None] | None = None,
+) -> TrackedSequence:
+    """Track from the first row of ``initial`` through the last observed frame.
+
+    Returns one pose per frame from the start frame to the last frame with
+    observations + 1. ``progress(done, total, result)`` is called per frame.
+    """
+    import time
+
+    start = int(initial.frames[0])
+    q = initial.configuration(body, 0)
+    tracker = Tracker(body, rig, q, options)
+    frames, qs = [start], [tracker.q.copy()]
+    last = observations.last_frame
+    total = max(last - start + 1, 0)
+    std_rows: list[dict[str, float]] = []
+    results = []
+    t0 = time.perf_counter()
+    for done, f in enumerate(range(start, last + 1), start=1):
+        rows = observations.rows(f)
+        result = tracker.step(
+            f, observations.uv[rows], observations.duv[rows], observations.camera[rows],
+            observations.weight[rows],
+        )
+        results.append(result)
+        frames.append(f + 1)
+        qs.append(result.q.copy())
+        if with_std:
+            std_rows.append(pose_std_columns(body, result.q, result.covariance))
+        if progress is not None:
+            progress(done, total, result)
+    seconds = time.perf_counter() - t0
+    table = PoseTable.from_configurations(body, frames, qs)
+    if with_std:
+        names = list(pose_std_columns(body, qs[0], np.zeros((body.nv, body.nv))))
+        table.extra = {
+            name: np.array([0.0] + [row[name] for row in std_rows]) for name in names
+        }
+    return TrackedSequence(table, results, seconds)
