@@ -47,6 +47,9 @@ class TrackerOptions:
         step_tolerance: stop when the step's largest component is below [rad|m].
         cost_tolerance: stop when a step lowers the cost by less than this fraction.
         residual_tolerance: stop when the RMS residual is below this [px].
+        scale_iterations: the robust scale is re-estimated at the start of this
+            many first steps, then frozen, so that each frame minimises one
+            fixed objective (whose values :attr:`FrameResult.costs` records).
         loss: robust loss, ``"cauchy"``, ``"huber"`` or ``"none"`` (see
             :mod:`kctrack.tracking.robust`).
         loss_k: threshold in units of the residual scale (None: the loss's default).
@@ -61,11 +64,12 @@ class TrackerOptions:
     step_tolerance: float = 1e-9
     cost_tolerance: float = 1e-6
     residual_tolerance: float = 1e-6
+    scale_iterations: int = 2
     loss: Loss = "cauchy"
     loss_k: float | None = None
     min_scale: float = 0.05
     damping: float = 1e-6
-    min_pixels: int = 6
+    min_pixels: int = 3
 
     def __post_init__(self) -> None:
         if self.method not in ("iterative", "linear"):
@@ -83,8 +87,8 @@ class FrameResult:
     """What one :meth:`Tracker.step` found.
 
     ``q`` is the estimate at image ``frame + 1``; ``covariance`` (nv, nv) that
-    of the tangent step (the paper's R_phi); ``costs`` the objective after
-    each accepted step, starting with the value at the start of the frame.
+    of the tangent step (the paper's R_phi); ``costs`` the robust objective
+    under the frame's final scale, before and after each step taken with it.
     """
 
     frame: int
@@ -277,17 +281,19 @@ class Tracker:
         stages = self._stages if opt.order == "root-first" else [np.ones(self.body.nv, bool)]
         iterations = 0
         costs: list[float] = []
+        sigma = c = 0.0
         for free in stages:
             stage_pinned = pinned | ~free
             for _ in range(opt.max_iterations):
                 norms = np.linalg.norm(residual, axis=1)
                 base_w = pts.weight * valid
-                sigma = residual_scale(norms[valid], opt.min_scale)
-                c = opt.loss_k * sigma
+                if iterations < opt.scale_iterations:
+                    # re-estimate the robust scale; the objective changes, so restart its record
+                    sigma = residual_scale(norms[valid], opt.min_scale)
+                    c = opt.loss_k * sigma
+                    costs = [robust_cost(norms, c, opt.loss, base_w)]
+                cost = costs[-1]
                 w = base_w * robust_weights(norms, c, opt.loss)
-                cost = robust_cost(norms, c, opt.loss, base_w)
-                if not costs:
-                    costs.append(cost)
                 ne = normal_equations(B, pts.part, J, residual, w)
                 delta = self._solve(ne.H, ne.g, q, stage_pinned)
                 iterations += 1
@@ -316,8 +322,10 @@ class Tracker:
         q = self.body.clip(q)
         norms = np.linalg.norm(residual, axis=1)
         base_w = pts.weight * valid
-        sigma = residual_scale(norms[valid], opt.min_scale)
-        w = base_w * robust_weights(norms, opt.loss_k * sigma, opt.loss)
+        if iterations == 0:  # nothing to fit (no pixels): a scale for the record only
+            sigma = residual_scale(norms[valid], opt.min_scale)
+            c = opt.loss_k * sigma
+        w = base_w * robust_weights(norms, c, opt.loss)
         ne = normal_equations(B, pts.part, J, residual, w)
         ne2 = normal_equations(B, pts.part, J, residual, w**2)
         noise = residual_scale(norms[valid], 1e-12)

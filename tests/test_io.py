@@ -1,0 +1,219 @@
+"""Calibration TOML, pose CSV and observation table: round trips and clear errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import load_body
+
+from kctrack import Body, PoseTable, read_calibration, read_pose_csv, write_calibration, write_pose_csv
+from kctrack.exceptions import CalibrationError, MeshNotFound, ObservationError, PoseTableError, UnknownName, UrdfError
+from kctrack.observations import Observations, read_observations, write_observations
+from kctrack.simulate.rig import ring_rig
+
+TOY_URDF = """<?xml version="1.0"?>
+<robot name="toy">
+  <link name="base"><visual><geometry><box size="0.2 0.2 0.2"/></geometry></visual></link>
+  <link name="wheel"><visual><geometry><cylinder radius="0.1" length="0.05"/></geometry></visual></link>
+  <link name="slider"><visual><geometry><box size="0.05 0.05 0.3"/></geometry></visual></link>
+  <link name="twin"><visual><geometry><sphere radius="0.05"/></geometry></visual></link>
+  <joint name="spin" type="continuous">
+    <parent link="base"/><child link="wheel"/><origin xyz="0 0 0.2"/><axis xyz="0 0 1"/>
+  </joint>
+  <joint name="slide" type="prismatic">
+    <parent link="base"/><child link="slider"/><origin xyz="0.2 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-0.1" upper="0.2" effort="1" velocity="1"/>
+  </joint>
+  <joint name="slide_twin" type="prismatic">
+    <parent link="base"/><child link="twin"/><origin xyz="-0.2 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-0.1" upper="0.2" effort="1" velocity="1"/>
+    <mimic joint="slide" multiplier="1.0" offset="0.0"/>
+  </joint>
+</robot>
+"""
+
+
+@pytest.fixture
+def toy_body(tmp_path) -> Body:
+    path = tmp_path / "toy.urdf"
+    path.write_text(TOY_URDF)
+    return Body.from_urdf(path)
+
+
+def test_calibration_round_trip(tmp_path):
+    rig = ring_rig(4, distortion=np.array([-0.15, 0.01, 1e-3, 2e-3, 0.001]))
+    write_calibration(tmp_path / "calib.toml", rig)
+    back = read_calibration(tmp_path / "calib.toml")
+    assert back.names == rig.names
+    for a, b in zip(rig, back, strict=True):
+        np.testing.assert_allclose(a.matrix, b.matrix)
+        np.testing.assert_allclose(a.distortion, b.distortion)
+        np.testing.assert_allclose(a.rvec, b.rvec)
+        np.testing.assert_allclose(a.tvec, b.tvec)
+        assert a.size == b.size
+
+
+def test_calibration_reads_aniposelib_layout(tmp_path):
+    (tmp_path / "c.toml").write_text(
+        '[cam_0]\nname = "left"\nsize = [ 1280, 720,]\n'
+        "matrix = [ [ 900.0, 0.0, 639.5,], [ 0.0, 900.0, 359.5,], [ 0.0, 0.0, 1.0,],]\n"
+        "distortions = [ -0.1, 0.01, 0.0, 0.0,]\nrotation = [ 0.1, 0.2, 0.3,]\n"
+        "translation = [ 0.0, 0.1, 3.0,]\nfisheye = false\n\n"
+        '[metadata]\nadjusted = false\nerror = 0.3\n'
+    )
+    rig = read_calibration(tmp_path / "c.toml")
+    assert rig.names == ["left"]
+    assert rig["left"].size == (1280.0, 720.0)
+    np.testing.assert_allclose(rig["left"].distortion, [-0.1, 0.01, 0, 0, 0])
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("[cam1\nmatrix = 1", "malformed TOML"),
+        ('[c]\nmatrix = [[1,0,0],[0,1,0],[0,0,1]]\nsize=[2,2]\ndistortions=[0,0,0,0]\n'
+         'rotation=[0,0,0]\ntranslation=[0,0,0]\nfisheye = true\n', "fisheye"),
+        ('[c]\nmatrix = [[1,0,0],[0,1,0],[0,0,1]]\nsize=[2,2]\ndistortions=[0,0,0]\n'
+         'rotation=[0,0,0]\ntranslation=[0,0,0]\n', "distortions"),
+        ('[c]\nmatrix = [[1,0,0],[0,1,0],[0,0,1]]\nsize=[2,2]\ndistortions=[0,0,0,0]\n'
+         'translation=[0,0,0]\n', "missing 'rotation'"),
+        ("[metadata]\nx = 1\n", "no camera"),
+    ],
+)
+def test_calibration_errors(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(CalibrationError, match=message) as info:
+        read_calibration(path)
+    assert "bad.toml" in str(info.value)
+
+
+def test_unknown_camera_name_lists_known_ones():
+    rig = ring_rig(2)
+    with pytest.raises(UnknownName, match="cam1, cam2"):
+        rig["cam9"]
+
+
+def test_pose_csv_round_trip_with_continuous_and_mimic(tmp_path, toy_body):
+    body = toy_body
+    assert sorted(body.joint_names) == ["slide", "spin"]  # the mimic joint is no column
+    kinds = {c.name: c.kind for c in body.coordinates}
+    assert kinds == {"spin": "angle", "slide": "scalar"}
+    rng = np.random.default_rng(0)
+    qs = [body.random_configuration(rng) for _ in range(5)]
+    table = PoseTable.from_configurations(body, range(5), qs)
+    write_pose_csv(tmp_path / "p.csv", body, table)
+    back = read_pose_csv(tmp_path / "p.csv", body)
+    for r, q in enumerate(qs):  # equal on the manifold (a quaternion and its negative agree)
+        diff = pin.difference(body.model, back.configuration(body, r), q)
+        np.testing.assert_allclose(diff, 0.0, atol=1e-12)
+    assert np.all(np.abs(back.joints[:, 0]) <= np.pi)
+
+
+def test_pose_csv_mimic_panda(tmp_path, body_cache):
+    body = load_body(body_cache, "panda")
+    assert "panda_finger_joint2" not in body.joint_names
+    assert "panda_finger_joint1" in body.joint_names
+    q = body.random_configuration(np.random.default_rng(1))
+    write_pose_csv(tmp_path / "p.csv", body, PoseTable.from_configurations(body, [3], [q]))
+    back = read_pose_csv(tmp_path / "p.csv", body)
+    np.testing.assert_allclose(back.configuration(body, 0), q, atol=1e-12)
+    assert back.frames.tolist() == [3]
+
+
+def test_pose_csv_any_column_order_and_extras(tmp_path, toy_body):
+    (tmp_path / "p.csv").write_text(
+        "slide,extra,frame,base_qw,base_x,base_y,base_z,base_qx,base_qy,base_qz,spin\n"
+        "0.1,zzz,7,1,0.5,0,0,0,0,0,3.0\n"
+    )
+    table = read_pose_csv(tmp_path / "p.csv", toy_body)
+    assert table.frames.tolist() == [7]
+    values = dict(zip(toy_body.joint_names, table.joints[0], strict=True))
+    assert values == {"spin": 3.0, "slide": 0.1}
+    np.testing.assert_allclose(table.base[0], [0.5, 0, 0, 0, 0, 0, 1])
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("frame,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,spin\n0,0,0,0,0,0,0,1,0\n",
+         "missing column.*slide"),
+        ("frame,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,spin,slide\n"
+         "0,0,0,0,0,0,0,1,nan,0\n", "not finite"),
+        ("frame,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,spin,slide\n"
+         "0,0,0,0,0,0,0,1,abc,0\n", "not a number"),
+        ("frame,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,spin,slide\n"
+         "0,0,0,0,0,0,0,2,0,0\n", "quaternion"),
+        ("frame,base_x\n", "at least one pose row"),
+    ],
+)
+def test_pose_csv_errors(tmp_path, toy_body, text, message):
+    (tmp_path / "p.csv").write_text(text)
+    with pytest.raises(PoseTableError, match=message) as info:
+        read_pose_csv(tmp_path / "p.csv", toy_body)
+    assert "p.csv" in str(info.value)
+
+
+def test_unknown_joint_name(toy_body):
+    with pytest.raises(UnknownName, match="unknown joint 'knee'.*slide, spin"):
+        toy_body.coordinate("knee")
+
+
+def test_urdf_that_does_not_parse(tmp_path):
+    (tmp_path / "bad.urdf").write_text("<robot name='x'><link name='a'></robot>")
+    with pytest.raises(UrdfError, match="bad.urdf.*does not parse"):
+        Body.from_urdf(tmp_path / "bad.urdf")
+
+
+def test_missing_mesh(tmp_path):
+    (tmp_path / "m.urdf").write_text(
+        '<robot name="m"><link name="a"><visual><geometry>'
+        '<mesh filename="package://nowhere/meshes/a.stl"/></geometry></visual></link></robot>'
+    )
+    with pytest.raises(MeshNotFound, match="package://nowhere/meshes/a.stl"):
+        Body.from_urdf(tmp_path / "m.urdf")
+
+
+def test_package_dir_resolves_meshes(tmp_path):
+    import shutil
+
+    from kctrack.data import urdf_dir
+
+    pkg = tmp_path / "share" / "mypkg" / "meshes"
+    pkg.mkdir(parents=True)
+    shutil.copy(urdf_dir() / "meshes" / "unit_sphere.stl", pkg / "s.stl")
+    (tmp_path / "m.urdf").write_text(
+        '<robot name="m"><link name="a"><visual><geometry>'
+        '<mesh filename="package://mypkg/meshes/s.stl" scale="0.1 0.2 0.3"/></geometry></visual>'
+        "</link></robot>"
+    )
+    body = Body.from_urdf(tmp_path / "m.urdf", package_dirs=[tmp_path / "share"])
+    np.testing.assert_allclose(body.parts[0].mesh.extents, [0.2, 0.4, 0.6], rtol=1e-2)
+
+
+def test_observations_round_trip_and_errors(tmp_path):
+    rig = ring_rig(2)
+    rng = np.random.default_rng(0)
+    n = 50
+    obs = Observations(
+        rng.integers(0, 4, n), rng.integers(0, 2, n), rng.uniform(0, 400, (n, 2)),
+        rng.normal(size=(n, 2)), rng.uniform(0.1, 1, n), rig.names,
+    )
+    for suffix in ("npz", "csv"):
+        write_observations(tmp_path / f"o.{suffix}", obs)
+        back = read_observations(tmp_path / f"o.{suffix}", rig)
+        np.testing.assert_array_equal(back.frame, obs.frame)
+        np.testing.assert_array_equal(back.camera, obs.camera)
+        np.testing.assert_allclose(back.uv, obs.uv)
+        np.testing.assert_allclose(back.weight, obs.weight)
+    assert back.rows(2).stop - back.rows(2).start == np.count_nonzero(obs.frame == 2)
+    (tmp_path / "bad.csv").write_text("frame,camera,u,v,du,dv\n0,camX,1,2,3,4\n")
+    with pytest.raises(ObservationError, match="unknown camera name.*'camX'.*cam1, cam2"):
+        read_observations(tmp_path / "bad.csv", rig)
+    (tmp_path / "nan.csv").write_text("frame,camera,u,v,du,dv\n0,cam1,1,2,nan,4\n")
+    with pytest.raises(ObservationError, match="'du'.*not finite"):
+        read_observations(tmp_path / "nan.csv", rig)
+    np.savez(tmp_path / "short.npz", frame=[0], camera=["cam1"], u=[1.0], v=[1.0], du=[0.0])
+    with pytest.raises(ObservationError, match="missing column.*dv"):
+        read_observations(tmp_path / "short.npz", rig)

@@ -1,0 +1,183 @@
+"""The tracker on generated sequences: exactness, limits, monotone cost, covariance, bias."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import load_body
+
+from kctrack.simulate.motion import smooth_motion
+from kctrack.simulate.observe import observe
+from kctrack.simulate.rig import body_center, ring_rig
+from kctrack.simulate.sequence import SimulationSettings, simulate
+from kctrack.tracking.tracker import Tracker, TrackerOptions
+
+
+def run(body, sim, options=None, frames=None):
+    tracker = Tracker(body, sim.rig, sim.qs[0], options)
+    obs = sim.observations
+    out = []
+    for f in range(frames or len(sim.qs) - 1):
+        rows = obs.rows(f)
+        out.append(tracker.step(f, obs.uv[rows], obs.duv[rows], obs.camera[rows], obs.weight[rows]))
+    return out
+
+
+def joint_error_deg(body, q, q_true):
+    return np.degrees(np.abs(body.joint_values(q) - body.joint_values(q_true)))
+
+
+@pytest.mark.parametrize("name", ["paper_chain", "human", "panda"])
+def test_exact_observations_are_tracked_exactly(body_cache, name):
+    body = load_body(body_cache, name)
+    sim = simulate(body, SimulationSettings(frames=8, stride=5, seed=2))
+    results = run(body, sim)
+    for f, r in enumerate(results):
+        assert joint_error_deg(body, r.q, sim.qs[f + 1]).max() < 0.02
+        base = np.linalg.norm(body.base_pose(r.q)[:3] - body.base_pose(sim.qs[f + 1])[:3])
+        assert base < 1e-5
+        assert r.residual_median < 1e-4
+
+
+def test_linear_estimator_drifts_and_iterative_does_not(body_cache):
+    body = load_body(body_cache, "paper_chain")
+    sim = simulate(body, SimulationSettings(frames=10, stride=5, seed=3, frequency=0.8))
+    it = run(body, sim)
+    lin = run(body, sim, TrackerOptions(method="linear"))
+    err_it = max(joint_error_deg(body, r.q, sim.qs[f + 1]).max() for f, r in enumerate(it))
+    err_lin = max(joint_error_deg(body, r.q, sim.qs[f + 1]).max() for f, r in enumerate(lin))
+    assert err_lin > 20 * err_it
+    assert all(r.iterations == 1 for r in lin)
+
+
+def test_linear_per_frame_error_shrinks_fourfold_when_frame_rate_doubles(body_cache):
+    """The bias of taking displacements for velocities is O(dt^2)."""
+    body = load_body(body_cache, "human")
+    errors = []
+    for fps in (60.0, 120.0):
+        rng = np.random.default_rng(5)
+        qs = smooth_motion(body, 2, fps, rng, frequency=0.5)
+        rig = ring_rig(3, target=body_center(body, qs[0]))
+        obs = observe(body, rig, qs, np.random.default_rng(0), stride=4)
+        tracker = Tracker(body, rig, qs[0], TrackerOptions(method="linear", loss="none"))
+        r = tracker.step(0, obs.uv, obs.duv, obs.camera)
+        errors.append(np.linalg.norm(pin.difference(body.model, r.q, qs[1])))
+    ratio = errors[0] / errors[1]
+    assert 3.0 < ratio < 5.0, ratio
+
+
+def test_cost_decreases_monotonically_within_a_frame(body_cache):
+    body = load_body(body_cache, "human")
+    sim = simulate(body, SimulationSettings(frames=3, stride=5, seed=4, noise=0.3))
+    for loss in ("none", "cauchy", "huber"):
+        for r in run(body, sim, TrackerOptions(loss=loss)):
+            costs = np.array(r.costs)
+            assert len(costs) >= 2
+            assert np.all(np.diff(costs) <= 1e-9 * costs[0])
+            assert costs[-1] < costs[0]
+
+
+def test_joint_limits_are_never_left(body_cache):
+    body = load_body(body_cache, "panda")
+    sim = simulate(
+        body, SimulationSettings(frames=12, stride=5, seed=6, amplitude=0.9, limit_push=0.8,
+                                 frequency=0.8, noise=0.5)
+    )
+    lo, hi = body.model.lowerPositionLimit, body.model.upperPositionLimit
+    at_limit = 0
+    for f, r in enumerate(run(body, sim)):
+        assert np.all(r.q >= lo) and np.all(r.q <= hi)
+        truth = sim.qs[f + 1]
+        on = (np.isclose(truth, lo) | np.isclose(truth, hi)) & np.isfinite(lo)
+        at_limit += np.count_nonzero(on)
+    assert at_limit > 0  # the motion does push joints onto their limits
+
+
+def test_linear_estimates_stay_within_limits(body_cache):
+    body = load_body(body_cache, "panda")
+    sim = simulate(body, SimulationSettings(frames=8, stride=6, seed=7, amplitude=0.95,
+                                            limit_push=1.0, frequency=1.0))
+    lo, hi = body.model.lowerPositionLimit, body.model.upperPositionLimit
+    for r in run(body, sim, TrackerOptions(method="linear")):
+        assert np.all(r.q >= lo) and np.all(r.q <= hi)
+
+
+def test_covariance_matches_monte_carlo(body_cache):
+    """R = H^-1 (sum a a^T r) H^-T against the spread of estimates over noise draws."""
+    body = load_body(body_cache, "paper_chain")
+    sim = simulate(body, SimulationSettings(frames=1, stride=6, seed=8))
+    obs = sim.observations
+    sigma = 0.5
+    rng = np.random.default_rng(0)
+    steps, covs = [], []
+    options = TrackerOptions(loss="none")
+    for _ in range(150):
+        tracker = Tracker(body, sim.rig, sim.qs[0], options)
+        noisy = obs.duv + rng.normal(0, sigma, obs.duv.shape)
+        r = tracker.step(0, obs.uv, noisy, obs.camera)
+        steps.append(pin.difference(body.model, sim.qs[1], r.q))
+        covs.append(r.covariance)
+    steps = np.array(steps)
+    empirical = np.cov(steps.T)
+    predicted = np.mean(covs, axis=0)
+    ratio = np.diag(empirical) / np.diag(predicted)
+    assert np.all((ratio > 0.7) & (ratio < 1.4)), ratio
+    inside = np.abs(steps) <= np.sqrt(np.diag(predicted))
+    assert 0.6 < inside.mean() < 0.76
+
+
+def test_root_first_reaches_the_same_estimate(body_cache):
+    body = load_body(body_cache, "paper_chain")
+    sim = simulate(body, SimulationSettings(frames=4, stride=5, seed=9))
+    simultaneous = run(body, sim)
+    root_first = run(body, sim, TrackerOptions(order="root-first"))
+    for a, b, q in zip(simultaneous, root_first, sim.qs[1:], strict=True):
+        assert joint_error_deg(body, b.q, q).max() < 0.02
+        assert np.linalg.norm(pin.difference(body.model, a.q, b.q)) < 1e-6
+
+
+def test_unobserved_joints_stay_put_and_are_reported(body_cache):
+    body = load_body(body_cache, "paper_chain")
+    sim = simulate(body, SimulationSettings(frames=1, stride=5, seed=10))
+    obs = sim.observations
+    tracker = Tracker(body, sim.rig, sim.qs[0])
+    # drop every pixel on the last part: its two joints become unobservable
+    rows, part, _ = tracker.associate(sim.qs[0], obs.uv, obs.camera)
+    last = len(body.parts) - 1
+    keep = np.setdiff1d(np.arange(len(obs.uv)), rows[part == last])
+    r = tracker.step(0, obs.uv[keep], obs.duv[keep], obs.camera[keep])
+    assert set(r.pinned) == {"j3_x", "j3_y"}
+    for name in ("j3_x", "j3_y"):
+        c = body.coordinate(name)
+        assert r.q[c.idx_q] == sim.qs[0][c.idx_q]
+    assert np.isnan(r.covariance[body.coordinate("j3_x").idx_v]).all()
+
+
+def test_frame_without_rows_keeps_the_pose(body_cache):
+    body = load_body(body_cache, "paper_chain")
+    sim = simulate(body, SimulationSettings(frames=1, stride=6, seed=11))
+    tracker = Tracker(body, sim.rig, sim.qs[0])
+    r = tracker.step(0, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, int))
+    np.testing.assert_array_equal(r.q, body.clip(sim.qs[0]))
+    assert r.n_used == 0
+
+
+def test_junk_displacements_do_not_bias_the_track(body_cache):
+    body = load_body(body_cache, "human")
+    sim = simulate(body, SimulationSettings(frames=6, stride=4, seed=12, noise=0.3, outliers=0.05))
+    for f, r in enumerate(run(body, sim)):
+        assert joint_error_deg(body, r.q, sim.qs[f + 1]).max() < 2.0
+
+
+def test_inputs_are_copied_not_aliased(body_cache):
+    body = load_body(body_cache, "paper_chain")
+    sim = simulate(body, SimulationSettings(frames=1, stride=6, seed=13))
+    q0 = sim.qs[0].copy()
+    tracker = Tracker(body, sim.rig, q0)
+    obs = sim.observations
+    uv, duv = obs.uv.copy(), obs.duv.copy()
+    tracker.step(0, uv, duv, obs.camera)
+    np.testing.assert_array_equal(q0, sim.qs[0])
+    np.testing.assert_array_equal(uv, obs.uv)
+    np.testing.assert_array_equal(duv, obs.duv)
