@@ -7,8 +7,9 @@ structure (embree, through embreex) in its own joint frame; rays are moved
 into the part frame (``iMo``) instead of moving meshes. Each ray is first
 sent only to the parts it can hit: the image of a part's bounding box (in the
 part frame) lies inside the rectangle spanned by its eight projected corners,
-so a comparison in undistorted normalised coordinates culls the rest. Embree reports the triangle in float32;
-the hit point is then recomputed in float64 on that triangle.
+so a comparison in undistorted normalised coordinates culls the rest. Embree
+reports the triangle in float32; the hit point is then recomputed in float64
+on that triangle's plane.
 """
 
 from __future__ import annotations
@@ -117,9 +118,9 @@ class RayCaster:
                 continue
             tri = self._first[k] + prim[hit]
             normal = self._normals[tri]
-            depth = (
-                self._offsets[tri] - np.einsum("ni,ni->n", normal, o_k[hit])
-            ) / np.einsum("ni,ni->n", normal, d_k[hit])
+            depth = (self._offsets[tri] - np.einsum("ni,ni->n", normal, o_k[hit])) / np.einsum(
+                "ni,ni->n", normal, d_k[hit]
+            )
             rays_hit = rays[hit]
             closer = depth < best[rays_hit]
             best[rays_hit[closer]] = depth[closer]
@@ -134,7 +135,7 @@ class RayCaster:
 
 
 def _image_box_test(corners: np.ndarray, camera: Camera, xn: np.ndarray) -> np.ndarray:
-    """Mask (P, N): can the ray of normalised point ``xn[n]`` hit part p's box?
+    """Mask (P, N): whether the ray of normalised point ``xn[n]`` can hit part p's box.
 
     The image of a box under a pinhole lies inside the rectangle spanned by
     its projected corners; a box with a corner behind the camera is kept.

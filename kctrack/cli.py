@@ -92,7 +92,12 @@ def cmd_track(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     seq = track_sequence(
-        body, rig, observations, initial, options, with_std=args.std,
+        body,
+        rig,
+        observations,
+        initial,
+        options,
+        with_std=args.std,
         progress=_Progress(not args.quiet),
     )
     pinned = sorted({name for r in seq.results for name in r.pinned})
@@ -116,12 +121,23 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     body = _load_body(args)
     rig = read_calibration(args.calibration) if args.calibration else None
     settings = SimulationSettings(
-        frames=args.frames, fps=args.fps, cameras=args.n_cameras, distance=args.distance,
-        size=(float(args.width), float(args.height)), focal=args.focal,
-        distortion=tuple(args.distortion), stride=args.stride, amplitude=args.amplitude,
-        frequency=args.frequency, base_speed=args.base_speed, base_turn=args.base_turn,
-        limit_push=args.limit_push, noise=args.noise, outliers=args.outliers,
-        outlier_range=args.outlier_range, seed=args.seed,
+        frames=args.frames,
+        fps=args.fps,
+        cameras=args.n_cameras,
+        distance=args.distance,
+        size=(float(args.width), float(args.height)),
+        focal=args.focal,
+        distortion=tuple(args.distortion),
+        stride=args.stride,
+        amplitude=args.amplitude,
+        frequency=args.frequency,
+        base_speed=args.base_speed,
+        base_turn=args.base_turn,
+        limit_push=args.limit_push,
+        noise=args.noise,
+        outliers=args.outliers,
+        outlier_range=args.outlier_range,
+        seed=args.seed,
     )
     sim = simulate(body, settings, rig)
     paths = write_simulation(args.out, body, sim, args.format)
@@ -171,13 +187,17 @@ def cmd_demo(args: argparse.Namespace) -> int:
     settings = SimulationSettings(frames=args.frames, fps=30.0, seed=args.seed)
     sim = simulate(body, settings)
     paths = write_simulation(out, body, sim)
-    print(f"simulated {args.frames} frames, 3 cameras, "
-          f"{len(sim.observations) / args.frames:.0f} pixels per frame -> {out}")
+    print(
+        f"simulated {args.frames} frames, 3 cameras, "
+        f"{len(sim.observations) / args.frames:.0f} pixels per frame -> {out}"
+    )
     initial = read_pose_csv(paths["start"], body)
     truth = read_pose_csv(paths["truth"], body)
     tables = {}
     for method in ("iterative", "linear"):
-        seq = track_sequence(body, sim.rig, sim.observations, initial, TrackerOptions(method=method))
+        seq = track_sequence(
+            body, sim.rig, sim.observations, initial, TrackerOptions(method=method)
+        )
         write_pose_csv(out / f"poses_{method}.csv", body, seq.table)
         err = pose_errors(truth, seq.table)
         tables[method] = seq.table
@@ -187,7 +207,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
             f"{1e3 * seq.seconds / len(seq.results):.1f} ms/frame"
         )
     fig = plot_tracking(
-        out / "demo.png", body.joint_names, truth, tables,
+        out / "demo.png",
+        body.joint_names,
+        truth,
+        tables,
         title=f"kctrack demo: {args.body}, exact pixel displacements at 30 fps",
     )
     print(f"wrote {fig}")
@@ -202,10 +225,18 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     def body_args(p: argparse.ArgumentParser, required: bool = True) -> None:
-        p.add_argument("--urdf", required=required, default="human",
-                       help="URDF path, or a bundled name (human, paper_chain, erd_human, panda)")
-        p.add_argument("--package-dir", action="append", default=[],
-                       help="folder to resolve package:// URIs (repeatable)")
+        p.add_argument(
+            "--urdf",
+            required=required,
+            default="human",
+            help="URDF path, or a bundled name (human, paper_chain, erd_human, panda)",
+        )
+        p.add_argument(
+            "--package-dir",
+            action="append",
+            default=[],
+            help="folder to resolve package:// URIs (repeatable)",
+        )
         p.add_argument("--fixed-base", action="store_true", help="fixed base (robot arms)")
 
     p = sub.add_parser("track", help="track a body from pixel displacements (the contract)")
@@ -218,8 +249,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--order", choices=["simultaneous", "root-first"], default="simultaneous")
     p.add_argument("--loss", choices=["cauchy", "huber", "none"], default="cauchy")
     p.add_argument("--max-iterations", type=int, default=15)
-    p.add_argument("--std", action="store_true",
-                   help="add <name>_std columns (the paper's covariance, per frame step)")
+    p.add_argument(
+        "--std",
+        action="store_true",
+        help="add <name>_std columns (the paper's covariance, per frame step)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_track)
 
@@ -234,15 +268,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--focal", type=float, default=800.0, help="focal length [px]")
-    p.add_argument("--distortion", type=float, nargs="+", default=[0.0] * 5,
-                   metavar="K", help="k1 k2 p1 p2 [k3]")
+    p.add_argument(
+        "--distortion",
+        type=float,
+        nargs="+",
+        default=[0.0] * 5,
+        metavar="K",
+        help="k1 k2 p1 p2 [k3]",
+    )
     p.add_argument("--stride", type=float, default=3.0, help="pixel grid spacing [px]")
     p.add_argument("--amplitude", type=float, default=0.35, help="share of each joint range")
     p.add_argument("--frequency", type=float, default=0.4, help="motion frequency [Hz]")
     p.add_argument("--base-speed", type=float, default=0.3, help="[m/s]")
     p.add_argument("--base-turn", type=float, default=0.5, help="[rad/s]")
-    p.add_argument("--limit-push", type=float, default=0.0,
-                   help="swing past the joint ranges (clipped), e.g. 0.5")
+    p.add_argument(
+        "--limit-push",
+        type=float,
+        default=0.0,
+        help="swing past the joint ranges (clipped), e.g. 0.5",
+    )
     p.add_argument("--noise", type=float, default=0.0, help="Gaussian noise on du, dv [px]")
     p.add_argument("--outliers", type=float, default=0.0, help="share of junk displacements")
     p.add_argument("--outlier-range", type=float, default=20.0, help="junk range [px]")
@@ -270,8 +314,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
     args = build_parser().parse_args(argv)
     if args.command == "simulate" and len(args.distortion) not in (4, 5):
-        print("kctrack: error: --distortion takes 4 or 5 values (k1 k2 p1 p2 [k3])",
-              file=sys.stderr)
+        print(
+            "kctrack: error: --distortion takes 4 or 5 values (k1 k2 p1 p2 [k3])", file=sys.stderr
+        )
         return EXIT_BAD_INPUT
     try:
         return args.func(args)

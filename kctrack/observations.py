@@ -70,9 +70,7 @@ def read_observations(path: str | Path, rig: Rig) -> Observations:
     n = len(columns["frame"])
     for name, values in columns.items():
         if name in (*COLUMNS, "weight") and len(values) != n:
-            raise ObservationError(
-                f"column {name!r} has {len(values)} rows, 'frame' has {n}", path
-            )
+            raise ObservationError(f"column {name!r} has {len(values)} rows, 'frame' has {n}", path)
     numeric = {}
     for name in ("frame", "u", "v", "du", "dv", "weight"):
         if name not in columns:

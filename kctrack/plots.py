@@ -45,7 +45,9 @@ def plot_tracking(
     for (label, est), color in zip(estimates.items(), colors, strict=False):
         err = pose_errors(truth, est)
         rms = np.degrees(np.sqrt(np.mean(err.joints**2, axis=1)))
-        ax.semilogy(err.frames / fps, np.maximum(rms, 1e-6), color=color, label=f"{label} RMS error")
+        ax.semilogy(
+            err.frames / fps, np.maximum(rms, 1e-6), color=color, label=f"{label} RMS error"
+        )
     ax.set_ylabel("joint error\n[deg]", fontsize=8)
     ax.set_xlabel("time [s]")
     ax.grid(alpha=0.3, which="both")

@@ -7,15 +7,31 @@ import pinocchio as pin
 import pytest
 from conftest import load_body
 
-from kctrack import Body, PoseTable, read_calibration, read_pose_csv, write_calibration, write_pose_csv
-from kctrack.exceptions import CalibrationError, MeshNotFound, ObservationError, PoseTableError, UnknownName, UrdfError
+from kctrack import (
+    Body,
+    PoseTable,
+    read_calibration,
+    read_pose_csv,
+    write_calibration,
+    write_pose_csv,
+)
+from kctrack.exceptions import (
+    CalibrationError,
+    MeshNotFound,
+    ObservationError,
+    PoseTableError,
+    UnknownName,
+    UrdfError,
+)
 from kctrack.observations import Observations, read_observations, write_observations
 from kctrack.simulate.rig import ring_rig
 
 TOY_URDF = """<?xml version="1.0"?>
 <robot name="toy">
   <link name="base"><visual><geometry><box size="0.2 0.2 0.2"/></geometry></visual></link>
-  <link name="wheel"><visual><geometry><cylinder radius="0.1" length="0.05"/></geometry></visual></link>
+  <link name="wheel">
+    <visual><geometry><cylinder radius="0.1" length="0.05"/></geometry></visual>
+  </link>
   <link name="slider"><visual><geometry><box size="0.05 0.05 0.3"/></geometry></visual></link>
   <link name="twin"><visual><geometry><sphere radius="0.05"/></geometry></visual></link>
   <joint name="spin" type="continuous">
@@ -60,7 +76,7 @@ def test_calibration_reads_aniposelib_layout(tmp_path):
         "matrix = [ [ 900.0, 0.0, 639.5,], [ 0.0, 900.0, 359.5,], [ 0.0, 0.0, 1.0,],]\n"
         "distortions = [ -0.1, 0.01, 0.0, 0.0,]\nrotation = [ 0.1, 0.2, 0.3,]\n"
         "translation = [ 0.0, 0.1, 3.0,]\nfisheye = false\n\n"
-        '[metadata]\nadjusted = false\nerror = 0.3\n'
+        "[metadata]\nadjusted = false\nerror = 0.3\n"
     )
     rig = read_calibration(tmp_path / "c.toml")
     assert rig.names == ["left"]
@@ -72,12 +88,21 @@ def test_calibration_reads_aniposelib_layout(tmp_path):
     "text, message",
     [
         ("[cam1\nmatrix = 1", "malformed TOML"),
-        ('[c]\nmatrix = [[1,0,0],[0,1,0],[0,0,1]]\nsize=[2,2]\ndistortions=[0,0,0,0]\n'
-         'rotation=[0,0,0]\ntranslation=[0,0,0]\nfisheye = true\n', "fisheye"),
-        ('[c]\nmatrix = [[1,0,0],[0,1,0],[0,0,1]]\nsize=[2,2]\ndistortions=[0,0,0]\n'
-         'rotation=[0,0,0]\ntranslation=[0,0,0]\n', "distortions"),
-        ('[c]\nmatrix = [[1,0,0],[0,1,0],[0,0,1]]\nsize=[2,2]\ndistortions=[0,0,0,0]\n'
-         'translation=[0,0,0]\n', "missing 'rotation'"),
+        (
+            "[c]\nmatrix = [[1,0,0],[0,1,0],[0,0,1]]\nsize=[2,2]\ndistortions=[0,0,0,0]\n"
+            "rotation=[0,0,0]\ntranslation=[0,0,0]\nfisheye = true\n",
+            "fisheye",
+        ),
+        (
+            "[c]\nmatrix = [[1,0,0],[0,1,0],[0,0,1]]\nsize=[2,2]\ndistortions=[0,0,0]\n"
+            "rotation=[0,0,0]\ntranslation=[0,0,0]\n",
+            "distortions",
+        ),
+        (
+            "[c]\nmatrix = [[1,0,0],[0,1,0],[0,0,1]]\nsize=[2,2]\ndistortions=[0,0,0,0]\n"
+            "translation=[0,0,0]\n",
+            "missing 'rotation'",
+        ),
         ("[metadata]\nx = 1\n", "no camera"),
     ],
 )
@@ -137,14 +162,25 @@ def test_pose_csv_any_column_order_and_extras(tmp_path, toy_body):
 @pytest.mark.parametrize(
     "text, message",
     [
-        ("frame,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,spin\n0,0,0,0,0,0,0,1,0\n",
-         "missing column.*slide"),
-        ("frame,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,spin,slide\n"
-         "0,0,0,0,0,0,0,1,nan,0\n", "not finite"),
-        ("frame,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,spin,slide\n"
-         "0,0,0,0,0,0,0,1,abc,0\n", "not a number"),
-        ("frame,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,spin,slide\n"
-         "0,0,0,0,0,0,0,2,0,0\n", "quaternion"),
+        (
+            "frame,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,spin\n0,0,0,0,0,0,0,1,0\n",
+            "missing column.*slide",
+        ),
+        (
+            "frame,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,spin,slide\n"
+            "0,0,0,0,0,0,0,1,nan,0\n",
+            "not finite",
+        ),
+        (
+            "frame,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,spin,slide\n"
+            "0,0,0,0,0,0,0,1,abc,0\n",
+            "not a number",
+        ),
+        (
+            "frame,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,spin,slide\n"
+            "0,0,0,0,0,0,0,2,0,0\n",
+            "quaternion",
+        ),
         ("frame,base_x\n", "at least one pose row"),
     ],
 )
@@ -197,8 +233,12 @@ def test_observations_round_trip_and_errors(tmp_path):
     rng = np.random.default_rng(0)
     n = 50
     obs = Observations(
-        rng.integers(0, 4, n), rng.integers(0, 2, n), rng.uniform(0, 400, (n, 2)),
-        rng.normal(size=(n, 2)), rng.uniform(0.1, 1, n), rig.names,
+        rng.integers(0, 4, n),
+        rng.integers(0, 2, n),
+        rng.uniform(0, 400, (n, 2)),
+        rng.normal(size=(n, 2)),
+        rng.uniform(0.1, 1, n),
+        rig.names,
     )
     for suffix in ("npz", "csv"):
         write_observations(tmp_path / f"o.{suffix}", obs)

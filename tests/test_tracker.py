@@ -81,8 +81,10 @@ def test_cost_decreases_monotonically_within_a_frame(body_cache):
 def test_joint_limits_are_never_left(body_cache):
     body = load_body(body_cache, "panda")
     sim = simulate(
-        body, SimulationSettings(frames=12, stride=5, seed=6, amplitude=0.9, limit_push=0.8,
-                                 frequency=0.8, noise=0.5)
+        body,
+        SimulationSettings(
+            frames=12, stride=5, seed=6, amplitude=0.9, limit_push=0.8, frequency=0.8, noise=0.5
+        ),
     )
     lo, hi = body.model.lowerPositionLimit, body.model.upperPositionLimit
     at_limit = 0
@@ -96,8 +98,12 @@ def test_joint_limits_are_never_left(body_cache):
 
 def test_linear_estimates_stay_within_limits(body_cache):
     body = load_body(body_cache, "panda")
-    sim = simulate(body, SimulationSettings(frames=8, stride=6, seed=7, amplitude=0.95,
-                                            limit_push=1.0, frequency=1.0))
+    sim = simulate(
+        body,
+        SimulationSettings(
+            frames=8, stride=6, seed=7, amplitude=0.95, limit_push=1.0, frequency=1.0
+        ),
+    )
     lo, hi = body.model.lowerPositionLimit, body.model.upperPositionLimit
     for r in run(body, sim, TrackerOptions(method="linear")):
         assert np.all(r.q >= lo) and np.all(r.q <= hi)

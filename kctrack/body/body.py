@@ -254,7 +254,7 @@ class Body:
         pin.computeJointJacobians(self.model, self.data, q)
 
     def part_placements(self, q: np.ndarray | None = None) -> list[pin.SE3]:
-        """``oMi`` of every part, in :attr:`parts` order (after :meth:`forward` if ``q`` is None)."""
+        """``oMi`` of every part, in :attr:`parts` order (at :meth:`forward`'s q if None)."""
         if q is not None:
             pin.forwardKinematics(self.model, self.data, q)
         out = []

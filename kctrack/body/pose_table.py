@@ -97,7 +97,9 @@ def _numeric_columns(
                 values[r] = float(row[index[name]])
             except (IndexError, ValueError):
                 cell = row[index[name]] if index[name] < len(row) else "<missing>"
-                raise PoseTableError(f"row {r + 2}, column {name!r}: not a number: {cell!r}", path)
+                raise PoseTableError(
+                    f"row {r + 2}, column {name!r}: not a number: {cell!r}", path
+                ) from None
         if not np.all(np.isfinite(values)):
             r = int(np.flatnonzero(~np.isfinite(values))[0])
             raise PoseTableError(f"row {r + 2}, column {name!r}: value is not finite", path)

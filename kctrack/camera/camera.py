@@ -102,8 +102,11 @@ class Camera:
         """Mask of pixels (N, 2) inside the image (OpenCV convention)."""
         w, h = self.size
         u, v = pixels[..., 0], pixels[..., 1]
-        return (u >= -0.5 + margin) & (u <= w - 0.5 - margin) & (v >= -0.5 + margin) & (
-            v <= h - 0.5 - margin
+        return (
+            (u >= -0.5 + margin)
+            & (u <= w - 0.5 - margin)
+            & (v >= -0.5 + margin)
+            & (v <= h - 0.5 - margin)
         )
 
     def project(self, points: np.ndarray) -> np.ndarray:

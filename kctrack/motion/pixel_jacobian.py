@@ -51,7 +51,7 @@ def twist_to_pixel(C: np.ndarray, points_o: np.ndarray) -> np.ndarray:
 def project_and_differentiate(
     rig: Rig, camera: np.ndarray, points_o: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Distorted pixels ``(N, 2)`` and C^c of eq. (7) ``(N, 2, 3)`` for points seen by ``camera``."""
+    """Distorted pixels ``(N, 2)`` and C^c of eq. (7) ``(N, 2, 3)``; ``camera`` indexes ``rig``."""
     pixels = np.empty((len(points_o), 2))
     C = np.empty((len(points_o), 2, 3))
     for k, cam in enumerate(rig):

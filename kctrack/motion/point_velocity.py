@@ -21,7 +21,7 @@ import pinocchio as pin
 
 
 def skew(v: np.ndarray) -> np.ndarray:
-    """Cross-product matrices :math:`[v]_\\times`, ``(N, 3) -> (N, 3, 3)``."""
+    r"""Cross-product matrices :math:`[v]_\times`, ``(N, 3) -> (N, 3, 3)``."""
     out = np.zeros((len(v), 3, 3))
     out[:, 0, 1], out[:, 0, 2] = -v[:, 2], v[:, 1]
     out[:, 1, 0], out[:, 1, 2] = v[:, 2], -v[:, 0]
@@ -30,7 +30,7 @@ def skew(v: np.ndarray) -> np.ndarray:
 
 
 def w_block(points_o: np.ndarray) -> np.ndarray:
-    """W(q) of eq. (3): :math:`[I_3 \\mid -[X_o]_\\times]`, ``(N, 3) -> (N, 3, 6)``.
+    r"""W(q) of eq. (3): :math:`[I_3 \mid -[X_o]_\times]`, ``(N, 3) -> (N, 3, 6)``.
 
     Maps a spatial twist (world frame, linear part at the world origin) to
     the velocity of the world point ``X_o``.
@@ -51,7 +51,7 @@ def placements_arrays(placements: list[pin.SE3]) -> tuple[np.ndarray, np.ndarray
 def world_points(
     rotations: np.ndarray, translations: np.ndarray, part: np.ndarray, local: np.ndarray
 ) -> np.ndarray:
-    """:math:`X_o = {}^oM_i\\, p_i` for points ``local`` (N, 3) in parts ``part`` (N,).
+    r""":math:`X_o = {}^oM_i\, p_i` for points ``local`` (N, 3) in parts ``part`` (N,).
 
     One matrix product per part when ``part`` is sorted (the tracker sorts it).
     """
@@ -65,7 +65,9 @@ def world_points(
     return np.einsum("nij,nj->ni", rotations[part], local) + translations[part]
 
 
-def point_jacobian(points_o: np.ndarray, part: np.ndarray, part_jacobians: np.ndarray) -> np.ndarray:
+def point_jacobian(
+    points_o: np.ndarray, part: np.ndarray, part_jacobians: np.ndarray
+) -> np.ndarray:
     """M of eq. (6) for every point: ``(N, 3, nv)`` = W(X_o) J_part.
 
     ``part_jacobians`` holds the WORLD-frame joint Jacobians ``(P, 6, nv)``

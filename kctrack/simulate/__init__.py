@@ -1,0 +1,1 @@
+"""Synthetic sequences: motion, camera rigs and observations from any URDF."""

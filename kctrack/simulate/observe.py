@@ -42,7 +42,7 @@ def observe(
         now = [M.copy() for M in body.part_placements(qs[f])]
         later = placements_arrays([M.copy() for M in body.part_placements(qs[f + 1])])
         grids = []
-        for k, cam in enumerate(rig):
+        for cam in rig:
             w, h = cam.size
             off = rng.uniform(0, stride, 2)
             u, v = np.meshgrid(

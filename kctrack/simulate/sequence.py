@@ -57,18 +57,35 @@ def simulate(body: Body, settings: SimulationSettings, rig: Rig | None = None) -
     rng = np.random.default_rng(settings.seed)
     q0 = body.neutral()
     qs = smooth_motion(
-        body, settings.frames + 1, settings.fps, rng, amplitude=settings.amplitude,
-        frequency=settings.frequency, base_speed=settings.base_speed,
-        base_turn=settings.base_turn, q_start=q0, limit_push=settings.limit_push,
+        body,
+        settings.frames + 1,
+        settings.fps,
+        rng,
+        amplitude=settings.amplitude,
+        frequency=settings.frequency,
+        base_speed=settings.base_speed,
+        base_turn=settings.base_turn,
+        q_start=q0,
+        limit_push=settings.limit_push,
     )
     if rig is None:
         rig = ring_rig(
-            settings.cameras, settings.distance, body_center(body, qs[0]), size=settings.size,
-            focal=settings.focal, distortion=np.asarray(settings.distortion, float),
+            settings.cameras,
+            settings.distance,
+            body_center(body, qs[0]),
+            size=settings.size,
+            focal=settings.focal,
+            distortion=np.asarray(settings.distortion, float),
         )
     obs = observe(
-        body, rig, qs, rng, stride=settings.stride, noise=settings.noise,
-        outlier_fraction=settings.outliers, outlier_range=settings.outlier_range,
+        body,
+        rig,
+        qs,
+        rng,
+        stride=settings.stride,
+        noise=settings.noise,
+        outlier_fraction=settings.outliers,
+        outlier_range=settings.outlier_range,
     )
     return Simulation(qs, rig, obs)
 

@@ -1,0 +1,1 @@
+"""Estimators: association, the linear and iterative trackers, QP, robust loss, covariance."""

@@ -21,11 +21,11 @@ import numpy as np
 def motion_covariance(
     H: np.ndarray, H_squared_weights: np.ndarray, sigma2: float, free: np.ndarray
 ) -> np.ndarray:
-    """Covariance ``(nv, nv)`` of the tangent estimate; NaN rows/cols where not ``free``.
+    r"""Covariance ``(nv, nv)`` of the tangent estimate; NaN rows/cols where not ``free``.
 
     Args:
-        H: :math:`\\sum \\lambda_i a_i a_i^T` (nv, nv).
-        H_squared_weights: :math:`\\sum \\lambda_i^2 a_i a_i^T` (nv, nv).
+        H: :math:`\sum \lambda_i a_i a_i^T` (nv, nv).
+        H_squared_weights: :math:`\sum \lambda_i^2 a_i a_i^T` (nv, nv).
         sigma2: per-equation noise variance [px^2].
         free: mask (nv,) of estimated coordinates.
     """

@@ -84,11 +84,20 @@ class StepSolver:
         qp = self._qp
         scale = max(float(np.abs(np.diag(problem.P)).max(initial=0.0)), 1e-300)
         args = (
-            problem.P / scale, -problem.q / scale, None, None, None, None, None,
-            problem.lower, problem.upper,
+            problem.P / scale,
+            -problem.q / scale,
+            None,
+            None,
+            None,
+            None,
+            None,
+            problem.lower,
+            problem.upper,
         )
         if self._initialised:
-            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            qp.settings.initial_guess = (
+                proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            )
             qp.update(*args, update_preconditioner=True)
         else:
             qp.init(*args)

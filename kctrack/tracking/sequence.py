@@ -71,7 +71,10 @@ def track_sequence(
     for done, f in enumerate(range(start, last + 1), start=1):
         rows = observations.rows(f)
         result = tracker.step(
-            f, observations.uv[rows], observations.duv[rows], observations.camera[rows],
+            f,
+            observations.uv[rows],
+            observations.duv[rows],
+            observations.camera[rows],
             observations.weight[rows],
         )
         results.append(result)
@@ -85,7 +88,5 @@ def track_sequence(
     table = PoseTable.from_configurations(body, frames, qs)
     if with_std:
         names = list(pose_std_columns(body, qs[0], np.zeros((body.nv, body.nv))))
-        table.extra = {
-            name: np.array([0.0] + [row[name] for row in std_rows]) for name in names
-        }
+        table.extra = {name: np.array([0.0] + [row[name] for row in std_rows]) for name in names}
     return TrackedSequence(table, results, seconds)

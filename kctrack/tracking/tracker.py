@@ -238,7 +238,12 @@ class Tracker:
         rows, part, local = rows[order], part[order], local[order]
         cams = camera[rows]
         pts = _Points(
-            cams, part, local, uv[rows] + duv[rows], duv[rows], weight[rows],
+            cams,
+            part,
+            local,
+            uv[rows] + duv[rows],
+            duv[rows],
+            weight[rows],
             [np.flatnonzero(cams == k) for k in range(len(self.rig))],
         )
         pinned = self._pinned(pts)
@@ -263,7 +268,9 @@ class Tracker:
         ne = normal_equations(B, pts.part, J, pts.displacement, w)
         delta = self._solve(ne.H, ne.g, q, pinned)
         q_next = self.body.clip(pin.integrate(self.body.model, q, delta))
-        residual = pts.displacement - np.einsum("nij,nj->ni", B, np.einsum("nij,j->ni", J[pts.part], delta))
+        residual = pts.displacement - np.einsum(
+            "nij,nj->ni", B, np.einsum("nij,j->ni", J[pts.part], delta)
+        )
         norms = np.linalg.norm(residual, axis=1)[valid]
         sigma = residual_scale(norms, 1e-12)
         ne2 = normal_equations(B, pts.part, J, pts.displacement, w**2)
