@@ -56,6 +56,8 @@ class RayCaster:
         self._normals = np.cross(every[:, 1] - every[:, 0], every[:, 2] - every[:, 0])
         self._offsets = np.einsum("ti,ti->t", self._normals, every[:, 0])
         self._first = np.cumsum([0] + [len(tri) for tri in triangles])[:-1]
+        self._centers = np.array([p.center for p in body.parts])  # bounding spheres, part frame
+        self._radii = np.array([p.radius for p in body.parts])
         lo_hi = np.array([p.mesh.bounds for p in body.parts])  # (P, 2, 3)
         pick = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
         self._corners = np.stack(
@@ -86,7 +88,7 @@ class RayCaster:
             directions[sel] = d / np.linalg.norm(d, axis=1, keepdims=True)
             origins[sel] = cam.center
             candidate[:, sel] = _image_box_test(corners, cam, xn)
-        return self.cast(placements, origins, directions, candidate)
+        return self.cast(placements, origins, directions, candidate, camera)
 
     def cast(
         self,
@@ -94,10 +96,12 @@ class RayCaster:
         origins: np.ndarray,
         directions: np.ndarray,
         candidate: np.ndarray | None = None,
+        origin_ids: np.ndarray | None = None,
     ) -> Hits:
         """Cast rays from ``origins`` (N, 3) along unit ``directions`` (N, 3), world frame.
 
-        ``candidate`` (P, N), if given, restricts which parts each ray is tested on.
+        ``candidate`` (P, N), if given, restricts which parts each ray is tested on;
+        ``origin_ids`` (N,), if given, labels rays sharing an origin (a camera).
         """
         n = len(directions)
         best = np.full(n, np.inf)
@@ -108,8 +112,26 @@ class RayCaster:
         R, t = placements_arrays(placements)
         if candidate is None:
             candidate = np.ones((len(R), n), bool)
-        for k in np.flatnonzero(candidate.any(axis=1)):
-            rays = np.flatnonzero(candidate[k])
+        # parts nearest the ray origins first; a ray already stopped before a part's
+        # bounding sphere begins cannot hit that part
+        centers = np.einsum("pij,pj->pi", R, self._centers) + t
+        if origin_ids is None:
+            origins_u, origin_ids = np.unique(origins, axis=0, return_inverse=True)
+            origin_ids = origin_ids.ravel()
+        else:
+            origins_u = origins[np.unique(origin_ids, return_index=True)[1]]
+            origin_ids = np.searchsorted(np.unique(origin_ids), origin_ids)
+        near = np.maximum(
+            np.linalg.norm(centers[:, None, :] - origins_u[None, :, :], axis=2)
+            - self._radii[:, None],
+            0.0,
+        )  # (P, origins): lower bound of the depth of any hit on the part
+        for k in np.argsort(near.min(axis=1)):
+            if not candidate[k].any():
+                continue
+            rays = np.flatnonzero(candidate[k] & (best > near[k, origin_ids]))
+            if len(rays) == 0:
+                continue
             d_k = directions[rays] @ R[k]  # iMo: R^T d, row-wise
             o_k = (origins[rays] - t[k]) @ R[k]
             prim = self._scenes[k].run(o_k.astype(np.float32), d_k.astype(np.float32))

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kctrack.camera.camera import Camera
+from kctrack.camera.camera import MIN_DEPTH, Camera
 
 
 def dx_project_z1(points_c: np.ndarray) -> np.ndarray:
@@ -78,17 +78,21 @@ def pixel_jacobian_wrt_point(camera: Camera, points_o: np.ndarray) -> np.ndarray
     return K2 @ P @ camera.R
 
 
-def project_with_jacobian(camera: Camera, points_o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    r"""Distorted pixels ``(N, 2)`` and C^c ``(N, 2, 3)`` in one pass (the tracker's hot path).
+def project_with_jacobian(
+    camera: Camera, points_o: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r"""Distorted pixels ``(N, 2)``, C^c ``(N, 2, 3)`` and an in-front mask ``(N,)`` in one pass.
 
-    Same maths as :meth:`Camera.project` (OpenCV) and
-    :func:`pixel_jacobian_wrt_point`, sharing the camera-frame points:
-    :math:`P R = \frac{1}{Z} (R_{1:2} - x_n \otimes R_3)`. Precondition:
-    every point in front of the camera.
+    The tracker's hot path: the same maths as :meth:`Camera.project` (OpenCV)
+    and :func:`pixel_jacobian_wrt_point`, sharing the camera-frame points:
+    :math:`P R = \frac{1}{Z} (R_{1:2} - x_n \otimes R_3)`. Points at or
+    behind the image plane are flagged False; their pixels and Jacobians are
+    meaningless.
     """
     R, K = camera.R, camera.matrix
     points_c = points_o @ R.T + camera.tvec
-    inv_z = 1.0 / points_c[:, 2]
+    front = points_c[:, 2] > MIN_DEPTH
+    inv_z = 1.0 / np.where(front, points_c[:, 2], 1.0)
     xn = points_c[:, :2] * inv_z[:, None]
     PR = inv_z[:, None, None] * (R[None, :2, :] - xn[:, :, None] * R[None, 2:3, :])
     if np.any(camera.distortion):
@@ -103,4 +107,4 @@ def project_with_jacobian(camera: Camera, points_o: np.ndarray) -> tuple[np.ndar
     pixels = np.empty_like(xd)
     pixels[:, 0] = K[0, 0] * xd[:, 0] + K[0, 1] * xd[:, 1] + K[0, 2]
     pixels[:, 1] = K[1, 1] * xd[:, 1] + K[1, 2]
-    return pixels, C
+    return pixels, C, front

@@ -26,10 +26,15 @@ from kctrack.camera.projection_jacobian import pixel_jacobian_wrt_point
 
 @dataclass(frozen=True)
 class NormalEquations:
-    """Gauss-Newton normal equations: ``H`` (nv, nv) and ``g`` (nv,), ``H dq = g``."""
+    r"""Gauss-Newton normal equations: ``H`` (nv, nv) and ``g`` (nv,), ``H dq = g``.
+
+    ``H_squared`` is :math:`A^\top \Lambda^2 A`, the middle factor of the
+    paper's covariance, when asked for.
+    """
 
     H: np.ndarray
     g: np.ndarray
+    H_squared: np.ndarray | None = None
 
 
 def twist_to_pixel(C: np.ndarray, points_o: np.ndarray) -> np.ndarray:
@@ -74,6 +79,7 @@ def normal_equations(
     part_jacobians: np.ndarray,
     residual: np.ndarray,
     weights: np.ndarray | None = None,
+    with_squared: bool = False,
 ) -> NormalEquations:
     """H = A^T Lambda A and g = A^T Lambda r accumulated per part (see module docstring).
 
@@ -84,9 +90,11 @@ def normal_equations(
         part_jacobians: WORLD joint Jacobians (P, 6, nv).
         residual: pixel residuals r (N, 2).
         weights: per-point weights (N,), default 1.
+        with_squared: also accumulate ``H_squared`` (weights squared).
     """
     n_parts, _, nv = part_jacobians.shape
     H = np.zeros((nv, nv))
+    H2 = np.zeros((nv, nv)) if with_squared else None
     g = np.zeros(nv)
     order = np.argsort(part, kind="stable") if np.any(np.diff(part) < 0) else None
     if order is not None:
@@ -103,4 +111,6 @@ def normal_equations(
         G = wBk.T @ Bk
         H += Jk.T @ G @ Jk
         g += Jk.T @ (wBk.T @ residual[lo:hi].reshape(-1))
-    return NormalEquations(H, g)
+        if H2 is not None:
+            H2 += Jk.T @ (wBk.T @ wBk) @ Jk
+    return NormalEquations(H, g, H2)

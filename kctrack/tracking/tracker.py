@@ -19,6 +19,7 @@ Frame f -> f + 1. Pixels ``x`` of image f are associated with surface points
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -28,7 +29,7 @@ from kctrack.association import RayCaster
 from kctrack.body.body import Body
 from kctrack.camera.calibration import Rig
 from kctrack.camera.projection_jacobian import project_with_jacobian
-from kctrack.motion.pixel_jacobian import normal_equations, twist_to_pixel
+from kctrack.motion.pixel_jacobian import NormalEquations, normal_equations, twist_to_pixel
 from kctrack.motion.point_velocity import placements_arrays, world_points
 from kctrack.tracking.covariance import motion_covariance
 from kctrack.tracking.qp import StepSolver, build_step_qp
@@ -82,6 +83,15 @@ class TrackerOptions:
             self.loss_k = DEFAULT_K[self.loss]
 
 
+@dataclass(frozen=True)
+class _CovarianceInputs:
+    """What the covariance of a frame needs: normal equations, noise variance [px^2], free mask."""
+
+    normal: NormalEquations
+    noise_variance: float
+    free: np.ndarray
+
+
 @dataclass
 class FrameResult:
     """What one :meth:`Tracker.step` found.
@@ -100,7 +110,15 @@ class FrameResult:
     scale: float
     costs: list[float] = field(default_factory=list)
     pinned: list[str] = field(default_factory=list)
-    covariance: np.ndarray | None = None
+    _covariance_inputs: _CovarianceInputs | None = field(default=None, repr=False)
+
+    @cached_property
+    def covariance(self) -> np.ndarray:
+        """The paper's error covariance R_phi of this frame's step (nv, nv), computed on demand."""
+        c = self._covariance_inputs
+        if c is None:
+            raise ValueError("this result carries no covariance")
+        return motion_covariance(c.normal.H, c.normal.H_squared, c.noise_variance, c.free)
 
 
 @dataclass
@@ -187,11 +205,8 @@ class Tracker:
             sel = pts.by_camera[k]
             if len(sel) == 0:
                 continue
-            front = cam.in_front(X[sel])
-            if not front.all():
-                valid[sel[~front]] = False
-                sel = sel[front]
-            pixels[sel], C[sel] = project_with_jacobian(cam, X[sel])
+            pixels[sel], C[sel], front = project_with_jacobian(cam, X[sel])
+            valid[sel[~front]] = False
         residual = pts.target - pixels
         residual[~valid] = 0.0
         return residual, valid, twist_to_pixel(C, X), body.part_jacobians()
@@ -265,7 +280,7 @@ class Tracker:
         q = self.q
         _, valid, B, J = self._evaluate(q, pts)
         w = pts.weight * valid
-        ne = normal_equations(B, pts.part, J, pts.displacement, w)
+        ne = normal_equations(B, pts.part, J, pts.displacement, w, with_squared=True)
         delta = self._solve(ne.H, ne.g, q, pinned)
         q_next = self.body.clip(pin.integrate(self.body.model, q, delta))
         residual = pts.displacement - np.einsum(
@@ -273,10 +288,19 @@ class Tracker:
         )
         norms = np.linalg.norm(residual, axis=1)[valid]
         sigma = residual_scale(norms, 1e-12)
-        ne2 = normal_equations(B, pts.part, J, pts.displacement, w**2)
-        cov = motion_covariance(ne.H, ne2.H, sigma**2, ~pinned)
         med = float(np.median(norms)) if len(norms) else float("nan")
-        return FrameResult(frame, q_next, 0, int(valid.sum()), med, 1, sigma, [], [], cov)
+        return FrameResult(
+            frame,
+            q_next,
+            0,
+            int(valid.sum()),
+            med,
+            1,
+            sigma,
+            [],
+            [],
+            _CovarianceInputs(ne, sigma**2, ~pinned),
+        )
 
     def _iterative(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
         opt = self.options
@@ -333,9 +357,18 @@ class Tracker:
             sigma = residual_scale(norms[valid], opt.min_scale)
             c = opt.loss_k * sigma
         w = base_w * robust_weights(norms, c, opt.loss)
-        ne = normal_equations(B, pts.part, J, residual, w)
-        ne2 = normal_equations(B, pts.part, J, residual, w**2)
+        ne = normal_equations(B, pts.part, J, residual, w, with_squared=True)
         noise = residual_scale(norms[valid], 1e-12)
-        cov = motion_covariance(ne.H, ne2.H, noise**2, ~pinned)
         med = float(np.median(norms[valid])) if valid.any() else float("nan")
-        return FrameResult(frame, q, 0, int(valid.sum()), med, iterations, sigma, costs, [], cov)
+        return FrameResult(
+            frame,
+            q,
+            0,
+            int(valid.sum()),
+            med,
+            iterations,
+            sigma,
+            costs,
+            [],
+            _CovarianceInputs(ne, noise**2, ~pinned),
+        )
