@@ -160,6 +160,30 @@ def test_unobserved_joints_stay_put_and_are_reported(body_cache):
     assert np.isnan(r.covariance[body.coordinate("j3_x").idx_v]).all()
 
 
+def test_hidden_joints_coast_to_rest_or_hold(body_cache):
+    body = load_body(body_cache, "paper_chain")
+    sim = simulate(body, SimulationSettings(frames=3, stride=6, seed=14, frequency=0.8))
+    obs = sim.observations
+    empty = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, int))
+    for mode in ("coast", "hold"):
+        tracker = Tracker(body, sim.rig, sim.qs[0], TrackerOptions(unobserved=mode))
+        for f in range(2):
+            rows = obs.rows(f)
+            r = tracker.step(f, obs.uv[rows], obs.duv[rows], obs.camera[rows])
+        v = pin.difference(body.model, sim.qs[1], r.q)  # the last observed step
+        steps = []
+        for f in range(2, 12):  # nothing seen any more
+            before = r.q
+            r = tracker.step(f, *empty)
+            steps.append(pin.difference(body.model, before, r.q))
+            assert set(r.pinned) == set(body.tangent_names())
+        if mode == "hold":
+            assert np.abs(steps).max() == 0.0
+        else:
+            np.testing.assert_allclose(steps[0], 0.8 * v, atol=1e-9)
+            np.testing.assert_allclose(steps[-1], 0.8**10 * v, atol=1e-9)
+
+
 def test_frame_without_rows_keeps_the_pose(body_cache):
     body = load_body(body_cache, "paper_chain")
     sim = simulate(body, SimulationSettings(frames=1, stride=6, seed=11))

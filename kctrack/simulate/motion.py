@@ -26,8 +26,10 @@ def smooth_motion(
     with ``s`` a sum of two sinusoids of random phase around ``frequency``
     [Hz], normalised to stay in [-1, 1], and ``centre`` the start value moved
     just far enough from the limits, so joints never leave them.
-    ``limit_push`` > 0 scales the swing beyond the range and clips it, which
-    holds joints against their limits for a while. The free base translates
+    ``limit_push`` > 0 scales the swing by ``1 + limit_push`` beyond that
+    room and clips it, so joints whose start value lies near a limit (or
+    with ``amplitude`` 1, every joint) are held against their limits for a
+    while. The free base translates
     at about ``base_speed`` [m/s] peak and turns at about ``base_turn`` [rad/s].
     """
     if n_frames < 1 or fps <= 0:
@@ -52,8 +54,8 @@ def smooth_motion(
         hi = body.model.upperPositionLimit[c.idx_q]
         if c.kind == "scalar" and np.isfinite(lo) and np.isfinite(hi):
             half = 0.5 * (hi - lo)
-            swing = amplitude * (1.0 + limit_push) * half
-            room = min(swing, half)
+            room = min(amplitude * half, half)
+            swing = (1.0 + limit_push) * room
             centre = np.clip(values0[k], lo + room, hi - room)
             values = np.clip(centre + swing * s[k], lo, hi)
         else:

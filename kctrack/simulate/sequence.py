@@ -51,7 +51,7 @@ class Simulation:
 def simulate(body: Body, settings: SimulationSettings, rig: Rig | None = None) -> Simulation:
     """Simulate ``settings.frames`` frames of motion seen by ``rig`` (default: a ring).
 
-    The ring of cameras looks at the body's centre at the start pose.
+    The ring of cameras looks at the body's centre averaged over the motion.
     Deterministic for a given ``settings.seed``.
     """
     rng = np.random.default_rng(settings.seed)
@@ -72,7 +72,7 @@ def simulate(body: Body, settings: SimulationSettings, rig: Rig | None = None) -
         rig = ring_rig(
             settings.cameras,
             settings.distance,
-            body_center(body, qs[0]),
+            np.mean([body_center(body, q) for q in qs], axis=0),
             size=settings.size,
             focal=settings.focal,
             distortion=np.asarray(settings.distortion, float),

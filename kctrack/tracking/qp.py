@@ -65,48 +65,53 @@ def build_step_qp(
 
 
 class StepSolver:
-    """A proxsuite dense QP with box constraints, warm-started across solves.
+    r"""A proxsuite dense QP with box constraints, warm-started across solves.
 
-    The cost is divided by the largest diagonal entry of ``P`` before solving
-    (the minimiser is unchanged), so ``eps_abs`` is a relative accuracy.
+    The problem is Jacobi-scaled before solving: with :math:`x = D y`,
+    :math:`D = \mathrm{diag}(P)^{-1/2}`, the scaled cost has a unit diagonal,
+    so its conditioning is bounded by the damping whatever the units of the
+    coordinates (metres, radians) and ``eps_abs`` is a relative accuracy.
     """
 
-    def __init__(self, n: int, eps_abs: float = 1e-12) -> None:
+    def __init__(self, n: int, eps_abs: float = 1e-10, max_iter: int = 5000) -> None:
         self.n = n
         self._qp = proxsuite.proxqp.dense.QP(n, 0, 0, True)
         self._qp.settings.eps_abs = eps_abs
         self._qp.settings.eps_rel = 0.0
-        self._qp.settings.max_iter = 1000
+        self._qp.settings.max_iter = max_iter
         self._initialised = False
+        #: solves that stopped at ``max_iter`` (their iterate is used, then line-searched)
+        self.inexact_solves = 0
 
     def solve(self, problem: BoxQP) -> np.ndarray:
         """The minimiser of ``problem``; :class:`NoSolutionFound` if proxsuite fails."""
         qp = self._qp
-        scale = max(float(np.abs(np.diag(problem.P)).max(initial=0.0)), 1e-300)
-        args = (
-            problem.P / scale,
-            -problem.q / scale,
-            None,
-            None,
-            None,
-            None,
-            None,
-            problem.lower,
-            problem.upper,
-        )
+        diag = np.diag(problem.P)
+        if np.any(~np.isfinite(problem.P)) or np.any(diag <= 0):
+            raise NoSolutionFound("step QP has a non-finite or non-positive diagonal cost")
+        D = 1.0 / np.sqrt(diag)
+        P = problem.P * D[:, None] * D[None, :]
+        g = -problem.q * D
+        lower = np.where(problem.lower <= -INFINITY, -INFINITY, problem.lower / D)
+        upper = np.where(problem.upper >= INFINITY, INFINITY, problem.upper / D)
+        args = (P, g, None, None, None, None, None, lower, upper)
         if self._initialised:
-            qp.settings.initial_guess = (
-                proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            )
+            warm = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            qp.settings.initial_guess = warm
             qp.update(*args, update_preconditioner=True)
         else:
             qp.init(*args)
             self._initialised = True
         qp.solve()
         status = qp.results.info.status
+        x = qp.results.x * D
         if status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
-            raise NoSolutionFound(
-                f"proxsuite returned {status} after {qp.results.info.iter} iterations "
-                f"on the {self.n}-variable step QP"
-            )
-        return np.clip(qp.results.x, problem.lower, problem.upper)
+            if status != proxsuite.proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED or not np.all(
+                np.isfinite(x)
+            ):
+                raise NoSolutionFound(
+                    f"proxsuite returned {status} after {qp.results.info.iter} iterations "
+                    f"on the {self.n}-variable step QP"
+                )
+            self.inexact_solves += 1
+        return np.clip(x, problem.lower, problem.upper)

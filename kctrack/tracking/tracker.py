@@ -56,7 +56,13 @@ class TrackerOptions:
         loss_k: threshold in units of the residual scale (None: the loss's default).
         min_scale: floor of the residual scale [px].
         damping: Levenberg-Marquardt factor on diag(H).
-        min_pixels: a joint with fewer pixels on the parts it moves is pinned.
+        min_pixels: a joint with fewer pixels on the parts it moves is pinned
+            (not estimated this frame).
+        unobserved: what pinned joints do: ``"coast"`` (keep their last velocity,
+            decaying by ``coast_decay`` per frame, so a briefly hidden hand
+            follows its motion and a long-hidden one comes to rest) or
+            ``"hold"`` (stay exactly where they are).
+        coast_decay: per-frame factor on a pinned joint's velocity when coasting.
     """
 
     method: Literal["iterative", "linear"] = "iterative"
@@ -71,12 +77,18 @@ class TrackerOptions:
     min_scale: float = 0.05
     damping: float = 1e-6
     min_pixels: int = 3
+    unobserved: Literal["coast", "hold"] = "coast"
+    coast_decay: float = 0.8
 
     def __post_init__(self) -> None:
         if self.method not in ("iterative", "linear"):
             raise ValueError(f"method must be 'iterative' or 'linear', got {self.method!r}")
         if self.order not in ("simultaneous", "root-first"):
             raise ValueError(f"order must be 'simultaneous' or 'root-first', got {self.order!r}")
+        if self.unobserved not in ("coast", "hold"):
+            raise ValueError(f"unobserved must be 'coast' or 'hold', got {self.unobserved!r}")
+        if not 0.0 <= self.coast_decay < 1.0:
+            raise ValueError(f"coast_decay must lie in [0, 1), got {self.coast_decay}")
         if self.loss not in DEFAULT_K:
             raise ValueError(f"loss must be one of {', '.join(DEFAULT_K)}, got {self.loss!r}")
         if self.loss_k is None:
@@ -305,9 +317,11 @@ class Tracker:
     def _iterative(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
         opt = self.options
         model = self.body.model
-        # start Gauss-Newton from a constant-velocity prediction (last frame's step),
-        # except for pinned coordinates, which stay put
-        q = self.body.clip(pin.integrate(model, self.q, np.where(pinned, 0.0, self._velocity)))
+        # start Gauss-Newton from a constant-velocity prediction (last frame's step);
+        # pinned coordinates keep that prediction, their velocity decaying (coast) or zero
+        decay = opt.coast_decay if opt.unobserved == "coast" else 0.0
+        velocity = np.where(pinned, decay * self._velocity, self._velocity)
+        q = self.body.clip(pin.integrate(model, self.q, velocity))
         residual, valid, B, J = self._evaluate(q, pts)
         stages = self._stages if opt.order == "root-first" else [np.ones(self.body.nv, bool)]
         iterations = 0
