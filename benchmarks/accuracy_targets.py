@@ -53,7 +53,13 @@ CASES = [
 
 
 def run_case(
-    tmp: Path, name: str, body_name: str, extra: list[str], frames: int, methods: list[str]
+    tmp: Path,
+    name: str,
+    body_name: str,
+    extra: list[str],
+    frames: int,
+    methods: list[str],
+    seed: int = 1,
 ) -> None:
     fixed = ["--fixed-base"] if body_name == "panda" else []
     seq = tmp / name.replace(" ", "_").replace(",", "").replace("%", "pc").replace("+-", "")
@@ -70,7 +76,7 @@ def run_case(
                     "--frames",
                     str(frames),
                     "--seed",
-                    "1",
+                    str(seed),
                     *extra,
                 ]
             )
@@ -126,11 +132,13 @@ def run_case(
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", help="keep the sequences here (default: a temporary folder)")
+    parser.add_argument("--seed", type=int, default=1, help="seed of every simulated sequence")
     args = parser.parse_args()
+    print(f"seed {args.seed}")
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(args.out) if args.out else Path(tmp)
         for case in CASES:
-            run_case(root, *case)
+            run_case(root, *case, seed=args.seed)
 
 
 if __name__ == "__main__":

@@ -55,7 +55,11 @@ def _load_body(args: argparse.Namespace) -> Body:
 
 def _options(args: argparse.Namespace) -> TrackerOptions:
     return TrackerOptions(
-        method=args.method, order=args.order, loss=args.loss, max_iterations=args.max_iterations
+        method=args.method,
+        order=args.order,
+        loss=args.loss,
+        max_iterations=args.max_iterations,
+        unobserved=args.unobserved,
     )
 
 
@@ -105,7 +109,8 @@ def cmd_track(args: argparse.Namespace) -> int:
         counts = {n: sum(n in r.pinned for r in seq.results) for n in pinned}
         shown = ", ".join(f"{n} ({counts[n]})" for n in pinned[:12])
         print(
-            f"kctrack: warning: too few pixels to observe, held still (frames): {shown}"
+            f"kctrack: warning: too few pixels to estimate these joints, "
+            f"{'coasting' if options.unobserved == 'coast' else 'held still'} (frames): {shown}"
             + (" ..." if len(pinned) > 12 else ""),
             file=sys.stderr,
         )
@@ -249,6 +254,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--order", choices=["simultaneous", "root-first"], default="simultaneous")
     p.add_argument("--loss", choices=["cauchy", "huber", "none"], default="cauchy")
     p.add_argument("--max-iterations", type=int, default=15)
+    p.add_argument(
+        "--unobserved",
+        choices=["coast", "hold"],
+        default="coast",
+        help="joints seen by too few pixels keep a decaying velocity or stay put",
+    )
     p.add_argument(
         "--std",
         action="store_true",

@@ -1,0 +1,41 @@
+"""Every example runs (small settings) and writes what it says."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+CASES = {
+    "paper_fig2.py": (["--frames", "12"], "paper_fig2.png"),
+    "paper_fig3.py": (["--frames", "12"], "paper_fig3.png"),
+    "covariance_check.py": (["--draws", "20"], "covariance_check.png"),
+    "root_first.py": (["--frames", "3"], None),
+    "track_files.py": (["--frames", "3", "--urdf", "paper_chain"], None),
+}
+
+
+def test_every_example_is_covered():
+    assert {p.name for p in EXAMPLES.glob("*.py")} == set(CASES)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_example_runs(tmp_path, name):
+    args, png = CASES[name]
+    out = ["--out", str(tmp_path)] if png else []
+    proc = subprocess.run(
+        [sys.executable, str(EXAMPLES / name), *args, *out],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip()
+    if png:
+        assert (tmp_path / png).read_bytes()[:4] == b"\x89PNG"
+        assert f"wrote {tmp_path / png}" in proc.stdout
