@@ -28,8 +28,13 @@ from kctrack.motion.point_velocity import placements_arrays, point_jacobian, w_b
 from kctrack.simulate.rig import ring_rig
 
 H = 1e-6
-BODIES = [("paper_chain", False), ("human", False), ("erd_human", False), ("panda", True),
-          ("human", True)]
+BODIES = [
+    ("paper_chain", False),
+    ("human", False),
+    ("erd_human", False),
+    ("panda", True),
+    ("human", True),
+]
 DIST = np.array([-0.15, 0.02, 1e-3, -1e-3, 0.0])
 
 
@@ -56,8 +61,9 @@ def main() -> None:
             rng = np.random.default_rng(seed)
             q = body.random_configuration(rng, scale=0.5)
             if fixed:
-                body.set_base_placement(pin.SE3(pin.exp3(rng.normal(0, 0.3, 3)),
-                                                rng.normal(0, 0.1, 3)))
+                body.set_base_placement(
+                    pin.SE3(pin.exp3(rng.normal(0, 0.3, 3)), rng.normal(0, 0.1, 3))
+                )
             else:
                 q[:3] = rng.normal(0, 0.05, 3)
             part, local = samples(body, seed)
@@ -101,9 +107,12 @@ def main() -> None:
                 q0[:7] = [0, 0, 0, 0, 0, 0, 1]
                 body.forward(q0)
                 X0 = positions(q0)
-                report("W(q) = [I | -[q]x] vs Pinocchio base columns",
-                       point_jacobian(X0, part, body.part_jacobians())[:, :, :6], w_block(X0),
-                       worst)
+                report(
+                    "W(q) = [I | -[q]x] vs Pinocchio base columns",
+                    point_jacobian(X0, part, body.part_jacobians())[:, :, :6],
+                    w_block(X0),
+                    worst,
+                )
             if fixed:
                 body.set_base_placement(pin.SE3.Identity())
     print(f"{'block':<48} {'max abs mismatch':>18} {'relative':>10}")

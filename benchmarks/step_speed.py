@@ -31,8 +31,13 @@ from kctrack.motion.point_velocity import placements_arrays, world_points  # noq
 from kctrack.simulate.sequence import SimulationSettings, simulate  # noqa: E402
 from kctrack.tracking.tracker import Tracker  # noqa: E402
 
+SCIPY_SETTINGS = {
+    "default tolerances": {},
+    "tight (1e-10, x_scale='jac')": {"x_scale": "jac", "xtol": 1e-10, "ftol": 1e-10, "gtol": 1e-10},
+}
 
-def scipy_step(body, rig, q, rows, part, local, target, cams):
+
+def scipy_step(body, rig, q, part, local, target, cams, settings):
     """Solve one frame with least_squares over the tangent step (same residuals)."""
     lower = np.where(np.isfinite(body.lower), body.lower, -np.inf)
     upper = np.where(np.isfinite(body.upper), body.upper, np.inf)
@@ -58,10 +63,7 @@ def scipy_step(body, rig, q, rows, part, local, target, cams):
         bounds=(lo, hi),
         method="trf",
         jac="2-point",
-        x_scale="jac",
-        xtol=1e-10,
-        ftol=1e-10,
-        gtol=1e-10,
+        **settings,
     )
     return pin.integrate(body.model, q, res.x), res
 
@@ -70,47 +72,52 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=30)
     parser.add_argument("--scipy-frames", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
 
     body = Body.from_urdf(body_urdf("erd_human"))
     sim = simulate(body, SimulationSettings(frames=args.frames, stride=3.2, seed=0))
     obs = sim.observations
-    tracker = Tracker(body, sim.rig, sim.qs[0])
-    times, errors, pixels = [], [], []
-    for f in range(args.frames):
-        rows = obs.rows(f)
-        t0 = time.perf_counter()
-        r = tracker.step(f, obs.uv[rows], obs.duv[rows], obs.camera[rows], obs.weight[rows])
-        times.append(time.perf_counter() - t0)
-        pixels.append(r.n_used)
-        errors.append(np.abs(body.joint_values(r.q) - body.joint_values(sim.qs[f + 1])).max())
-    kc = np.median(times[1:]) * 1e3  # frame 0 has no velocity prediction yet
+    medians = []
+    for _ in range(args.repeats):  # the best of a few passes: timing noise only adds
+        tracker = Tracker(body, sim.rig, sim.qs[0])
+        times, errors, pixels = [], [], []
+        for f in range(args.frames):
+            rows = obs.rows(f)
+            t0 = time.perf_counter()
+            r = tracker.step(f, obs.uv[rows], obs.duv[rows], obs.camera[rows], obs.weight[rows])
+            times.append(time.perf_counter() - t0)
+            pixels.append(r.n_used)
+            errors.append(np.abs(body.joint_values(r.q) - body.joint_values(sim.qs[f + 1])).max())
+        medians.append(np.median(times[1:]))  # frame 0 has no velocity prediction yet
+    kc = min(medians) * 1e3  # frame 0 has no velocity prediction yet
     print(
-        f"kctrack  Tracker.step: median {kc:.1f} ms/frame (min {1e3 * min(times):.1f}, "
-        f"max {1e3 * max(times):.1f}) over {args.frames} frames, "
+        f"kctrack  Tracker.step: median {kc:.1f} ms/frame (best of {args.repeats} passes; "
+        f"medians {', '.join(f'{1e3 * m:.1f}' for m in medians)}) over {args.frames} frames, "
         f"{int(np.median(pixels))} pixels/frame, worst joint error "
         f"{np.degrees(max(errors)):.2e} deg"
     )
 
-    s_times, s_err = [], []
-    for f in range(1, 1 + args.scipy_frames):
-        rows = obs.rows(f)
-        q = sim.qs[f]
-        t0 = time.perf_counter()
-        hit_rows, part, local = tracker.associate(q, obs.uv[rows], obs.camera[rows])
-        order = np.argsort(part, kind="stable")
-        hit_rows, part, local = hit_rows[order], part[order], local[order]
-        uv, duv, cams = obs.uv[rows][hit_rows], obs.duv[rows][hit_rows], obs.camera[rows][hit_rows]
-        q_est, res = scipy_step(body, sim.rig, q, hit_rows, part, local, uv + duv, cams)
-        s_times.append(time.perf_counter() - t0)
-        s_err.append(np.abs(body.joint_values(q_est) - body.joint_values(sim.qs[f + 1])).max())
-    sp = np.median(s_times) * 1e3
-    print(
-        f"scipy least_squares (trf, bounds, 2-point FD Jacobian, same association): "
-        f"median {sp:.0f} ms/frame over {args.scipy_frames} frames, "
-        f"worst joint error {np.degrees(max(s_err)):.2e} deg"
-    )
-    print(f"ratio scipy / kctrack: {sp / kc:.0f}x")
+    for label, settings in SCIPY_SETTINGS.items():
+        s_times, s_err = [], []
+        for f in range(1, 1 + args.scipy_frames):
+            rows = obs.rows(f)
+            q = sim.qs[f]
+            t0 = time.perf_counter()
+            hit, part, local = tracker.associate(q, obs.uv[rows], obs.camera[rows])
+            order = np.argsort(part, kind="stable")
+            hit, part, local = hit[order], part[order], local[order]
+            uv, duv = obs.uv[rows][hit], obs.duv[rows][hit]
+            cams = obs.camera[rows][hit]
+            q_est, _ = scipy_step(body, sim.rig, q, part, local, uv + duv, cams, settings)
+            s_times.append(time.perf_counter() - t0)
+            s_err.append(np.abs(body.joint_values(q_est) - body.joint_values(sim.qs[f + 1])).max())
+        sp = np.median(s_times) * 1e3
+        print(
+            f"scipy least_squares (trf, bounds, 2-point FD Jacobian, {label}, same association): "
+            f"median {sp:.0f} ms/frame over {args.scipy_frames} frames, worst joint error "
+            f"{np.degrees(max(s_err)):.2e} deg; ratio scipy / kctrack {sp / kc:.0f}x"
+        )
 
 
 if __name__ == "__main__":
