@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-import trimesh
 
 from kctrack import Body
 from kctrack.camera.projection_jacobian import pixel_jacobian_wrt_point
@@ -38,15 +37,6 @@ BODIES = [
 DIST = np.array([-0.15, 0.02, 1e-3, -1e-3, 0.0])
 
 
-def samples(body, seed, per_part=6):
-    parts, local = [], []
-    for k, part in enumerate(body.parts):
-        pts, _ = trimesh.sample.sample_surface(part.mesh, per_part, seed=seed + k)
-        parts.append(np.full(len(pts), k))
-        local.append(pts)
-    return np.concatenate(parts), np.concatenate(local)
-
-
 def report(name, analytic, fd, worst):
     err = np.abs(analytic - fd).max()
     rel = err / max(np.abs(fd).max(), 1e-300)
@@ -66,7 +56,7 @@ def main() -> None:
                 )
             else:
                 q[:3] = rng.normal(0, 0.05, 3)
-            part, local = samples(body, seed)
+            part, local = body.sample_surface(6, seed)
 
             def positions(qq, part=part, local=local, body=body):
                 return world_points(*placements_arrays(body.part_placements(qq)), part, local)

@@ -12,7 +12,6 @@ expected for a Gaussian estimate).
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import matplotlib
 
@@ -23,6 +22,7 @@ import pinocchio as pin
 
 from kctrack import Body
 from kctrack.data import bundled_urdf
+from kctrack.plots import save_figure
 from kctrack.simulate.sequence import SimulationSettings, simulate
 from kctrack.tracking.tracker import Tracker, TrackerOptions
 
@@ -88,11 +88,7 @@ def main() -> None:
     axes[1].plot(grid, np.exp(-(grid**2) / 2) / np.sqrt(2 * np.pi), "k", label="N(0, 1)")
     axes[1].legend(fontsize=8)
     axes[1].set_title("normalised error of one joint")
-    fig.tight_layout()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "covariance_check.png"
-    fig.savefig(path, dpi=100)
+    path = save_figure(fig, args.out, "covariance_check.png")
     print(f"wrote {path}")
 
 

@@ -11,7 +11,6 @@ one, taking displacements for velocities, drifts.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import matplotlib
 
@@ -23,7 +22,8 @@ import pinocchio as pin
 from kctrack import Body, PoseTable
 from kctrack.data import bundled_urdf
 from kctrack.evaluation import pose_errors
-from kctrack.simulate.sequence import SimulationSettings, simulate
+from kctrack.plots import save_figure
+from kctrack.simulate.sequence import paper_settings, simulate
 from kctrack.tracking.sequence import track_sequence
 from kctrack.tracking.tracker import TrackerOptions
 
@@ -43,16 +43,7 @@ def main() -> None:
     args = parser.parse_args()
 
     body = Body.from_urdf(bundled_urdf("paper_chain"))
-    settings = SimulationSettings(
-        frames=args.frames,
-        fps=args.fps,
-        stride=4.0,
-        seed=args.seed,
-        amplitude=0.4,
-        frequency=0.35,
-        base_speed=0.3,
-        base_turn=0.6,
-    )
+    settings = paper_settings(args.frames, args.fps, args.seed)
     sim = simulate(body, settings)
     truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))
     start = PoseTable(truth.frames[:1], truth.base[:1], truth.joints[:1])
@@ -113,11 +104,7 @@ def main() -> None:
         f"Paper Fig. 2: paper chain, 3 cameras, exact displacements, "
         f"{args.frames} frames at {args.fps:g} fps (grey: true)"
     )
-    fig.tight_layout()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "paper_fig2.png"
-    fig.savefig(path, dpi=100)
+    path = save_figure(fig, args.out, "paper_fig2.png")
     for m, e in errors.items():
         print(
             f"{m:>9}: final joint RMS {np.degrees(np.sqrt(np.mean(e.joints[-1] ** 2))):.2e} deg, "

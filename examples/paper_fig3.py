@@ -14,7 +14,6 @@ per-frame errors being independent).
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import matplotlib
 
@@ -25,8 +24,9 @@ import pinocchio as pin
 
 from kctrack import Body
 from kctrack.data import bundled_urdf
+from kctrack.plots import save_figure
 from kctrack.simulate.observe import observe
-from kctrack.simulate.sequence import SimulationSettings, simulate
+from kctrack.simulate.sequence import paper_settings, simulate
 from kctrack.tracking.tracker import Tracker
 
 RATIO = 0.0006 / 0.0034  # the paper's noise to mean displacement
@@ -52,16 +52,7 @@ def main() -> None:
     dt = 1.0 / args.fps
 
     body = Body.from_urdf(bundled_urdf("paper_chain"))
-    settings = SimulationSettings(
-        frames=args.frames,
-        fps=args.fps,
-        stride=4.0,
-        seed=args.seed,
-        amplitude=0.4,
-        frequency=0.35,
-        base_speed=0.3,
-        base_turn=0.6,
-    )
+    settings = paper_settings(args.frames, args.fps, args.seed)
     sim = simulate(body, settings)
     mean_disp = float(np.mean(np.linalg.norm(sim.observations.duv, axis=1)))
     sigma = RATIO * mean_disp
@@ -126,11 +117,7 @@ def main() -> None:
         f"Paper Fig. 3: iterative tracker, noise sigma = {sigma:.3f} px = "
         f"{RATIO:.2f} x mean displacement {mean_disp:.2f} px; bands: 1 sigma of R"
     )
-    fig.tight_layout()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "paper_fig3.png"
-    fig.savefig(path, dpi=100)
+    path = save_figure(fig, args.out, "paper_fig3.png")
 
     def coverage(est, sd, true):
         return float(np.mean(np.abs(est - true) <= sd))

@@ -54,9 +54,15 @@ def plot_tracking(
     ax.legend(fontsize=8)
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    return save_figure(fig, path.parent, path.name, dpi=110)
+
+
+def save_figure(fig: plt.Figure, folder: str | Path, name: str, dpi: int = 100) -> Path:
+    """Lay out ``fig``, write it as ``folder/name`` (folders made as needed), close it."""
+    path = Path(folder) / name
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
 

@@ -2,7 +2,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import trimesh
 
 from kctrack import Body
 from kctrack.data import body_urdf
@@ -35,9 +34,4 @@ def any_body(request, body_cache) -> Body:
 
 def surface_samples(body: Body, per_part: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Seeded points on every part's mesh: part index (N,) and local points (N, 3)."""
-    parts, local = [], []
-    for k, part in enumerate(body.parts):
-        pts, _ = trimesh.sample.sample_surface(part.mesh, per_part, seed=seed + k)
-        parts.append(np.full(len(pts), k))
-        local.append(pts)
-    return np.concatenate(parts), np.concatenate(local)
+    return body.sample_surface(per_part, seed)

@@ -14,23 +14,15 @@ from kctrack.cli import main
 from kctrack.data import body_urdf
 
 
+def simulate_args(out: Path) -> list[str]:
+    return ["simulate", "--urdf", "paper_chain", "--out", str(out), "--frames", "6",
+            "--stride", "5", "--seed", "3"]  # fmt: skip
+
+
 @pytest.fixture(scope="module")
 def sequence(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("seq")
-    args = [
-        "simulate",
-        "--urdf",
-        "paper_chain",
-        "--out",
-        str(out),
-        "--frames",
-        "6",
-        "--stride",
-        "5",
-        "--seed",
-        "3",
-    ]
-    assert main(args) == 0
+    assert main(simulate_args(out)) == 0
     return out
 
 
@@ -55,19 +47,7 @@ def test_simulate_writes_the_contract_files(sequence):
 
 
 def test_simulate_is_deterministic(tmp_path, sequence):
-    args = [
-        "simulate",
-        "--urdf",
-        "paper_chain",
-        "--out",
-        str(tmp_path),
-        "--frames",
-        "6",
-        "--stride",
-        "5",
-        "--seed",
-        "3",
-    ]
+    args = simulate_args(tmp_path)
     assert main(args) == 0
     a, b = np.load(sequence / "observations.npz"), np.load(tmp_path / "observations.npz")
     for key in a.files:

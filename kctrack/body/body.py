@@ -277,6 +277,15 @@ class Body:
                 out[k] = pin.getJointJacobian(self.model, self.data, part.joint_id, pin.WORLD)
         return out
 
+    def sample_surface(self, per_part: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        """Seeded points on every part's mesh: part indices (N,), part-frame points (N, 3)."""
+        parts, local = [], []
+        for k, part in enumerate(self.parts):
+            points, _ = trimesh.sample.sample_surface(part.mesh, per_part, seed=seed + k)
+            parts.append(np.full(len(points), k))
+            local.append(points)
+        return np.concatenate(parts), np.concatenate(local)
+
     def base_pose(self, q: np.ndarray) -> np.ndarray:
         """The root link's world pose as ``[x, y, z, qx, qy, qz, qw]``."""
         if self.fixed_base:

@@ -48,6 +48,24 @@ class Simulation:
     observations: Observations
 
 
+def paper_settings(frames: int, fps: float = 30.0, seed: int = 2) -> SimulationSettings:
+    """The motion of the paper's experiments (section 5) for ``urdf/paper_chain.urdf``.
+
+    Base translating and rotating, every chain joint swinging, three cameras,
+    a dense pixel grid; used by the Fig. 2 and Fig. 3 examples.
+    """
+    return SimulationSettings(
+        frames=frames,
+        fps=fps,
+        stride=4.0,
+        seed=seed,
+        amplitude=0.4,
+        frequency=0.35,
+        base_speed=0.3,
+        base_turn=0.6,
+    )
+
+
 def simulate(body: Body, settings: SimulationSettings, rig: Rig | None = None) -> Simulation:
     """Simulate ``settings.frames`` frames of motion seen by ``rig`` (default: a ring).
 
