@@ -114,6 +114,12 @@ def cmd_track(args: argparse.Namespace) -> int:
             + (" ..." if len(pinned) > 12 else ""),
             file=sys.stderr,
         )
+    if seq.inexact_solves:
+        print(
+            f"kctrack: warning: {seq.inexact_solves} step QP(s) stopped at proxsuite's iteration "
+            "limit; their steps were line-searched and used",
+            file=sys.stderr,
+        )
     write_pose_csv(args.out, body, seq.table)
     print(_summary(seq, Path(args.out)))
     return 0

@@ -40,6 +40,20 @@ def test_exact_observations_are_tracked_exactly(body_cache, name):
         assert r.residual_median < 1e-4
 
 
+def test_fixed_base_placed_anywhere(body_cache):
+    body = load_body(body_cache, "panda")
+    oMb = pin.SE3(pin.exp3(np.array([0.1, -0.2, 0.7])), np.array([0.5, -0.3, 0.2]))
+    body.set_base_placement(oMb)
+    try:
+        sim = simulate(body, SimulationSettings(frames=5, stride=5, seed=15))
+        results = run(body, sim)
+        for f, r in enumerate(results):
+            assert joint_error_deg(body, r.q, sim.qs[f + 1]).max() < 0.02
+        np.testing.assert_allclose(body.base_pose(results[-1].q), pin.SE3ToXYZQUAT(oMb))
+    finally:
+        body.set_base_placement(pin.SE3.Identity())
+
+
 def test_linear_estimator_drifts_and_iterative_does_not(body_cache):
     body = load_body(body_cache, "paper_chain")
     sim = simulate(body, SimulationSettings(frames=10, stride=5, seed=3, frequency=0.8))

@@ -169,11 +169,6 @@ class Body:
         """Number of motion parameters (6 + K with a free-flyer, K fixed)."""
         return self.model.nv
 
-    @property
-    def n_base(self) -> int:
-        """Number of base tangent coordinates: 6 (free-flyer) or 0 (fixed)."""
-        return 0 if self.fixed_base else 6
-
     def tangent_names(self) -> list[str]:
         """A name per tangent coordinate: base twist components, then joints."""
         names = [""] * self.nv
@@ -189,13 +184,6 @@ class Body:
             if c.name == name:
                 return c
         raise UnknownName("joint", name, self.joint_names)
-
-    def part_of_link(self, link: str) -> Part:
-        """The part that carries ``link``."""
-        for part in self.parts:
-            if link in part.links:
-                return part
-        raise UnknownName("link with visuals", link, [ln for p in self.parts for ln in p.links])
 
     # ----------------------------------------------------------- fixed base
     def set_base_placement(self, oMb: pin.SE3) -> None:

@@ -21,6 +21,7 @@ class TrackedSequence:
     table: PoseTable
     results: list[FrameResult] = field(default_factory=list)
     seconds: float = 0.0
+    inexact_solves: int = 0
 
 
 def pose_std_columns(body: Body, q: np.ndarray, covariance: np.ndarray) -> dict[str, float]:
@@ -89,4 +90,4 @@ def track_sequence(
     if with_std:
         names = list(pose_std_columns(body, qs[0], np.zeros((body.nv, body.nv))))
         table.extra = {name: np.array([0.0] + [row[name] for row in std_rows]) for name in names}
-    return TrackedSequence(table, results, seconds)
+    return TrackedSequence(table, results, seconds, tracker.solver.inexact_solves)
