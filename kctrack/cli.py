@@ -42,7 +42,7 @@ class _Progress:
         rate = done / max(time.perf_counter() - self.t0, 1e-9)
         sys.stderr.write(
             f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} frames "
-            f"{rate:5.1f} fps  residual {result.residual_median:.3f} px"
+            f"{rate:5.1f} fps  residual {result.residual_median:.3g} px"
         )
         if done == total:
             sys.stderr.write("\n")
@@ -346,6 +346,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("kctrack: interrupted; no output written", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug or an input we did not foresee: still one line
+        print(
+            f"kctrack: internal error ({type(exc).__name__}): {exc}; no output written",
+            file=sys.stderr,
+        )
+        return 1
 
 
 if __name__ == "__main__":

@@ -174,3 +174,18 @@ def test_start_frame_is_honoured(tmp_path, sequence):
     out = tmp_path / "p.csv"
     assert main(track_args(sequence, out, **{"--initial": str(tmp_path / "start3.csv")})) == 0
     assert read_pose_csv(out, body).frames.tolist() == [3, 4, 5, 6]
+
+
+def test_unforeseen_errors_are_one_line_too(tmp_path, sequence, capsys, monkeypatch):
+    import kctrack.cli as cli
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("something unforeseen")
+
+    monkeypatch.setattr(cli, "track_sequence", boom)
+    out = tmp_path / "o.csv"
+    assert main(track_args(sequence, out)) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert err[0].startswith("kctrack: internal error (RuntimeError): something unforeseen")
+    assert not out.exists()
