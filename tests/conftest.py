@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -12,7 +14,10 @@ BODIES = {
     "erd_human": dict(fixed_base=False),
     "panda": dict(fixed_base=True),
     "human_fixed": dict(fixed_base=True),
+    "mimic_toy": dict(fixed_base=False),  # a mimic joint ordered before its parent
 }
+
+DATA = Path(__file__).resolve().parent / "data"
 
 
 @pytest.fixture(scope="session")
@@ -22,7 +27,8 @@ def body_cache() -> dict[str, Body]:
 
 def load_body(cache: dict[str, Body], name: str) -> Body:
     if name not in cache:
-        urdf = body_urdf(name.replace("_fixed", ""))
+        local = DATA / f"{name}.urdf"
+        urdf = local if local.is_file() else body_urdf(name.replace("_fixed", ""))
         cache[name] = Body.from_urdf(urdf, **BODIES[name])
     return cache[name]
 

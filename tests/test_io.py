@@ -257,3 +257,17 @@ def test_observations_round_trip_and_errors(tmp_path):
     np.savez(tmp_path / "short.npz", frame=[0], camera=["cam1"], u=[1.0], v=[1.0], du=[0.0])
     with pytest.raises(ObservationError, match="missing column.*dv"):
         read_observations(tmp_path / "short.npz", rig)
+
+
+def test_mimic_joint_ordered_before_its_parent_is_coupled(body_cache, tmp_path):
+    """Pinocchio refuses such a mimic joint; kctrack couples it itself."""
+    body = load_body(body_cache, "mimic_toy")
+    assert body.joint_names == ["zslide"] and [m.name for m in body.mimics] == ["atwin_joint"]
+    q = body.random_configuration(np.random.default_rng(2))
+    m = body.mimics[0]
+    assert q[m.idx_q] == pytest.approx(-1.5 * q[m.parent_idx_q] + 0.01)
+    write_pose_csv(tmp_path / "p.csv", body, PoseTable.from_configurations(body, [0], [q]))
+    back = read_pose_csv(tmp_path / "p.csv", body).configuration(body, 0)
+    np.testing.assert_allclose(pin.difference(body.model, back, q), 0.0, atol=1e-12)
+    body.forward(q)
+    assert np.all(body.part_jacobians()[:, :, m.idx_v] == 0.0)  # folded onto the parent

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 from conftest import surface_samples
 
@@ -47,8 +46,8 @@ def test_pixel_jacobian_matches_finite_differences(any_body, distortion):
     for k in range(body.nv):
         e = np.zeros(body.nv)
         e[k] = H
-        plus = pixels_at(body, rig, pin.integrate(body.model, q, e), part, local, camera)
-        minus = pixels_at(body, rig, pin.integrate(body.model, q, -e), part, local, camera)
+        plus = pixels_at(body, rig, body.integrate(q, e), part, local, camera)
+        minus = pixels_at(body, rig, body.integrate(q, -e), part, local, camera)
         fd[:, k] = ((plus - minus) / (2 * H)).ravel()
     scale = np.abs(fd).max()
     assert np.abs(A - fd).max() < 1e-6 * scale

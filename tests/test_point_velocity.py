@@ -32,8 +32,8 @@ def test_point_jacobian_matches_finite_differences(any_body, seed):
     for k in range(body.nv):
         e = np.zeros(body.nv)
         e[k] = H
-        plus = positions(body, pin.integrate(body.model, q, e), part, local)
-        minus = positions(body, pin.integrate(body.model, q, -e), part, local)
+        plus = positions(body, body.integrate(q, e), part, local)
+        minus = positions(body, body.integrate(q, -e), part, local)
         fd[:, :, k] = (plus - minus) / (2 * H)
     assert body.model.nq != body.model.nv or body.fixed_base
     np.testing.assert_allclose(M, fd, atol=1e-7)

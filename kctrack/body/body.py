@@ -39,6 +39,24 @@ class Part:
 
 
 @dataclass(frozen=True)
+class MimicCoupling:
+    """A mimic joint Pinocchio could not model itself: ``q_m = multiplier q_p + offset``.
+
+    Indices are into q and the tangent; the mimic joint stays a coordinate of
+    the model, derived from its parent after every update, and its Jacobian
+    column is folded onto the parent's (chain rule).
+    """
+
+    name: str
+    idx_q: int
+    idx_v: int
+    parent_idx_q: int
+    parent_idx_v: int
+    multiplier: float
+    offset: float
+
+
+@dataclass(frozen=True)
 class Coordinate:
     """One pose-table column: a non-mimic actuated joint.
 
@@ -69,8 +87,10 @@ class Body:
         root_link: str,
         urdf_path: Path,
         fixed_base: bool,
+        mimics: Sequence[MimicCoupling] = (),
     ) -> None:
         self.model = model
+        self.mimics = tuple(mimics)
         self.data = model.createData()
         self.parts = tuple(parts)
         self.root_link = root_link
@@ -102,17 +122,27 @@ class Body:
         try:
             ET.parse(path)
             urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
+        except KeyError as exc:  # yourdfpy's way of saying a required attribute is missing
+            raise UrdfError(
+                f"does not parse as URDF: missing required attribute {exc}", path
+            ) from exc
         except Exception as exc:
             raise UrdfError(f"does not parse as URDF: {exc}", path) from exc
         if urdf.robot is None or not urdf.robot.links:
             raise UrdfError("URDF has no links", path)
+        mimics: list[MimicCoupling] = []
         try:
-            if fixed_base:
-                model = pin.buildModelFromUrdf(str(path), mimic=True)
-            else:
-                model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer(), mimic=True)
+            model = _build_model(path, fixed_base, mimic=True)
         except Exception as exc:
-            raise UrdfError(f"Pinocchio cannot build a model: {exc}", path) from exc
+            if "mimic" not in str(exc):
+                raise UrdfError(f"Pinocchio cannot build a model: {exc}", path) from exc
+            # Pinocchio's mimic joints need the mimicked joint first in its tree order;
+            # otherwise keep mimic joints as coordinates and couple them here.
+            try:
+                model = _build_model(path, fixed_base, mimic=False)
+            except Exception as exc2:
+                raise UrdfError(f"Pinocchio cannot build a model: {exc2}", path) from exc2
+            mimics = _mimic_couplings(model, urdf, path)
         for j in range(1, model.njoints):
             joint = model.joints[j]
             if (joint.nq, joint.nv) not in ((1, 1), (2, 1), (0, 0)) and not (
@@ -130,16 +160,17 @@ class Body:
         roots = [link.name for link in urdf.robot.links if link.name not in children]
         if len(roots) != 1:
             raise UrdfError(f"URDF must have exactly one root link, found {roots}", path)
-        return cls(model, parts, roots[0], path, fixed_base)
+        return cls(model, parts, roots[0], path, fixed_base, mimics)
 
     # --------------------------------------------------------------- structure
     def _build_coordinates(self) -> tuple[Coordinate, ...]:
         model = self.model
         out = []
         first = 1 if self.fixed_base else 2
+        derived = {m.name for m in self.mimics}
         for j in range(first, model.njoints):
             joint = model.joints[j]
-            if joint.nq == 0:  # mimic
+            if joint.nq == 0 or model.names[j] in derived:  # mimic joints are no columns
                 continue
             kind = "angle" if joint.nq == 2 else "scalar"
             out.append(Coordinate(model.names[j], j, joint.idx_q, joint.idx_v, kind))
@@ -176,7 +207,23 @@ class Body:
             names[:6] = ["base_vx", "base_vy", "base_vz", "base_wx", "base_wy", "base_wz"]
         for c in self._coordinates:
             names[c.idx_v] = c.name
+        for m in self.mimics:
+            names[m.idx_v] = m.name
         return names
+
+    def limited_range(self, c: Coordinate) -> tuple[float, float] | None:
+        """``(lower, upper)`` of a coordinate with a meaningful range, else None.
+
+        None for continuous joints and for limits wider than 100 (rad or m),
+        which some URDFs use (for example +-1e16) to mean "unlimited".
+        """
+        if c.kind != "scalar":
+            return None
+        lo = float(self.model.lowerPositionLimit[c.idx_q])
+        hi = float(self.model.upperPositionLimit[c.idx_q])
+        if not (np.isfinite(lo) and np.isfinite(hi)) or hi - lo > 100.0:
+            return None
+        return lo, hi
 
     def coordinate(self, name: str) -> Coordinate:
         """The coordinate of joint ``name``; :class:`UnknownName` if there is none."""
@@ -212,12 +259,12 @@ class Body:
         """
         q = pin.neutral(self.model)
         for c in self._coordinates:
-            lo, hi = self.model.lowerPositionLimit[c.idx_q], self.model.upperPositionLimit[c.idx_q]
+            limits = self.limited_range(c)
             if c.kind == "angle":
                 a = rng.uniform(-np.pi, np.pi) * scale
                 q[c.idx_q : c.idx_q + 2] = np.cos(a), np.sin(a)
-            elif np.isfinite(lo) and np.isfinite(hi):
-                mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * scale
+            elif limits is not None:
+                mid, half = 0.5 * (limits[0] + limits[1]), 0.5 * (limits[1] - limits[0]) * scale
                 q[c.idx_q] = rng.uniform(mid - half, mid + half)
             else:
                 q[c.idx_q] = rng.uniform(-1.0, 1.0) * scale
@@ -225,7 +272,7 @@ class Body:
             q[:3] = rng.normal(0.0, 0.3, 3)
             quat = rng.normal(size=4)
             q[3:7] = quat / np.linalg.norm(quat)
-        return q
+        return self.enforce_mimic(q)
 
     def clip(self, q: np.ndarray) -> np.ndarray:
         """``q`` with every bounded joint clipped into its limits (a copy)."""
@@ -235,7 +282,17 @@ class Body:
                 lo = self.model.lowerPositionLimit[c.idx_q]
                 hi = self.model.upperPositionLimit[c.idx_q]
                 q[c.idx_q] = min(max(q[c.idx_q], lo), hi)
+        return self.enforce_mimic(q)
+
+    def enforce_mimic(self, q: np.ndarray) -> np.ndarray:
+        """Set every coupled mimic joint of ``q`` from its parent (in place; returns q)."""
+        for m in self.mimics:
+            q[m.idx_q] = m.multiplier * q[m.parent_idx_q] + m.offset
         return q
+
+    def integrate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``pin.integrate`` followed by the mimic couplings: q (+) v on the body's manifold."""
+        return self.enforce_mimic(pin.integrate(self.model, q, v))
 
     def forward(self, q: np.ndarray) -> None:
         """Forward kinematics and joint Jacobians at ``q`` into :attr:`data`."""
@@ -263,6 +320,9 @@ class Body:
         for k, part in enumerate(self.parts):
             if part.joint_id != 0:
                 out[k] = pin.getJointJacobian(self.model, self.data, part.joint_id, pin.WORLD)
+        for m in self.mimics:  # chain rule through q_m = multiplier q_p + offset
+            out[:, :, m.parent_idx_v] += m.multiplier * out[:, :, m.idx_v]
+            out[:, :, m.idx_v] = 0.0
         return out
 
     def sample_surface(self, per_part: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -313,6 +373,40 @@ class Body:
                 q[c.idx_q : c.idx_q + 2] = np.cos(value), np.sin(value)
             else:
                 q[c.idx_q] = value
+        self.enforce_mimic(q)
+
+
+def _build_model(path: Path, fixed_base: bool, mimic: bool) -> pin.Model:
+    if fixed_base:
+        return pin.buildModelFromUrdf(str(path), mimic=mimic)
+    return pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer(), mimic=mimic)
+
+
+def _mimic_couplings(model: pin.Model, urdf: yourdfpy.URDF, path: Path) -> list[MimicCoupling]:
+    """Couplings of the URDF's mimic joints, chains (a mimic of a mimic) composed."""
+    direct = {
+        j.name: (j.mimic.joint, float(j.mimic.multiplier or 1.0), float(j.mimic.offset or 0.0))
+        for j in urdf.robot.joints
+        if j.mimic is not None
+    }
+    out = []
+    for name in direct:
+        parent, mult, offset = direct[name]
+        seen = {name}
+        while parent in direct:  # compose q_p = m2 q_pp + o2 into q = m1 q_p + o1
+            if parent in seen:
+                raise UrdfError(f"mimic joints form a cycle through {parent!r}", path)
+            seen.add(parent)
+            parent, m2, o2 = direct[parent]
+            mult, offset = mult * m2, mult * o2 + offset
+        for joint_name in (name, parent):
+            if not model.existJointName(joint_name):
+                raise UrdfError(f"mimic joint {name!r}: no joint {joint_name!r} in the model", path)
+        jm, jp = model.joints[model.getJointId(name)], model.joints[model.getJointId(parent)]
+        if jm.nq != 1 or jp.nq != 1:
+            raise UrdfError(f"mimic joint {name!r}: only revolute and prismatic joints", path)
+        out.append(MimicCoupling(name, jm.idx_q, jm.idx_v, jp.idx_q, jp.idx_v, mult, offset))
+    return out
 
 
 def _group_parts(model: pin.Model, meshes: dict[str, trimesh.Trimesh], path: Path) -> list[Part]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -25,13 +26,15 @@ def _primitive(geometry: yourdfpy.Geometry) -> trimesh.Trimesh | None:
     return None
 
 
-def _load_mesh(path: Path, urdf_path: Path) -> trimesh.Trimesh:
+def _load_mesh(path: Path, urdf_path: Path) -> trimesh.Trimesh | None:
+    """The triangles of a mesh file; None (with a warning) for a file that has none."""
     try:
         loaded = trimesh.load(str(path), force="mesh", process=False)
     except Exception as exc:  # trimesh raises many types for bad files
         raise MeshNotFound(f"cannot read mesh {path}: {exc}", urdf_path) from exc
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
-        raise MeshNotFound(f"mesh {path} holds no triangles", urdf_path)
+        warnings.warn(f"{urdf_path}: mesh {path} holds no triangles; ignored", stacklevel=3)
+        return None
     return loaded
 
 
@@ -40,13 +43,27 @@ def link_meshes(
 ) -> dict[str, trimesh.Trimesh]:
     """Every link's visuals merged into one mesh expressed in the link frame.
 
-    Links without visuals are absent from the result. A mesh file that cannot
-    be found raises :class:`MeshNotFound` naming the URDF and the URI.
+    Links without visuals are absent from the result; a URDF with no visual
+    geometry at all falls back to its collision geometry (with a warning). A
+    mesh file that cannot be found raises :class:`MeshNotFound` naming the URDF
+    and the URI.
     """
+    if not any(link.visuals for link in urdf.robot.links):
+        if any(link.collisions for link in urdf.robot.links):
+            warnings.warn(
+                f"{urdf_path}: no visual geometry; using the collision geometry", stacklevel=2
+            )
+            return _link_meshes(urdf, urdf_path, package_dirs, "collisions")
+    return _link_meshes(urdf, urdf_path, package_dirs, "visuals")
+
+
+def _link_meshes(
+    urdf: yourdfpy.URDF, urdf_path: Path, package_dirs: Sequence[Path], kind: str
+) -> dict[str, trimesh.Trimesh]:
     meshes: dict[str, trimesh.Trimesh] = {}
     for link in urdf.robot.links:
         pieces = []
-        for visual in link.visuals:
+        for visual in getattr(link, kind):
             geometry = visual.geometry
             if geometry is None:
                 continue
@@ -60,6 +77,8 @@ def link_meshes(
                         urdf_path,
                     )
                 mesh = _load_mesh(path, urdf_path)
+                if mesh is None:
+                    continue
                 if geometry.mesh.scale is not None:
                     mesh.apply_scale(np.broadcast_to(geometry.mesh.scale, 3))
             if mesh is None:

@@ -50,9 +50,9 @@ def smooth_motion(
     qs = np.repeat(q0[None, :], n_frames, axis=0)
     values0 = body.joint_values(q0)
     for k, c in enumerate(coords):
-        lo = body.model.lowerPositionLimit[c.idx_q]
-        hi = body.model.upperPositionLimit[c.idx_q]
-        if c.kind == "scalar" and np.isfinite(lo) and np.isfinite(hi):
+        limits = body.limited_range(c)
+        if limits is not None:
+            lo, hi = limits
             half = 0.5 * (hi - lo)
             room = min(amplitude * half, half)
             swing = (1.0 + limit_push) * room
@@ -72,4 +72,6 @@ def smooth_motion(
         for f in range(n_frames):
             M = M0 * pin.SE3(pin.exp3(rot[:, f] - rot[:, 0]), lin[:, f] - lin[:, 0])
             qs[f, :7] = pin.SE3ToXYZQUAT(M)
+    for q in qs:
+        body.enforce_mimic(q)
     return qs

@@ -75,7 +75,7 @@ class StepSolver:
 
     def __init__(self, n: int, eps_abs: float = 1e-10, max_iter: int = 5000) -> None:
         self.n = n
-        self._qp = proxsuite.proxqp.dense.QP(n, 0, 0, True)
+        self._qp = proxsuite.proxqp.dense.QP(max(n, 1), 0, 0, True)
         self._qp.settings.eps_abs = eps_abs
         self._qp.settings.eps_rel = 0.0
         self._qp.settings.max_iter = max_iter

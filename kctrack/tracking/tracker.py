@@ -129,7 +129,7 @@ class FrameResult:
         """The paper's error covariance R_phi of this frame's step (nv, nv), computed on demand."""
         c = self._covariance_inputs
         if c is None:
-            raise ValueError("this result carries no covariance")
+            return np.zeros((0, 0))
         return motion_covariance(c.normal.H, c.normal.H_squared, c.noise_variance, c.free)
 
 
@@ -260,6 +260,8 @@ class Tracker:
         duv = np.asarray(duv, float).reshape(-1, 2)
         camera = np.asarray(camera, int).ravel()
         weight = np.ones(len(uv)) if weight is None else np.asarray(weight, float).ravel()
+        if self.body.nv == 0:  # nothing moves: the pose is known
+            return FrameResult(frame, self.q.copy(), len(uv), 0, float("nan"), 0, 0.0)
         rows, part, local = self.associate(self.q, uv, camera)
         order = np.argsort(part, kind="stable")  # grouped by part for the normal equations
         rows, part, local = rows[order], part[order], local[order]
@@ -279,7 +281,9 @@ class Tracker:
         else:
             result = self._iterative(frame, pts, pinned)
         result.n_pixels = len(uv)
-        result.pinned = [self._names[v] for v in np.flatnonzero(pinned)]
+        # coordinates that move no part (mimic-derived, or without geometry below) are
+        # never estimated; only the ones that lack pixels this frame are news
+        result.pinned = [self._names[v] for v in np.flatnonzero(pinned & self._support.any(0))]
         self._velocity = pin.difference(self.body.model, self.q, result.q)
         self.q = result.q
         return result
@@ -294,7 +298,7 @@ class Tracker:
         w = pts.weight * valid
         ne = normal_equations(B, pts.part, J, pts.displacement, w, with_squared=True)
         delta = self._solve(ne.H, ne.g, q, pinned)
-        q_next = self.body.clip(pin.integrate(self.body.model, q, delta))
+        q_next = self.body.clip(self.body.integrate(q, delta))
         residual = pts.displacement - np.einsum(
             "nij,nj->ni", B, np.einsum("nij,j->ni", J[pts.part], delta)
         )
@@ -316,12 +320,11 @@ class Tracker:
 
     def _iterative(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
         opt = self.options
-        model = self.body.model
         # start Gauss-Newton from a constant-velocity prediction (last frame's step);
         # pinned coordinates keep that prediction, their velocity decaying (coast) or zero
         decay = opt.coast_decay if opt.unobserved == "coast" else 0.0
         velocity = np.where(pinned, decay * self._velocity, self._velocity)
-        q = self.body.clip(pin.integrate(model, self.q, velocity))
+        q = self.body.clip(self.body.integrate(self.q, velocity))
         residual, valid, B, J = self._evaluate(q, pts)
         stages = self._stages if opt.order == "root-first" else [np.ones(self.body.nv, bool)]
         iterations = 0
@@ -347,7 +350,7 @@ class Tracker:
                 # backtracking: accept the largest step that does not increase the cost
                 alpha = 1.0
                 for _ in range(8):
-                    q_try = pin.integrate(model, q, alpha * delta)
+                    q_try = self.body.integrate(q, alpha * delta)
                     r_try, v_try, B_try, J_try = self._evaluate(q_try, pts)
                     n_try = np.linalg.norm(r_try, axis=1)
                     c_try = robust_cost(n_try, c, opt.loss, pts.weight * v_try)
