@@ -84,8 +84,7 @@ class RayCaster:
             if len(sel) == 0:
                 continue
             xn = cam.undistort(pixels[sel])
-            d = np.column_stack([xn, np.ones(len(xn))]) @ cam.R
-            directions[sel] = d / np.linalg.norm(d, axis=1, keepdims=True)
+            directions[sel] = cam.directions(xn)
             origins[sel] = cam.center
             candidate[:, sel] = _image_box_test(corners, cam, xn)
         return self.cast(placements, origins, directions, candidate, camera)

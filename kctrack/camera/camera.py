@@ -143,10 +143,12 @@ class Camera:
             return np.stack([x, y], axis=1)
         return _undistort_iter(pixels, self.matrix, self.distortion).reshape(-1, 2)
 
+    def directions(self, normalized: np.ndarray) -> np.ndarray:
+        """Unit world directions (N, 3) of undistorted normalised image points (N, 2)."""
+        d_c = np.concatenate([normalized, np.ones((len(normalized), 1))], axis=1)
+        d_o = d_c @ self.R  # R^T d_c, row-wise
+        return d_o / np.linalg.norm(d_o, axis=1, keepdims=True)
+
     def rays(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World rays through distorted pixels: origin (3,) and unit directions (N, 3)."""
-        xy = self.undistort(pixels)
-        d_c = np.concatenate([xy, np.ones((len(xy), 1))], axis=1)
-        d_o = d_c @ self.R  # R^T d_c, row-wise
-        d_o /= np.linalg.norm(d_o, axis=1, keepdims=True)
-        return self.center, d_o
+        return self.center, self.directions(self.undistort(pixels))
