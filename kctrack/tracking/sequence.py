@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -58,8 +59,6 @@ def track_sequence(
     Returns one pose per frame from the start frame to the last frame with
     observations + 1. ``progress(done, total, result)`` is called per frame.
     """
-    import time
-
     start = int(initial.frames[0])
     q = initial.configuration(body, 0)
     tracker = Tracker(body, rig, q, options)
