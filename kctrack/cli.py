@@ -162,6 +162,38 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_flow(args: argparse.Namespace) -> int:
+    """``kctrack flow``: the observation table from images or videos (OpenCV optical flow)."""
+    from kctrack.flow import observations_from_images
+    from kctrack.observations import write_observations
+
+    rig = read_calibration(args.cameras)
+    sources = {}
+    for item in args.input:
+        name, sep, path = item.partition("=")
+        if not sep or not name or not path:
+            raise KctrackError(f"--input takes CAMERA=PATH, got {item!r}")
+        rig.index(name)  # unknown camera names fail here, with the known ones
+        sources[name] = path
+    show = not args.quiet and sys.stderr.isatty()
+
+    def progress(name: str, image: int) -> None:
+        sys.stderr.write(f"\rflow: camera {name}, image {image}   ")
+
+    obs = observations_from_images(
+        rig, sources, args.stride, args.max_fb_error, progress if show else None
+    )
+    if show:
+        sys.stderr.write("\n")
+    write_observations(args.out, obs)
+    frames = obs.last_frame + 1
+    print(
+        f"kctrack: {len(obs)} flow vectors over {frames} frame pairs and {len(sources)} "
+        f"camera(s), median weight {np.median(obs.weight):.2f}; wrote {args.out}"
+    )
+    return 0
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """``kctrack evaluate``: errors of tracked poses against the truth."""
     from kctrack.evaluation import pose_errors
@@ -311,6 +343,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--format", choices=["npz", "csv"], default="npz")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("flow", help="observation table from images or videos (optical flow)")
+    p.add_argument("--cameras", required=True, help="calibration TOML (camera names)")
+    p.add_argument(
+        "--input",
+        action="append",
+        required=True,
+        metavar="CAMERA=PATH",
+        help="a camera's image folder or video (repeat per camera)",
+    )
+    p.add_argument("--out", required=True, help="observation table (.npz or .csv)")
+    p.add_argument("--stride", type=float, default=4.0, help="pixel grid spacing [px]")
+    p.add_argument(
+        "--max-fb-error",
+        type=float,
+        default=1.0,
+        help="drop flow whose forward-backward error exceeds this [px]",
+    )
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_flow)
 
     p = sub.add_parser("evaluate", help="errors of tracked poses against the truth")
     body_args(p)

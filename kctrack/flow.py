@@ -1,0 +1,126 @@
+r"""Observations from images: dense optical flow sampled on a grid (OpenCV DIS).
+
+For each camera and each pair of consecutive images, OpenCV's DIS optical
+flow is computed forwards and backwards; flow vectors are sampled on a pixel
+grid, and each is weighted by its forward-backward consistency
+:math:`w = \exp(-(e_{fb} / \tau)^2)`, rows with :math:`e_{fb}` above
+``max_fb_error`` being dropped (tau = ``fb_scale``, 0.5 px). The result is
+the contract's observation table, ready for ``kctrack track``; pixels off the
+body are left in, since the tracker ignores pixels whose ray misses the body.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Mapping
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from kctrack.camera.calibration import Rig
+from kctrack.exceptions import InputError
+from kctrack.observations import Observations
+
+IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff"}
+
+
+def read_frames(source: str | Path) -> Iterator[np.ndarray]:
+    """Grey 8-bit images from a folder of images (sorted by name) or a video file."""
+    source = Path(source)
+    if source.is_dir():
+        files = sorted(p for p in source.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+        if not files:
+            raise InputError("no image files (png, jpg, bmp, tif) in the folder", source)
+        for path in files:
+            image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+            if image is None:
+                raise InputError("cannot read image", path)
+            yield image
+        return
+    if not source.is_file():
+        raise InputError("image folder or video not found", source)
+    capture = cv2.VideoCapture(str(source))
+    if not capture.isOpened():
+        raise InputError("cannot open as a video", source)
+    try:
+        while True:
+            ok, frame = capture.read()
+            if not ok:
+                break
+            yield cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) if frame.ndim == 3 else frame
+    finally:
+        capture.release()
+
+
+def grid_flow(
+    first: np.ndarray,
+    second: np.ndarray,
+    stride: float,
+    max_fb_error: float = 1.0,
+    fb_scale: float = 0.5,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Flow of ``first`` -> ``second`` on a pixel grid: positions, displacements, weights.
+
+    Returns ``uv`` (N, 2), ``duv`` (N, 2) [px] and weights (N,) in (0, 1].
+    """
+    if first.shape != second.shape:
+        raise ValueError(f"images differ in size: {first.shape} and {second.shape}")
+    dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
+    forward = dis.calc(first, second, None)
+    backward = dis.calc(second, first, None)
+    h, w = first.shape
+    v, u = np.mgrid[0:h:stride, 0:w:stride]
+    u, v = u.ravel().astype(np.float32), v.ravel().astype(np.float32)
+    duv = forward[v.astype(int), u.astype(int)]
+    # backward flow at the forward-displaced position, bilinear
+    map_x = (u + duv[:, 0]).reshape(1, -1)
+    map_y = (v + duv[:, 1]).reshape(1, -1)
+    back = cv2.remap(
+        backward,
+        map_x,
+        map_y,
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=(np.nan, np.nan),
+    ).reshape(-1, 2)
+    fb_error = np.linalg.norm(duv + back, axis=1)
+    keep = np.isfinite(fb_error) & (fb_error <= max_fb_error)
+    weight = np.exp(-((fb_error[keep] / fb_scale) ** 2))
+    weight = np.clip(weight, 1e-3, 1.0)
+    uv = np.column_stack([u[keep], v[keep]]).astype(float)
+    return uv, duv[keep].astype(float), weight
+
+
+def observations_from_images(
+    rig: Rig,
+    sources: Mapping[str, str | Path],
+    stride: float = 4.0,
+    max_fb_error: float = 1.0,
+    progress: Callable[[str, int], None] | None = None,
+) -> Observations:
+    """The observation table of image sequences, one source per camera name of ``rig``."""
+    columns: dict[str, list[np.ndarray]] = {k: [] for k in ("frame", "camera", "uv", "duv", "w")}
+    for name, source in sources.items():
+        k = rig.index(name)
+        previous = None
+        for f, image in enumerate(read_frames(source)):
+            if previous is not None:
+                uv, duv, weight = grid_flow(previous, image, stride, max_fb_error)
+                columns["frame"].append(np.full(len(uv), f - 1))
+                columns["camera"].append(np.full(len(uv), k))
+                columns["uv"].append(uv)
+                columns["duv"].append(duv)
+                columns["w"].append(weight)
+                if progress is not None:
+                    progress(name, f)
+            previous = image
+    if not columns["frame"]:
+        raise InputError("fewer than two images per camera: no displacement to measure")
+    return Observations(
+        np.concatenate(columns["frame"]),
+        np.concatenate(columns["camera"]),
+        np.concatenate(columns["uv"]),
+        np.concatenate(columns["duv"]),
+        np.concatenate(columns["w"]),
+        rig.names,
+    )

@@ -1,0 +1,107 @@
+"""Observations from images: OpenCV optical flow sampled on a grid, through `kctrack flow`."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from kctrack.camera.calibration import write_calibration
+from kctrack.cli import main
+from kctrack.flow import grid_flow
+from kctrack.observations import read_observations
+from kctrack.simulate.rig import ring_rig
+
+SHIFT = np.array([2.3, -1.4])
+
+
+def textured_pair(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    texture = cv2.GaussianBlur((rng.random((240, 320)) * 255).astype(np.uint8), (0, 0), 2.0)
+    M = np.float32([[1, 0, SHIFT[0]], [0, 1, SHIFT[1]]])
+    moved = cv2.warpAffine(
+        texture, M, (320, 240), flags=cv2.INTER_CUBIC, borderMode=cv2.BORDER_REFLECT
+    )
+    return texture, moved
+
+
+def test_grid_flow_recovers_a_known_shift():
+    first, second = textured_pair()
+    uv, duv, weight = grid_flow(first, second, stride=6)
+    inner = (uv[:, 0] > 15) & (uv[:, 0] < 305) & (uv[:, 1] > 15) & (uv[:, 1] < 225)
+    assert inner.sum() > 1000
+    np.testing.assert_allclose(np.median(duv[inner], axis=0), SHIFT, atol=0.1)
+    assert np.all((weight > 0) & (weight <= 1)) and np.median(weight) > 0.9
+
+
+def test_inconsistent_flow_is_dropped():
+    first, _ = textured_pair(1)
+    noise = np.random.default_rng(2).integers(0, 255, first.shape, dtype=np.uint8)
+    uv, _, weight = grid_flow(first, noise, stride=6, max_fb_error=0.5)
+    assert len(uv) < 0.5 * (240 // 6) * (320 // 6)  # most of it fails the forward-backward check
+
+
+def test_flow_command_writes_the_observation_table(tmp_path, capsys):
+    rig = ring_rig(2, size=(320.0, 240.0))
+    write_calibration(tmp_path / "calib.toml", rig)
+    first, second = textured_pair()
+    for name in rig.names:
+        folder = tmp_path / name
+        folder.mkdir()
+        cv2.imwrite(str(folder / "000.png"), first)
+        cv2.imwrite(str(folder / "001.png"), second)
+    out = tmp_path / "obs.npz"
+    args = [
+        "flow",
+        "--cameras",
+        str(tmp_path / "calib.toml"),
+        "--out",
+        str(out),
+        "--quiet",
+        "--stride",
+        "8",
+    ]
+    for name in rig.names:
+        args += ["--input", f"{name}={tmp_path / name}"]
+    assert main(args) == 0
+    obs = read_observations(out, rig)
+    assert set(np.unique(obs.camera)) == {0, 1} and np.all(obs.frame == 0)
+    np.testing.assert_allclose(np.median(obs.duv, axis=0), SHIFT, atol=0.15)
+    assert "flow vectors" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "bad, needle", [("cam9=x", "cam9"), ("cam1", "CAMERA=PATH"), ("cam1=/nonexistent", "not found")]
+)
+def test_flow_bad_input(tmp_path, capsys, bad, needle):
+    write_calibration(tmp_path / "calib.toml", ring_rig(1))
+    args = [
+        "flow",
+        "--cameras",
+        str(tmp_path / "calib.toml"),
+        "--out",
+        str(tmp_path / "o.npz"),
+        "--input",
+        bad,
+        "--quiet",
+    ]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+    assert not (tmp_path / "o.npz").exists()
+
+
+def test_video_files_are_read_frame_by_frame(tmp_path):
+    from kctrack.flow import read_frames
+
+    first, second = textured_pair()
+    path = tmp_path / "cam.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (320, 240), False)
+    if not writer.isOpened():
+        pytest.skip("this OpenCV build writes no MJPG video")
+    for image in (first, second, first):
+        writer.write(image)
+    writer.release()
+    frames = list(read_frames(path))
+    assert len(frames) == 3 and frames[0].shape == (240, 320)
+    assert np.abs(frames[0].astype(float) - first).mean() < 10  # MJPG is lossy
