@@ -205,7 +205,9 @@ class Tracker:
         return rows, hits.part[rows], hits.local[rows]
 
     # ----------------------------------------------------------- evaluation
-    def _evaluate(self, q: np.ndarray, pts: _Points):
+    def _evaluate(
+        self, q: np.ndarray, pts: _Points
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Residuals (N, 2), validity (N,), B blocks (N, 2, 6) and part Jacobians at ``q``."""
         body = self.body
         body.forward(q)
@@ -230,6 +232,7 @@ class Tracker:
         return per_coord < self.options.min_pixels
 
     def _gaps(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distances from ``q`` to the lower and upper limits, per tangent coordinate."""
         lower = self.body.lower.copy()
         upper = self.body.upper.copy()
         for c in self.body.coordinates:
@@ -288,7 +291,9 @@ class Tracker:
         self.q = result.q
         return result
 
-    def _solve(self, H, g, q, pinned) -> np.ndarray:
+    def _solve(
+        self, H: np.ndarray, g: np.ndarray, q: np.ndarray, pinned: np.ndarray
+    ) -> np.ndarray:
         lower, upper = self._gaps(q)
         return self.solver.solve(build_step_qp(H, g, lower, upper, self.options.damping, pinned))
 
