@@ -16,6 +16,7 @@ CASES = {
     "covariance_check.py": (["--draws", "20"], "covariance_check.png"),
     "root_first.py": (["--frames", "3"], None),
     "track_files.py": (["--frames", "3", "--urdf", "paper_chain"], None),
+    "video_pipeline.py": (["--frames", "3"], "video_pipeline.png"),
 }
 
 

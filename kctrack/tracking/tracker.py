@@ -291,9 +291,7 @@ class Tracker:
         self.q = result.q
         return result
 
-    def _solve(
-        self, H: np.ndarray, g: np.ndarray, q: np.ndarray, pinned: np.ndarray
-    ) -> np.ndarray:
+    def _solve(self, H: np.ndarray, g: np.ndarray, q: np.ndarray, pinned: np.ndarray) -> np.ndarray:
         lower, upper = self._gaps(q)
         return self.solver.solve(build_step_qp(H, g, lower, upper, self.options.damping, pinned))
 
