@@ -123,6 +123,18 @@ def cmd_track(args: argparse.Namespace) -> int:
         )
     write_pose_csv(args.out, body, seq.table)
     print(_summary(seq, Path(args.out)))
+    if args.plot:
+        from kctrack.plots import plot_track_report
+
+        figure = plot_track_report(
+            args.plot,
+            body.joint_names,
+            seq.table,
+            [r.n_used for r in seq.results],
+            [r.residual_median for r in seq.results],
+            title=f"kctrack track: {args.observations}",
+        )
+        print(f"kctrack: wrote {figure}")
     return 0
 
 
@@ -304,6 +316,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="add <name>_std columns (the paper's covariance, per frame step)",
     )
+    p.add_argument("--plot", help="also write a PNG: joint angles, pixels used, residuals")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_track)
 

@@ -57,6 +57,44 @@ def plot_tracking(
     return save_figure(fig, path.parent, path.name, dpi=110)
 
 
+def plot_track_report(
+    path: str | Path,
+    joint_names: Sequence[str],
+    table: PoseTable,
+    pixels_used: Sequence[int],
+    residuals: Sequence[float],
+    title: str = "",
+) -> Path:
+    """What a run did, without a truth: joint angles, pixels used and residual per frame."""
+    path = Path(path)
+    fig, axes = plt.subplots(
+        3, 1, figsize=(9, 8), sharex=True, gridspec_kw={"height_ratios": [3, 1, 1]}
+    )
+    ax = axes[0]
+    for k, name in enumerate(joint_names):
+        ax.plot(
+            table.frames,
+            np.degrees(table.joints[:, k]),
+            lw=1,
+            label=name if len(joint_names) <= 12 else None,
+        )
+    ax.set_ylabel("joint angles [deg]")
+    if len(joint_names) <= 12:
+        ax.legend(fontsize=7, ncol=3)
+    ax.grid(alpha=0.3)
+    steps = table.frames[1:]
+    axes[1].plot(steps, pixels_used, "k.-", lw=1)
+    axes[1].set_ylabel("pixels used")
+    axes[1].grid(alpha=0.3)
+    axes[2].semilogy(steps, np.maximum(np.asarray(residuals, float), 1e-9), "k.-", lw=1)
+    axes[2].set_ylabel("median residual\n[px]")
+    axes[2].set_xlabel("frame")
+    axes[2].grid(alpha=0.3, which="both")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return save_figure(fig, path.parent, path.name)
+
+
 def save_figure(fig: plt.Figure, folder: str | Path, name: str, dpi: int = 100) -> Path:
     """Lay out ``fig``, write it as ``folder/name`` (folders made as needed), close it."""
     path = Path(folder) / name

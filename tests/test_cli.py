@@ -140,6 +140,12 @@ def test_failure_mid_run_leaves_no_partial_output(tmp_path, sequence, monkeypatc
     assert list(tmp_path.iterdir()) == []
 
 
+def test_track_plot(tmp_path, sequence):
+    png = tmp_path / "run.png"
+    assert main(track_args(sequence, tmp_path / "p.csv") + ["--plot", str(png)]) == 0
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
 def test_evaluate_and_plot(tmp_path, sequence, capsys):
     out = tmp_path / "poses.csv"
     assert main(track_args(sequence, out)) == 0
