@@ -8,6 +8,7 @@ Columns ``frame, camera, u, v, du, dv[, weight]``, as ``.npz`` or ``.csv``.
 from __future__ import annotations
 
 import csv
+import warnings
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -123,7 +124,42 @@ def _read_npz(path: Path) -> dict[str, np.ndarray]:
         raise ObservationError(f"cannot read .npz: {exc}", path) from exc
 
 
-def _read_csv(path: Path) -> dict[str, list[str]]:
+def _read_csv(path: Path) -> dict[str, np.ndarray | list[str]]:
+    """Columns of an observation CSV: numpy's reader when the table is clean, else csv's."""
+    try:
+        with path.open(newline="") as handle:
+            header = [h.strip() for h in next(csv.reader(handle), [])]
+            has_rows = bool(handle.readline().strip())
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ObservationError(f"cannot read CSV: {exc}", path) from exc
+    if header and has_rows and "camera" in header:
+        numeric = [k for k, name in enumerate(header) if name != "camera"]
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")  # a short or empty row is for the careful path
+                values = np.loadtxt(
+                    path, delimiter=",", skiprows=1, usecols=numeric, ndmin=2, quotechar='"'
+                )
+                cameras = np.loadtxt(
+                    path,
+                    delimiter=",",
+                    skiprows=1,
+                    dtype=str,
+                    ndmin=1,
+                    usecols=[header.index("camera")],
+                    quotechar='"',
+                )
+            columns: dict[str, np.ndarray | list[str]] = {
+                header[k]: values[:, j] for j, k in enumerate(numeric)
+            }
+            columns["camera"] = np.char.strip(cameras)
+            return columns
+        except (ValueError, IndexError, UserWarning):
+            pass  # the csv module below reports exactly what is wrong
+    return _read_csv_rows(path)
+
+
+def _read_csv_rows(path: Path) -> dict[str, list[str]]:
     try:
         with path.open(newline="") as handle:
             reader = csv.reader(handle)

@@ -271,3 +271,17 @@ def test_mimic_joint_ordered_before_its_parent_is_coupled(body_cache, tmp_path):
     np.testing.assert_allclose(pin.difference(body.model, back, q), 0.0, atol=1e-12)
     body.forward(q)
     assert np.all(body.part_jacobians()[:, :, m.idx_v] == 0.0)  # folded onto the parent
+
+
+def test_observation_csv_quoted_names_and_extra_columns(tmp_path):
+    rig = ring_rig(2)
+    (tmp_path / "q.csv").write_text(
+        'frame,camera,u,v,du,dv\n1,"cam2",10,20,0.5,-0.5\n0,"cam1",11,21,0.25,0\n'
+    )
+    obs = read_observations(tmp_path / "q.csv", rig)
+    assert obs.frame.tolist() == [0, 1] and obs.camera.tolist() == [0, 1]
+    (tmp_path / "x.csv").write_text(
+        "frame,camera,u,v,du,dv,note\n0,cam1,1,2,3,4,hello\n0,cam2,1,2,3,4,world\n"
+    )
+    obs = read_observations(tmp_path / "x.csv", rig)
+    np.testing.assert_allclose(obs.duv, [[3, 4], [3, 4]])
