@@ -5,13 +5,16 @@ robust loss :math:`\rho` with threshold :math:`c = k \sigma`:
 
 * ``huber``: :math:`w = \min(1, c / e)`, k = 2.5 (convex; junk keeps a
   bounded pull);
-* ``cauchy``: :math:`w = 1 / (1 + (e / c)^2)`, k = 2.385 (redescending: a
-  junk displacement's pull falls off as 1/e, so 5 % junk of +-20 px no longer
-  biases the estimate).
+* ``cauchy`` (the tracker's default): :math:`w = 1 / (1 + (e / c)^2)`,
+  k = 4 (redescending: a junk displacement's pull falls off as 1/e, so 5 %
+  junk of +-20 px no longer biases the estimate; k = 4 rather than the
+  textbook 2.385 because the 2D residual norm of Gaussian noise is Rayleigh,
+  and a smaller k cost accuracy on noisy data in our runs).
 
-The scale is re-estimated at every step from the median of the 2D residual
-norms: for isotropic Gaussian pixel noise of standard deviation s per axis,
-``e`` is Rayleigh distributed with median 1.1774 s, so
+The scale is estimated from the median of the 2D residual norms (the tracker
+re-estimates it over the first steps of a frame, then freezes it): for
+isotropic Gaussian pixel noise of standard deviation s per axis, ``e`` is
+Rayleigh distributed with median 1.1774 s, so
 :math:`\sigma = \mathrm{median}(e) / 1.1774` estimates s, robustly to up to
 half the pixels being outliers. ``sigma_min`` (0.05 px by default) stops the
 scale collapsing on exact data, where residuals vanish.
