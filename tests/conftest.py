@@ -15,6 +15,7 @@ BODIES = {
     "panda": dict(fixed_base=True),
     "human_fixed": dict(fixed_base=True),
     "mimic_toy": dict(fixed_base=False),  # a mimic joint ordered before its parent
+    "toy_continuous": dict(fixed_base=False),  # continuous, prismatic and mimic joints
 }
 
 DATA = Path(__file__).resolve().parent / "data"

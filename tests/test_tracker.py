@@ -28,7 +28,7 @@ def joint_error_deg(body, q, q_true):
     return np.degrees(np.abs(body.joint_values(q) - body.joint_values(q_true)))
 
 
-@pytest.mark.parametrize("name", ["paper_chain", "human", "panda", "mimic_toy"])
+@pytest.mark.parametrize("name", ["paper_chain", "human", "panda", "mimic_toy", "toy_continuous"])
 def test_exact_observations_are_tracked_exactly(body_cache, name):
     body = load_body(body_cache, name)
     sim = simulate(body, SimulationSettings(frames=8, stride=5, seed=2))
