@@ -1,0 +1,59 @@
+"""The refinement QP: built separately from its solution, checked against closed forms."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import minimize
+
+from kctrack.tracking.qp import INFINITY, StepSolver, build_step_qp
+
+
+def random_problem(n: int, seed: int):
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(3 * n, n)) * rng.uniform(0.01, 100.0, n)  # badly scaled units
+    return A.T @ A, A.T @ rng.normal(size=3 * n)
+
+
+def test_build_step_qp_boxes_and_pins():
+    H, g = random_problem(5, 0)
+    lower_gap = np.array([-np.inf, -0.1, 0.0, -1.0, -2.0])
+    upper_gap = np.array([np.inf, 0.2, 0.3, 1.0, 2.0])
+    pinned = np.array([False, False, False, False, True])
+    qp = build_step_qp(H, g, lower_gap, upper_gap, 1e-6, pinned)
+    np.testing.assert_array_equal(qp.lower, [-INFINITY, -0.1, 0.0, -1.0, 0.0])
+    np.testing.assert_array_equal(qp.upper, [INFINITY, 0.2, 0.3, 1.0, 0.0])
+    np.testing.assert_allclose(qp.P, qp.P.T)
+    assert np.all(np.diag(qp.P) > np.diag(H))  # Levenberg-Marquardt damping on the diagonal
+
+
+def test_unconstrained_step_is_the_gauss_newton_step():
+    H, g = random_problem(8, 1)
+    big = np.full(8, np.inf)
+    qp = build_step_qp(H, g, -big, big, 0.0, np.zeros(8, bool))
+    x = StepSolver(8).solve(qp)
+    np.testing.assert_allclose(x, np.linalg.solve(qp.P, g), rtol=1e-6, atol=1e-9)
+
+
+def test_box_constrained_step_matches_a_reference_solver():
+    H, g = random_problem(6, 2)
+    lower, upper = -0.05 * np.ones(6), 0.05 * np.ones(6)
+    qp = build_step_qp(H, g, lower, upper, 1e-6, np.zeros(6, bool))
+    solver = StepSolver(6)
+    x = solver.solve(qp)
+    ref = minimize(
+        lambda z: 0.5 * z @ qp.P @ z - g @ z,
+        np.zeros(6),
+        jac=lambda z: qp.P @ z - g,
+        bounds=list(zip(lower, upper, strict=True)),
+        method="L-BFGS-B",
+        options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 10000},
+    )
+    assert np.all(x >= lower) and np.all(x <= upper)
+    cost = 0.5 * x @ qp.P @ x - g @ x
+    assert cost <= ref.fun + 1e-9 * abs(ref.fun)
+    np.testing.assert_allclose(x, ref.x, atol=1e-6)
+    # warm-started re-solve of a nearby problem stays correct
+    qp2 = build_step_qp(H, 1.01 * g, lower, upper, 1e-6, np.zeros(6, bool))
+    x2 = solver.solve(qp2)
+    assert np.all(x2 >= lower) and np.all(x2 <= upper)
+    assert 0.5 * x2 @ qp2.P @ x2 - 1.01 * g @ x2 <= 0.5 * x @ qp2.P @ x - 1.01 * g @ x + 1e-12
