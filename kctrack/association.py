@@ -71,13 +71,21 @@ class RayCaster:
 
         ``camera`` holds indices into ``rig``; ``placements`` are the parts'
         ``oMi`` (see :meth:`Body.part_placements`). All cameras' rays go to a
-        part's acceleration structure in one call.
+        part's acceleration structure in one call; parts are visited nearest
+        first, and a ray already stopped before a part's bounding sphere
+        begins is not sent to that part.
         """
         n = len(pixels)
-        origins = np.empty((n, 3))
-        directions = np.empty((n, 3))
-        candidate = np.zeros((len(placements), n), bool)
+        best = np.full(n, np.inf)
+        part = np.full(n, -1)
+        local = np.zeros((n, 3))
+        if n == 0:
+            return Hits(np.zeros(0, bool), part, local, best)
         R, t = placements_arrays(placements)
+        eyes = np.array([cam.center for cam in rig])  # (C, 3) ray origins
+        origins = eyes[camera]
+        directions = np.empty((n, 3))
+        candidate = np.zeros((len(R), n), bool)
         corners = np.einsum("pij,pkj->pki", R, self._corners) + t[:, None, :]  # (P, 8, 3)
         for c, cam in enumerate(rig):
             sel = np.flatnonzero(camera == c)
@@ -85,50 +93,14 @@ class RayCaster:
                 continue
             xn = cam.undistort(pixels[sel])
             directions[sel] = cam.directions(xn)
-            origins[sel] = cam.center
             candidate[:, sel] = _image_box_test(corners, cam, xn)
-        return self.cast(placements, origins, directions, candidate, camera)
-
-    def cast(
-        self,
-        placements: list[pin.SE3],
-        origins: np.ndarray,
-        directions: np.ndarray,
-        candidate: np.ndarray | None = None,
-        origin_ids: np.ndarray | None = None,
-    ) -> Hits:
-        """Cast rays from ``origins`` (N, 3) along unit ``directions`` (N, 3), world frame.
-
-        ``candidate`` (P, N), if given, restricts which parts each ray is tested on;
-        ``origin_ids`` (N,), if given, labels rays sharing an origin (a camera).
-        """
-        n = len(directions)
-        best = np.full(n, np.inf)
-        part = np.full(n, -1)
-        local = np.zeros((n, 3))
-        if n == 0:
-            return Hits(np.zeros(0, bool), part, local, best)
-        R, t = placements_arrays(placements)
-        if candidate is None:
-            candidate = np.ones((len(R), n), bool)
-        # parts nearest the ray origins first; a ray already stopped before a part's
-        # bounding sphere begins cannot hit that part
         centers = np.einsum("pij,pj->pi", R, self._centers) + t
-        if origin_ids is None:
-            origins_u, origin_ids = np.unique(origins, axis=0, return_inverse=True)
-            origin_ids = origin_ids.ravel()
-        else:
-            origins_u = origins[np.unique(origin_ids, return_index=True)[1]]
-            origin_ids = np.searchsorted(np.unique(origin_ids), origin_ids)
         near = np.maximum(
-            np.linalg.norm(centers[:, None, :] - origins_u[None, :, :], axis=2)
-            - self._radii[:, None],
+            np.linalg.norm(centers[:, None, :] - eyes[None, :, :], axis=2) - self._radii[:, None],
             0.0,
-        )  # (P, origins): lower bound of the depth of any hit on the part
+        )  # (P, C): lower bound of the depth of any hit on the part, per camera
         for k in np.argsort(near.min(axis=1)):
-            if not candidate[k].any():
-                continue
-            rays = np.flatnonzero(candidate[k] & (best > near[k, origin_ids]))
+            rays = np.flatnonzero(candidate[k] & (best > near[k, camera]))
             if len(rays) == 0:
                 continue
             d_k = directions[rays] @ R[k]  # iMo: R^T d, row-wise
@@ -149,9 +121,8 @@ class RayCaster:
         hit = np.isfinite(best)
         # the hit point, on the float64 plane of the triangle embree reported
         w = np.flatnonzero(hit)
-        Rw = R[part[w]]
         p_w = origins[w] + best[w, None] * directions[w] - t[part[w]]
-        local[w] = np.einsum("nj,nji->ni", p_w, Rw)
+        local[w] = np.einsum("nj,nji->ni", p_w, R[part[w]])
         return Hits(hit, part, local, best)
 
 
