@@ -39,14 +39,8 @@ SCIPY_SETTINGS = {
 
 def scipy_step(body, rig, q, part, local, target, cams, settings):
     """Solve one frame with least_squares over the tangent step (same residuals)."""
-    lower = np.where(np.isfinite(body.lower), body.lower, -np.inf)
-    upper = np.where(np.isfinite(body.upper), body.upper, np.inf)
-    lo, hi = lower.copy(), upper.copy()
-    for c in body.coordinates:
-        if c.kind == "scalar":
-            lo[c.idx_v] -= q[c.idx_q]
-            hi[c.idx_v] -= q[c.idx_q]
-    lo, hi = np.minimum(lo, -1e-12), np.maximum(hi, 1e-12)
+    lo, hi = body.limit_gaps(q)
+    lo, hi = np.minimum(lo, -1e-12), np.maximum(hi, 1e-12)  # scipy wants lower < upper
 
     def residual(delta):
         qd = pin.integrate(body.model, q, delta)

@@ -266,3 +266,15 @@ def test_observation_csv_quoted_names_and_extra_columns(tmp_path):
     )
     obs = read_observations(tmp_path / "x.csv", rig)
     np.testing.assert_allclose(obs.duv, [[3, 4], [3, 4]])
+
+
+def test_clip_and_limit_gaps_follow_the_urdf_limits(body_cache):
+    body = load_body(body_cache, "panda")
+    lo, hi = body.model.lowerPositionLimit, body.model.upperPositionLimit
+    q = body.neutral()
+    q[0], q[3] = hi[0] + 1.0, lo[3] - 1.0
+    clipped = body.clip(q)
+    assert clipped[0] == hi[0] and clipped[3] == lo[3] and q[0] == hi[0] + 1.0  # a copy
+    gap_lo, gap_hi = body.limit_gaps(clipped)
+    np.testing.assert_allclose(gap_lo, lo - clipped)
+    np.testing.assert_allclose(gap_hi, hi - clipped)

@@ -101,6 +101,9 @@ class Body:
         self._level0 = [j for j in range(1, model.njoints) if model.parents[j] == 0]
         self._level0_placements = [model.jointPlacements[j].copy() for j in self._level0]
         self.base_placement = pin.SE3.Identity()
+        scalar = [c for c in self._coordinates if c.kind == "scalar"]
+        self._scalar_q = np.array([c.idx_q for c in scalar], dtype=int)  # revolute, prismatic
+        self._scalar_v = np.array([c.idx_v for c in scalar], dtype=int)
         self.lower, self.upper = self._tangent_limits()
 
     # ------------------------------------------------------------------ loading
@@ -179,10 +182,8 @@ class Body:
     def _tangent_limits(self) -> tuple[np.ndarray, np.ndarray]:
         lower = np.full(self.model.nv, -np.inf)
         upper = np.full(self.model.nv, np.inf)
-        for c in self._coordinates:
-            if c.kind == "scalar":
-                lower[c.idx_v] = self.model.lowerPositionLimit[c.idx_q]
-                upper[c.idx_v] = self.model.upperPositionLimit[c.idx_q]
+        lower[self._scalar_v] = self.model.lowerPositionLimit[self._scalar_q]
+        upper[self._scalar_v] = self.model.upperPositionLimit[self._scalar_q]
         return lower, upper
 
     @property
@@ -277,12 +278,20 @@ class Body:
     def clip(self, q: np.ndarray) -> np.ndarray:
         """``q`` with every bounded joint clipped into its limits (a copy)."""
         q = np.array(q, dtype=float)
-        for c in self._coordinates:
-            if c.kind == "scalar":
-                lo = self.model.lowerPositionLimit[c.idx_q]
-                hi = self.model.upperPositionLimit[c.idx_q]
-                q[c.idx_q] = min(max(q[c.idx_q], lo), hi)
+        iq = self._scalar_q
+        q[iq] = np.clip(q[iq], self.model.lowerPositionLimit[iq], self.model.upperPositionLimit[iq])
         return self.enforce_mimic(q)
+
+    def limit_gaps(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``lower - q`` and ``upper - q`` per tangent coordinate (+-inf where unbounded).
+
+        Revolute and prismatic joints integrate linearly, so a tangent step
+        between these gaps keeps ``q`` within its limits.
+        """
+        lower, upper = self.lower.copy(), self.upper.copy()
+        lower[self._scalar_v] -= q[self._scalar_q]
+        upper[self._scalar_v] -= q[self._scalar_q]
+        return lower, upper
 
     def enforce_mimic(self, q: np.ndarray) -> np.ndarray:
         """Set every coupled mimic joint of ``q`` from its parent (in place; returns q)."""

@@ -231,16 +231,6 @@ class Tracker:
         per_coord = per_part @ self._support
         return per_coord < self.options.min_pixels
 
-    def _gaps(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Distances from ``q`` to the lower and upper limits, per tangent coordinate."""
-        lower = self.body.lower.copy()
-        upper = self.body.upper.copy()
-        for c in self.body.coordinates:
-            if c.kind == "scalar":
-                lower[c.idx_v] -= q[c.idx_q]
-                upper[c.idx_v] -= q[c.idx_q]
-        return lower, upper
-
     # ----------------------------------------------------------------- step
     def step(
         self,
@@ -292,7 +282,7 @@ class Tracker:
         return result
 
     def _solve(self, H: np.ndarray, g: np.ndarray, q: np.ndarray, pinned: np.ndarray) -> np.ndarray:
-        lower, upper = self._gaps(q)
+        lower, upper = self.body.limit_gaps(q)
         return self.solver.solve(build_step_qp(H, g, lower, upper, self.options.damping, pinned))
 
     def _linear(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
@@ -302,9 +292,8 @@ class Tracker:
         ne = normal_equations(B, pts.part, J, pts.displacement, w, with_squared=True)
         delta = self._solve(ne.H, ne.g, q, pinned)
         q_next = self.body.clip(self.body.integrate(q, delta))
-        residual = pts.displacement - np.einsum(
-            "nij,nj->ni", B, np.einsum("nij,j->ni", J[pts.part], delta)
-        )
+        twist = J @ delta  # (P, 6): each part's spatial twist for the step
+        residual = pts.displacement - np.einsum("nij,nj->ni", B, twist[pts.part])
         norms = np.linalg.norm(residual, axis=1)[valid]
         sigma = residual_scale(norms, 1e-12)
         med = float(np.median(norms)) if len(norms) else float("nan")
