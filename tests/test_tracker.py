@@ -110,6 +110,22 @@ def test_joint_limits_are_never_left(body_cache):
     assert at_limit > 0  # the motion does push joints onto their limits
 
 
+def test_exact_estimates_sit_on_the_limits_the_truth_touches(body_cache):
+    body = load_body(body_cache, "panda")
+    sim = simulate(
+        body, SimulationSettings(frames=10, stride=5, seed=6, amplitude=0.9, limit_push=0.8)
+    )
+    lo, hi = body.model.lowerPositionLimit, body.model.upperPositionLimit
+    touched = 0
+    for f, r in enumerate(run(body, sim)):
+        truth = sim.qs[f + 1]
+        for bound in (lo, hi):
+            on = np.isclose(truth, bound, rtol=0, atol=1e-12)
+            touched += np.count_nonzero(on)
+            np.testing.assert_allclose(r.q[on], bound[on], atol=1e-6)
+    assert touched > 0
+
+
 def test_linear_estimates_stay_within_limits(body_cache):
     body = load_body(body_cache, "panda")
     sim = simulate(
