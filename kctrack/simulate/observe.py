@@ -40,7 +40,7 @@ def observe(
     columns: dict[str, list[np.ndarray]] = {k: [] for k in ("frame", "camera", "uv", "duv")}
     for f in range(len(qs) - 1):
         now = [M.copy() for M in body.part_placements(qs[f])]
-        later = placements_arrays([M.copy() for M in body.part_placements(qs[f + 1])])
+        later = placements_arrays(body.part_placements(qs[f + 1]))  # copied into arrays
         grids = []
         for cam in rig:
             w, h = cam.size

@@ -108,18 +108,20 @@ class _CovarianceInputs:
 class FrameResult:
     """What one :meth:`Tracker.step` found.
 
-    ``q`` is the estimate at image ``frame + 1``; ``covariance`` (nv, nv) that
-    of the tangent step (the paper's R_phi); ``costs`` the robust objective
-    under the frame's final scale, before and after each step taken with it.
+    ``q`` is the estimate at image ``frame + 1``; ``n_pixels`` the rows given,
+    ``n_used`` those associated with the body and in front of their camera;
+    ``covariance`` (nv, nv) that of the tangent step (the paper's R_phi);
+    ``costs`` the robust objective under the frame's final scale, before and
+    after each step taken with it; ``pinned`` the joints not estimated.
     """
 
     frame: int
     q: np.ndarray
-    n_pixels: int
     n_used: int
     residual_median: float
     iterations: int
     scale: float
+    n_pixels: int = 0
     costs: list[float] = field(default_factory=list)
     pinned: list[str] = field(default_factory=list)
     _covariance_inputs: _CovarianceInputs | None = field(default=None, repr=False)
@@ -254,7 +256,15 @@ class Tracker:
         camera = np.asarray(camera, int).ravel()
         weight = np.ones(len(uv)) if weight is None else np.asarray(weight, float).ravel()
         if self.body.nv == 0:  # nothing moves: the pose is known
-            return FrameResult(frame, self.q.copy(), len(uv), 0, float("nan"), 0, 0.0)
+            return FrameResult(
+                frame,
+                self.q.copy(),
+                n_pixels=len(uv),
+                n_used=0,
+                residual_median=float("nan"),
+                iterations=0,
+                scale=0.0,
+            )
         rows, part, local = self.associate(self.q, uv, camera)
         order = np.argsort(part, kind="stable")  # grouped by part for the normal equations
         rows, part, local = rows[order], part[order], local[order]
@@ -300,14 +310,11 @@ class Tracker:
         return FrameResult(
             frame,
             q_next,
-            0,
-            int(valid.sum()),
-            med,
-            1,
-            sigma,
-            [],
-            [],
-            _CovarianceInputs(ne, sigma**2, ~pinned),
+            n_used=int(valid.sum()),
+            residual_median=med,
+            iterations=1,
+            scale=sigma,
+            _covariance_inputs=_CovarianceInputs(ne, sigma**2, ~pinned),
         )
 
     def _iterative(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
@@ -372,12 +379,10 @@ class Tracker:
         return FrameResult(
             frame,
             q,
-            0,
-            int(valid.sum()),
-            med,
-            iterations,
-            sigma,
-            costs,
-            [],
-            _CovarianceInputs(ne, noise**2, ~pinned),
+            n_used=int(valid.sum()),
+            residual_median=med,
+            iterations=iterations,
+            scale=sigma,
+            costs=costs,
+            _covariance_inputs=_CovarianceInputs(ne, noise**2, ~pinned),
         )
