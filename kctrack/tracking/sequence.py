@@ -65,7 +65,8 @@ def track_sequence(
     frames, qs = [start], [tracker.q.copy()]
     last = observations.last_frame
     total = max(last - start + 1, 0)
-    std_rows: list[dict[str, float]] = []
+    # the start pose is given: its standard deviations are zero
+    std_rows = [pose_std_columns(body, qs[0], np.zeros((body.nv, body.nv)))]
     results = []
     t0 = time.perf_counter()
     for done, f in enumerate(range(start, last + 1), start=1):
@@ -87,6 +88,5 @@ def track_sequence(
     seconds = time.perf_counter() - t0
     table = PoseTable.from_configurations(body, frames, qs)
     if with_std:
-        names = list(pose_std_columns(body, qs[0], np.zeros((body.nv, body.nv))))
-        table.extra = {name: np.array([0.0] + [row[name] for row in std_rows]) for name in names}
+        table.extra = {name: np.array([row[name] for row in std_rows]) for name in std_rows[0]}
     return TrackedSequence(table, results, seconds, tracker.solver.inexact_solves)
