@@ -2,7 +2,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from kctrack import Body
@@ -37,8 +36,3 @@ def load_body(cache: dict[str, Body], name: str) -> Body:
 @pytest.fixture(params=sorted(BODIES))
 def any_body(request, body_cache) -> Body:
     return load_body(body_cache, request.param)
-
-
-def surface_samples(body: Body, per_part: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Seeded points on every part's mesh: part index (N,) and local points (N, 3)."""
-    return body.sample_surface(per_part, seed)

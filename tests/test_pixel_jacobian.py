@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import surface_samples
 
 from kctrack.motion.pixel_jacobian import (
     normal_equations,
@@ -24,7 +23,7 @@ def setup(body, seed, distortion):
     if not body.fixed_base:
         q[:3] = rng.normal(0, 0.05, 3)
     rig = ring_rig(3, distance=3.0, distortion=distortion)
-    part, local = surface_samples(body, 6, seed)
+    part, local = body.sample_surface(6, seed)
     camera = rng.integers(0, len(rig), len(part))
     return q, rig, part, local, camera
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import surface_samples
 
 from kctrack.motion.point_velocity import placements_arrays, point_jacobian, w_block, world_points
 
@@ -24,7 +23,7 @@ def test_point_jacobian_matches_finite_differences(any_body, seed):
     q = body.random_configuration(rng)
     if body.fixed_base:  # the fixed base sits anywhere in the world
         body.set_base_placement(pin.SE3.Random())
-    part, local = surface_samples(body, 5, seed)
+    part, local = body.sample_surface(5, seed)
     body.forward(q)
     X = world_points(*placements_arrays(body.part_placements()), part, local)
     M = point_jacobian(X, part, body.part_jacobians())
@@ -49,7 +48,7 @@ def test_explicit_w_block_is_pinocchio_base_columns(body_cache):
     rng = np.random.default_rng(3)
     q = body.random_configuration(rng)
     q[:7] = [0, 0, 0, 0, 0, 0, 1]
-    part, local = surface_samples(body, 4, 3)
+    part, local = body.sample_surface(4, 3)
     body.forward(q)
     X = world_points(*placements_arrays(body.part_placements()), part, local)
     M = point_jacobian(X, part, body.part_jacobians())
@@ -61,7 +60,7 @@ def test_e_block_is_zero_for_non_ancestor_joints(body_cache):
 
     body = load_body(body_cache, "paper_chain")
     q = body.random_configuration(np.random.default_rng(4))
-    part, local = surface_samples(body, 3, 4)
+    part, local = body.sample_surface(3, 4)
     body.forward(q)
     X = world_points(*placements_arrays(body.part_placements()), part, local)
     M = point_jacobian(X, part, body.part_jacobians())
