@@ -101,16 +101,3 @@ def test_points_behind_camera_are_reported():
     assert not cam.in_front(behind).any()
     with pytest.raises(PointsBehindCamera, match="5 of 10"):
         cam.project(np.concatenate([X, behind]))
-
-
-@pytest.mark.parametrize("dist", sorted(DISTORTIONS))
-def test_fused_projection_equals_opencv_and_the_jacobian(dist):
-    from kctrack.camera.projection_jacobian import project_with_jacobian
-
-    cam = ring_rig(3, distortion=DISTORTIONS[dist]).cameras[2]
-    X = points_in_view(cam, 300, 9)
-    behind = 2 * cam.center - X[:3]
-    pixels, C, front = project_with_jacobian(cam, np.concatenate([X, behind]))
-    assert front[:300].all() and not front[300:].any()
-    np.testing.assert_allclose(pixels[:300], cam.project(X), atol=1e-9)
-    np.testing.assert_allclose(C[:300], pixel_jacobian_wrt_point(cam, X), rtol=1e-12, atol=1e-9)

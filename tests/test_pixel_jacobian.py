@@ -70,10 +70,14 @@ def test_normal_equations_equal_dense_products(any_body):
     rng = np.random.default_rng(1)
     residual = rng.normal(size=(len(X), 2))
     weights = rng.uniform(0.1, 1.0, len(X))
-    ne = normal_equations(B, part, J, residual, weights)
+    shuffle = rng.permutation(len(X))  # the points need not be grouped by part
+    B, part, residual, weights = B[shuffle], part[shuffle], residual[shuffle], weights[shuffle]
+    ne = normal_equations(B, part, J, residual, weights, with_squared=True)
     A = pixel_jacobian(B, part, J)
     Lam = np.repeat(weights, 2)
     H_dense = A.T @ (Lam[:, None] * A)
+    H2_dense = A.T @ (Lam[:, None] ** 2 * A)
     g_dense = A.T @ (Lam * residual.ravel())
     np.testing.assert_allclose(ne.H, H_dense, rtol=1e-10, atol=1e-8 * np.abs(H_dense).max())
+    np.testing.assert_allclose(ne.H_squared, H2_dense, atol=1e-8 * np.abs(H2_dense).max())
     np.testing.assert_allclose(ne.g, g_dense, rtol=1e-10, atol=1e-8 * np.abs(g_dense).max())

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kctrack.camera.camera import MIN_DEPTH, Camera
+from kctrack.camera.camera import Camera
 
 
 def dx_project_z1(points_c: np.ndarray) -> np.ndarray:
@@ -76,49 +76,3 @@ def pixel_jacobian_wrt_point(camera: Camera, points_o: np.ndarray) -> np.ndarray
         KD = K2 @ dx_distort(xn, camera.distortion)
         return KD @ P @ camera.R
     return K2 @ P @ camera.R
-
-
-def project_with_jacobian(
-    camera: Camera, points_o: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    r"""Distorted pixels ``(N, 2)``, C^c ``(N, 2, 3)`` and an in-front mask ``(N,)`` in one pass.
-
-    The tracker's hot path: the maths of :meth:`Camera.project` (OpenCV) and
-    :func:`pixel_jacobian_wrt_point` (:func:`dx_project_z1`, :func:`dx_distort`)
-    written out on the camera-frame points, whose rows of
-    :math:`P R = \frac{1}{Z} (R_{1:2} - x_n \otimes R_3)` are ``a`` and ``b``.
-    Points at or behind the image plane are flagged False; their pixels and
-    Jacobians are meaningless.
-    """
-    R, K = camera.R, camera.matrix
-    points_c = points_o @ R.T + camera.tvec
-    z = points_c[:, 2]
-    front = z > MIN_DEPTH
-    inv_z = 1.0 / np.where(front, z, 1.0)
-    x = points_c[:, 0] * inv_z
-    y = points_c[:, 1] * inv_z
-    # rows of P R (N, 3): d x_n / d X_o
-    a = (R[0] - x[:, None] * R[2]) * inv_z[:, None]
-    b = (R[1] - y[:, None] * R[2]) * inv_z[:, None]
-    fx, s, cx, fy, cy = K[0, 0], K[0, 1], K[0, 2], K[1, 1], K[1, 2]
-    if np.any(camera.distortion):
-        k1, k2, p1, p2, k3 = camera.distortion
-        xx, yy, xy = x * x, y * y, x * y
-        r2 = xx + yy
-        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        d_radial = k1 + r2 * (2 * k2 + 3 * k3 * r2)
-        xd = x * radial + 2 * p1 * xy + p2 * (r2 + 2 * xx)
-        yd = y * radial + p1 * (r2 + 2 * yy) + 2 * p2 * xy
-        cross = 2 * xy * d_radial + 2 * p1 * x + 2 * p2 * y
-        dxx = radial + 2 * xx * d_radial + 2 * p1 * y + 6 * p2 * x
-        dyy = radial + 2 * yy * d_radial + 6 * p1 * y + 2 * p2 * x
-        a, b = dxx[:, None] * a + cross[:, None] * b, cross[:, None] * a + dyy[:, None] * b
-    else:
-        xd, yd = x, y
-    C = np.empty((len(points_o), 2, 3))
-    C[:, 0, :] = fx * a + s * b
-    C[:, 1, :] = fy * b
-    pixels = np.empty((len(points_o), 2))
-    pixels[:, 0] = fx * xd + s * yd + cx
-    pixels[:, 1] = fy * yd + cy
-    return pixels, C, front

@@ -11,7 +11,8 @@ normal equations accumulate per part:
     \qquad g = A^\top \Lambda r = \sum_i J_i^\top \sum_{p \in i} \lambda_p B_p^\top r_p
 
 with :math:`\Lambda` the per-pixel weights. This costs O(N) small products
-plus O(parts nv^2), instead of the O(N nv^2) of forming A.
+(:func:`kctrack.motion.fused_kernels.part_blocks`, compiled) plus
+O(parts nv^2), instead of the O(N nv^2) of forming A.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy as np
 
 from kctrack.camera.calibration import Rig
 from kctrack.camera.projection_jacobian import pixel_jacobian_wrt_point
+from kctrack.motion.fused_kernels import part_blocks
 
 
 @dataclass(frozen=True)
@@ -85,32 +87,16 @@ def normal_equations(
 
     Args:
         B: twist-to-pixel blocks (N, 2, 6).
-        part: part index of each point (N,); sorting the points by part makes
-            this faster (one BLAS product per part) but is not required.
+        part: part index of each point (N,), in any order.
         part_jacobians: WORLD joint Jacobians (P, 6, nv).
         residual: pixel residuals r (N, 2).
         weights: per-point weights (N,), default 1.
         with_squared: also accumulate ``H_squared`` (weights squared).
     """
     n_parts, _, nv = part_jacobians.shape
-    H = np.zeros((nv, nv))
-    H2 = np.zeros((nv, nv)) if with_squared else None
-    g = np.zeros(nv)
-    order = np.argsort(part, kind="stable") if np.any(np.diff(part) < 0) else None
-    if order is not None:
-        B, part, residual = B[order], part[order], residual[order]
-        weights = None if weights is None else weights[order]
-    starts = np.searchsorted(part, np.arange(n_parts + 1))
-    for k in range(n_parts):
-        lo, hi = starts[k], starts[k + 1]
-        if lo == hi:
-            continue
-        Bk = B[lo:hi].reshape(-1, 6)
-        wBk = Bk if weights is None else Bk * np.repeat(weights[lo:hi], 2)[:, None]
-        Jk = part_jacobians[k]
-        G = wBk.T @ Bk
-        H += Jk.T @ G @ Jk
-        g += Jk.T @ (wBk.T @ residual[lo:hi].reshape(-1))
-        if H2 is not None:
-            H2 += Jk.T @ (wBk.T @ wBk) @ Jk
-    return NormalEquations(H, g, H2)
+    weights = np.ones(len(B)) if weights is None else weights
+    G, b, G2 = part_blocks(B, part, residual, weights, n_parts, with_squared)
+    J = part_jacobians.reshape(n_parts * 6, nv)
+    H = J.T @ (G @ part_jacobians).reshape(n_parts * 6, nv)
+    H2 = J.T @ (G2 @ part_jacobians).reshape(n_parts * 6, nv) if with_squared else None
+    return NormalEquations(H, J.T @ b.ravel(), H2)

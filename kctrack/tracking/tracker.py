@@ -28,9 +28,9 @@ import pinocchio as pin
 from kctrack.association import RayCaster
 from kctrack.body.body import Body
 from kctrack.camera.calibration import Rig
-from kctrack.camera.projection_jacobian import project_with_jacobian
-from kctrack.motion.pixel_jacobian import NormalEquations, normal_equations, twist_to_pixel
-from kctrack.motion.point_velocity import placements_arrays, world_points
+from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
+from kctrack.motion.pixel_jacobian import NormalEquations, normal_equations
+from kctrack.motion.point_velocity import placements_arrays
 from kctrack.tracking.covariance import motion_covariance
 from kctrack.tracking.qp import StepSolver, build_step_qp
 from kctrack.tracking.robust import DEFAULT_K, Loss, residual_scale, robust_cost, robust_weights
@@ -145,7 +145,6 @@ class _Points:
     target: np.ndarray
     displacement: np.ndarray
     weight: np.ndarray
-    by_camera: list[np.ndarray] = field(default_factory=list)
 
 
 class Tracker:
@@ -165,6 +164,7 @@ class Tracker:
             raise ValueError(f"q0 must have shape ({body.model.nq},), got {q0.shape}")
         self.q = body.clip(q0)
         self.caster = RayCaster(body)
+        self._packed_rig = PackedRig.from_rig(rig)
         self.solver = StepSolver(body.nv)
         self._support = self._part_support()
         self._stages = self._root_first_stages()
@@ -213,19 +213,11 @@ class Tracker:
         """Residuals (N, 2), validity (N,), B blocks (N, 2, 6) and part Jacobians at ``q``."""
         body = self.body
         body.forward(q)
-        X = world_points(*placements_arrays(body.part_placements()), pts.part, pts.local)
-        pixels = np.zeros((len(X), 2))
-        C = np.zeros((len(X), 2, 3))
-        valid = np.ones(len(X), bool)
-        for k, cam in enumerate(self.rig):
-            sel = pts.by_camera[k]
-            if len(sel) == 0:
-                continue
-            pixels[sel], C[sel], front = project_with_jacobian(cam, X[sel])
-            valid[sel[~front]] = False
-        residual = pts.target - pixels
-        residual[~valid] = 0.0
-        return residual, valid, twist_to_pixel(C, X), body.part_jacobians()
+        R, t = placements_arrays(body.part_placements())
+        residual, valid, B = residuals_and_blocks(
+            R, t, pts.part, pts.local, pts.camera, self._packed_rig, pts.target
+        )
+        return residual, valid, B, body.part_jacobians()
 
     def _pinned(self, pts: _Points) -> np.ndarray:
         """Coordinates moved by fewer than ``min_pixels`` associated pixels."""
@@ -276,7 +268,6 @@ class Tracker:
             uv[rows] + duv[rows],
             duv[rows],
             weight[rows],
-            [np.flatnonzero(cams == k) for k in range(len(self.rig))],
         )
         pinned = self._pinned(pts)
         if self.options.method == "linear":

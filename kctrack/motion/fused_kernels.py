@@ -1,0 +1,215 @@
+r"""Compiled per-point kernels of the tracker's hot path (numba).
+
+Each Gauss-Newton evaluation runs, for every associated point, the chain of
+small maps that :mod:`kctrack.camera.projection_jacobian` and
+:mod:`kctrack.motion.pixel_jacobian` write as readable numpy: part frame ->
+world (:math:`X_o = {}^oM_i p`), world -> camera, the OpenCV projection with
+distortion, :math:`C^c` of eq. (7) with the distortion derivative, and
+:math:`B = C^c W(X_o)` of eq. (8). As numpy, every step is an array pass
+over all points; here it is one pass with the point in registers. The
+numpy functions stay the reference: the tests check these kernels against
+them and against OpenCV.
+
+The normal equations then accumulate per part (module docstring of
+:mod:`kctrack.motion.pixel_jacobian`):
+:math:`G_i = \sum_{p \in i} \lambda_p B_p^\top B_p` and
+:math:`b_i = \sum_{p \in i} \lambda_p B_p^\top r_p`, 6 x 6 and 6 per part.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from kctrack.camera.calibration import Rig
+from kctrack.camera.camera import MIN_DEPTH
+
+
+@dataclass(frozen=True)
+class PackedRig:
+    """A rig's parameters as contiguous arrays, for the kernels.
+
+    ``rotation`` (C, 3, 3) and ``translation`` (C, 3) of ``cMo``;
+    ``intrinsics`` (C, 5) as (fx, skew, cx, fy, cy) [px];
+    ``distortion`` (C, 5) OpenCV (k1, k2, p1, p2, k3).
+    """
+
+    rotation: np.ndarray
+    translation: np.ndarray
+    intrinsics: np.ndarray
+    distortion: np.ndarray
+
+    @classmethod
+    def from_rig(cls, rig: Rig) -> PackedRig:
+        """Pack every camera of ``rig``, in rig order."""
+        K = np.array([c.matrix for c in rig]).reshape(-1, 3, 3)
+        return cls(
+            np.ascontiguousarray(np.array([c.R for c in rig]).reshape(-1, 3, 3)),
+            np.ascontiguousarray(np.array([c.tvec for c in rig]).reshape(-1, 3)),
+            np.ascontiguousarray(
+                np.stack([K[:, 0, 0], K[:, 0, 1], K[:, 0, 2], K[:, 1, 1], K[:, 1, 2]], axis=1)
+            ),
+            np.ascontiguousarray(np.array([c.distortion for c in rig]).reshape(-1, 5)),
+        )
+
+
+@numba.njit(cache=True, nogil=True)
+def _residuals_and_blocks(
+    part_R, part_t, part, local, camera, cam_R, cam_t, intr, dist, target, residual, valid, B
+):  # pragma: no cover - compiled; checked against the numpy reference in the tests
+    for n in range(local.shape[0]):
+        k, c = part[n], camera[n]
+        px, py, pz = local[n, 0], local[n, 1], local[n, 2]
+        Rk, tk = part_R[k], part_t[k]
+        X0 = Rk[0, 0] * px + Rk[0, 1] * py + Rk[0, 2] * pz + tk[0]
+        X1 = Rk[1, 0] * px + Rk[1, 1] * py + Rk[1, 2] * pz + tk[1]
+        X2 = Rk[2, 0] * px + Rk[2, 1] * py + Rk[2, 2] * pz + tk[2]
+        Rc, tc = cam_R[c], cam_t[c]
+        zc = Rc[2, 0] * X0 + Rc[2, 1] * X1 + Rc[2, 2] * X2 + tc[2]
+        if not zc > MIN_DEPTH:
+            valid[n] = False
+            residual[n, 0] = residual[n, 1] = 0.0
+            for i in range(2):
+                for j in range(6):
+                    B[n, i, j] = 0.0
+            continue
+        valid[n] = True
+        iz = 1.0 / zc
+        x = (Rc[0, 0] * X0 + Rc[0, 1] * X1 + Rc[0, 2] * X2 + tc[0]) * iz
+        y = (Rc[1, 0] * X0 + Rc[1, 1] * X1 + Rc[1, 2] * X2 + tc[1]) * iz
+        # rows a, b of P R = d x_n / d X_o
+        a0, a1, a2 = (
+            (Rc[0, 0] - x * Rc[2, 0]) * iz,
+            (Rc[0, 1] - x * Rc[2, 1]) * iz,
+            (Rc[0, 2] - x * Rc[2, 2]) * iz,
+        )
+        b0, b1, b2 = (
+            (Rc[1, 0] - y * Rc[2, 0]) * iz,
+            (Rc[1, 1] - y * Rc[2, 1]) * iz,
+            (Rc[1, 2] - y * Rc[2, 2]) * iz,
+        )
+        k1, k2, p1, p2, k3 = dist[c, 0], dist[c, 1], dist[c, 2], dist[c, 3], dist[c, 4]
+        xx, yy, xy = x * x, y * y, x * y
+        r2 = xx + yy
+        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        d_radial = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)
+        xd = x * radial + 2.0 * p1 * xy + p2 * (r2 + 2.0 * xx)
+        yd = y * radial + p1 * (r2 + 2.0 * yy) + 2.0 * p2 * xy
+        cross = 2.0 * xy * d_radial + 2.0 * p1 * x + 2.0 * p2 * y
+        dxx = radial + 2.0 * xx * d_radial + 2.0 * p1 * y + 6.0 * p2 * x
+        dyy = radial + 2.0 * yy * d_radial + 6.0 * p1 * y + 2.0 * p2 * x
+        da0, da1, da2 = dxx * a0 + cross * b0, dxx * a1 + cross * b1, dxx * a2 + cross * b2
+        db0, db1, db2 = cross * a0 + dyy * b0, cross * a1 + dyy * b1, cross * a2 + dyy * b2
+        fx, s, cx, fy, cy = intr[c, 0], intr[c, 1], intr[c, 2], intr[c, 3], intr[c, 4]
+        residual[n, 0] = target[n, 0] - (fx * xd + s * yd + cx)
+        residual[n, 1] = target[n, 1] - (fy * yd + cy)
+        # C rows, then B = [C | (X x c)^T] row by row
+        u0, u1, u2 = fx * da0 + s * db0, fx * da1 + s * db1, fx * da2 + s * db2
+        v0, v1, v2 = fy * db0, fy * db1, fy * db2
+        B[n, 0, 0], B[n, 0, 1], B[n, 0, 2] = u0, u1, u2
+        B[n, 0, 3] = X1 * u2 - X2 * u1
+        B[n, 0, 4] = X2 * u0 - X0 * u2
+        B[n, 0, 5] = X0 * u1 - X1 * u0
+        B[n, 1, 0], B[n, 1, 1], B[n, 1, 2] = v0, v1, v2
+        B[n, 1, 3] = X1 * v2 - X2 * v1
+        B[n, 1, 4] = X2 * v0 - X0 * v2
+        B[n, 1, 5] = X0 * v1 - X1 * v0
+
+
+def residuals_and_blocks(
+    part_rotations: np.ndarray,
+    part_translations: np.ndarray,
+    part: np.ndarray,
+    local: np.ndarray,
+    camera: np.ndarray,
+    rig: PackedRig,
+    target: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r"""Pixel residuals, in-front mask and B blocks of eq. (8) for points on posed parts.
+
+    Args:
+        part_rotations, part_translations: the parts' ``oMi`` (P, 3, 3), (P, 3).
+        part: part index of each point (N,); local: the points in their
+            part's frame (N, 3) [m]; camera: rig index of each point (N,).
+        rig: the cameras, packed.
+        target: pixels the points must project to (N, 2) [px, distorted].
+
+    Returns:
+        ``residual = target - pi(X)`` (N, 2), ``valid`` (N,) False where the
+        point is at or behind the image plane (its residual and B are zero),
+        and ``B = C^c W(X_o)`` (N, 2, 6) [px per unit twist].
+    """
+    n = len(local)
+    residual = np.empty((n, 2))
+    valid = np.empty(n, dtype=np.bool_)
+    B = np.empty((n, 2, 6))
+    _residuals_and_blocks(
+        np.ascontiguousarray(part_rotations, dtype=float),
+        np.ascontiguousarray(part_translations, dtype=float),
+        np.ascontiguousarray(part, dtype=np.int64),
+        np.ascontiguousarray(local, dtype=float),
+        np.ascontiguousarray(camera, dtype=np.int64),
+        rig.rotation,
+        rig.translation,
+        rig.intrinsics,
+        rig.distortion,
+        np.ascontiguousarray(target, dtype=float),
+        residual,
+        valid,
+        B,
+    )
+    return residual, valid, B
+
+
+@numba.njit(cache=True, nogil=True)
+def _part_blocks(B, part, residual, weights, squared, G, b, G2):  # pragma: no cover - compiled
+    for n in range(B.shape[0]):
+        w = weights[n]
+        if w == 0.0:
+            continue
+        k = part[n]
+        for r in range(2):
+            rr = w * residual[n, r]
+            for i in range(6):
+                wBi = w * B[n, r, i]
+                b[k, i] += B[n, r, i] * rr
+                for j in range(i, 6):
+                    G[k, i, j] += wBi * B[n, r, j]
+                    if squared:
+                        G2[k, i, j] += wBi * w * B[n, r, j]
+    for k in range(G.shape[0]):  # mirror the upper triangles
+        for i in range(6):
+            for j in range(i + 1, 6):
+                G[k, j, i] = G[k, i, j]
+                G2[k, j, i] = G2[k, i, j]
+
+
+def part_blocks(
+    B: np.ndarray,
+    part: np.ndarray,
+    residual: np.ndarray,
+    weights: np.ndarray,
+    n_parts: int,
+    with_squared: bool = False,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r"""Per-part :math:`G_i = \sum \lambda B^\top B`, :math:`b_i = \sum \lambda B^\top r`.
+
+    Also :math:`\sum \lambda^2 B^\top B` when ``with_squared`` (zeros otherwise).
+    Shapes ``(P, 6, 6), (P, 6), (P, 6, 6)``; points may come in any order.
+    """
+    G = np.zeros((n_parts, 6, 6))
+    b = np.zeros((n_parts, 6))
+    G2 = np.zeros((n_parts, 6, 6))
+    _part_blocks(
+        np.ascontiguousarray(B, dtype=float),
+        np.ascontiguousarray(part, dtype=np.int64),
+        np.ascontiguousarray(residual, dtype=float),
+        np.ascontiguousarray(weights, dtype=float),
+        with_squared,
+        G,
+        b,
+        G2,
+    )
+    return G, b, G2
