@@ -25,14 +25,13 @@ def test_residuals_and_blocks_equal_opencv_and_the_numpy_jacobian(any_body, dist
     X = world_points(R, t, part, local)
     target = rng.uniform(0, 640, (len(part), 2))
 
-    residual, valid, B = residuals_and_blocks(
-        R, t, part, local, camera, PackedRig.from_rig(rig), target
-    )
+    out = residuals_and_blocks(R, t, part, local, camera, PackedRig.from_rig(rig), target)
 
-    assert valid.all()
+    assert out.valid.all()
     pixels, C = project_and_differentiate(rig, camera, X)  # OpenCV's projectPoints
-    np.testing.assert_allclose(residual, target - pixels, atol=1e-9)
-    np.testing.assert_allclose(B, twist_to_pixel(C, X), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(out.residual, target - pixels, atol=1e-9)
+    np.testing.assert_allclose(out.norm, np.linalg.norm(target - pixels, axis=1), atol=1e-9)
+    np.testing.assert_allclose(out.B, twist_to_pixel(C, X), rtol=1e-12, atol=1e-9)
 
 
 def test_points_behind_a_camera_are_flagged_with_zero_rows():
@@ -40,11 +39,11 @@ def test_points_behind_a_camera_are_flagged_with_zero_rows():
     cam = rig.cameras[1]
     local = np.array([[0.0, 0.0, 0.0], 2 * cam.center])  # the rig centre; behind camera 1
     R, t = np.eye(3)[None], np.zeros((1, 3))
-    residual, valid, B = residuals_and_blocks(
+    out = residuals_and_blocks(
         R, t, np.zeros(2, int), local, np.array([1, 1]), PackedRig.from_rig(rig), np.ones((2, 2))
     )
-    assert valid.tolist() == [True, False]
-    assert not residual[1].any() and not B[1].any()
+    assert out.valid.tolist() == [True, False]
+    assert not out.residual[1].any() and not out.norm[1] and not out.B[1].any()
 
 
 def test_part_blocks_equal_dense_sums_in_any_point_order():

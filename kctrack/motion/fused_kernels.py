@@ -57,39 +57,32 @@ class PackedRig:
 
 @numba.njit(cache=True, nogil=True)
 def _residuals_and_blocks(
-    part_R, part_t, part, local, camera, cam_R, cam_t, intr, dist, target, residual, valid, B
+    part_R, part_t, part, local, camera, cam_R, cam_t, intr, dist, target, residual, norm, valid, B
 ):  # pragma: no cover - compiled; checked against the numpy reference in the tests
     for n in range(local.shape[0]):
         k, c = part[n], camera[n]
         px, py, pz = local[n, 0], local[n, 1], local[n, 2]
-        Rk, tk = part_R[k], part_t[k]
-        X0 = Rk[0, 0] * px + Rk[0, 1] * py + Rk[0, 2] * pz + tk[0]
-        X1 = Rk[1, 0] * px + Rk[1, 1] * py + Rk[1, 2] * pz + tk[1]
-        X2 = Rk[2, 0] * px + Rk[2, 1] * py + Rk[2, 2] * pz + tk[2]
-        Rc, tc = cam_R[c], cam_t[c]
-        zc = Rc[2, 0] * X0 + Rc[2, 1] * X1 + Rc[2, 2] * X2 + tc[2]
+        X0 = part_R[k, 0, 0] * px + part_R[k, 0, 1] * py + part_R[k, 0, 2] * pz + part_t[k, 0]
+        X1 = part_R[k, 1, 0] * px + part_R[k, 1, 1] * py + part_R[k, 1, 2] * pz + part_t[k, 1]
+        X2 = part_R[k, 2, 0] * px + part_R[k, 2, 1] * py + part_R[k, 2, 2] * pz + part_t[k, 2]
+        r00, r01, r02 = cam_R[c, 0, 0], cam_R[c, 0, 1], cam_R[c, 0, 2]
+        r10, r11, r12 = cam_R[c, 1, 0], cam_R[c, 1, 1], cam_R[c, 1, 2]
+        r20, r21, r22 = cam_R[c, 2, 0], cam_R[c, 2, 1], cam_R[c, 2, 2]
+        zc = r20 * X0 + r21 * X1 + r22 * X2 + cam_t[c, 2]
         if not zc > MIN_DEPTH:
             valid[n] = False
-            residual[n, 0] = residual[n, 1] = 0.0
+            residual[n, 0] = residual[n, 1] = norm[n] = 0.0
             for i in range(2):
                 for j in range(6):
                     B[n, i, j] = 0.0
             continue
         valid[n] = True
         iz = 1.0 / zc
-        x = (Rc[0, 0] * X0 + Rc[0, 1] * X1 + Rc[0, 2] * X2 + tc[0]) * iz
-        y = (Rc[1, 0] * X0 + Rc[1, 1] * X1 + Rc[1, 2] * X2 + tc[1]) * iz
+        x = (r00 * X0 + r01 * X1 + r02 * X2 + cam_t[c, 0]) * iz
+        y = (r10 * X0 + r11 * X1 + r12 * X2 + cam_t[c, 1]) * iz
         # rows a, b of P R = d x_n / d X_o
-        a0, a1, a2 = (
-            (Rc[0, 0] - x * Rc[2, 0]) * iz,
-            (Rc[0, 1] - x * Rc[2, 1]) * iz,
-            (Rc[0, 2] - x * Rc[2, 2]) * iz,
-        )
-        b0, b1, b2 = (
-            (Rc[1, 0] - y * Rc[2, 0]) * iz,
-            (Rc[1, 1] - y * Rc[2, 1]) * iz,
-            (Rc[1, 2] - y * Rc[2, 2]) * iz,
-        )
+        a0, a1, a2 = (r00 - x * r20) * iz, (r01 - x * r21) * iz, (r02 - x * r22) * iz
+        b0, b1, b2 = (r10 - y * r20) * iz, (r11 - y * r21) * iz, (r12 - y * r22) * iz
         k1, k2, p1, p2, k3 = dist[c, 0], dist[c, 1], dist[c, 2], dist[c, 3], dist[c, 4]
         xx, yy, xy = x * x, y * y, x * y
         r2 = xx + yy
@@ -103,8 +96,10 @@ def _residuals_and_blocks(
         da0, da1, da2 = dxx * a0 + cross * b0, dxx * a1 + cross * b1, dxx * a2 + cross * b2
         db0, db1, db2 = cross * a0 + dyy * b0, cross * a1 + dyy * b1, cross * a2 + dyy * b2
         fx, s, cx, fy, cy = intr[c, 0], intr[c, 1], intr[c, 2], intr[c, 3], intr[c, 4]
-        residual[n, 0] = target[n, 0] - (fx * xd + s * yd + cx)
-        residual[n, 1] = target[n, 1] - (fy * yd + cy)
+        e0 = target[n, 0] - (fx * xd + s * yd + cx)
+        e1 = target[n, 1] - (fy * yd + cy)
+        residual[n, 0], residual[n, 1] = e0, e1
+        norm[n] = np.sqrt(e0 * e0 + e1 * e1)
         # C rows, then B = [C | (X x c)^T] row by row
         u0, u1, u2 = fx * da0 + s * db0, fx * da1 + s * db1, fx * da2 + s * db2
         v0, v1, v2 = fy * db0, fy * db1, fy * db2
@@ -118,6 +113,22 @@ def _residuals_and_blocks(
         B[n, 1, 5] = X0 * v1 - X1 * v0
 
 
+@dataclass(frozen=True)
+class PointResiduals:
+    """What :func:`residuals_and_blocks` returns for N points.
+
+    ``residual = target - pi(X)`` (N, 2) [px] and its norms ``norm`` (N,);
+    ``valid`` (N,) False where the point is at or behind the image plane
+    (its residual, norm and B are zero); ``B = C^c W(X_o)`` (N, 2, 6)
+    [px per unit twist].
+    """
+
+    residual: np.ndarray
+    norm: np.ndarray
+    valid: np.ndarray
+    B: np.ndarray
+
+
 def residuals_and_blocks(
     part_rotations: np.ndarray,
     part_translations: np.ndarray,
@@ -126,8 +137,8 @@ def residuals_and_blocks(
     camera: np.ndarray,
     rig: PackedRig,
     target: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    r"""Pixel residuals, in-front mask and B blocks of eq. (8) for points on posed parts.
+) -> PointResiduals:
+    r"""Pixel residuals and B blocks of eq. (8) for points on posed parts.
 
     Args:
         part_rotations, part_translations: the parts' ``oMi`` (P, 3, 3), (P, 3).
@@ -135,16 +146,9 @@ def residuals_and_blocks(
             part's frame (N, 3) [m]; camera: rig index of each point (N,).
         rig: the cameras, packed.
         target: pixels the points must project to (N, 2) [px, distorted].
-
-    Returns:
-        ``residual = target - pi(X)`` (N, 2), ``valid`` (N,) False where the
-        point is at or behind the image plane (its residual and B are zero),
-        and ``B = C^c W(X_o)`` (N, 2, 6) [px per unit twist].
     """
     n = len(local)
-    residual = np.empty((n, 2))
-    valid = np.empty(n, dtype=np.bool_)
-    B = np.empty((n, 2, 6))
+    out = PointResiduals(np.empty((n, 2)), np.empty(n), np.empty(n, np.bool_), np.empty((n, 2, 6)))
     _residuals_and_blocks(
         np.ascontiguousarray(part_rotations, dtype=float),
         np.ascontiguousarray(part_translations, dtype=float),
@@ -156,11 +160,12 @@ def residuals_and_blocks(
         rig.intrinsics,
         rig.distortion,
         np.ascontiguousarray(target, dtype=float),
-        residual,
-        valid,
-        B,
+        out.residual,
+        out.norm,
+        out.valid,
+        out.B,
     )
-    return residual, valid, B
+    return out
 
 
 @numba.njit(cache=True, nogil=True)

@@ -28,7 +28,7 @@ import pinocchio as pin
 from kctrack.association import RayCaster
 from kctrack.body.body import Body
 from kctrack.camera.calibration import Rig
-from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
+from kctrack.motion.fused_kernels import PackedRig, PointResiduals, residuals_and_blocks
 from kctrack.motion.pixel_jacobian import NormalEquations, normal_equations
 from kctrack.motion.point_velocity import placements_arrays
 from kctrack.tracking.covariance import motion_covariance
@@ -147,6 +147,15 @@ class _Points:
     weight: np.ndarray
 
 
+@dataclass(frozen=True)
+class _Evaluation:
+    """The frame's points evaluated at a configuration ``q``; ``J`` the part Jacobians."""
+
+    q: np.ndarray
+    points: PointResiduals
+    J: np.ndarray
+
+
 class Tracker:
     """Tracks a body frame after frame from pixel displacements.
 
@@ -207,17 +216,15 @@ class Tracker:
         return rows, hits.part[rows], hits.local[rows]
 
     # ----------------------------------------------------------- evaluation
-    def _evaluate(
-        self, q: np.ndarray, pts: _Points
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Residuals (N, 2), validity (N,), B blocks (N, 2, 6) and part Jacobians at ``q``."""
+    def _evaluate(self, q: np.ndarray, pts: _Points) -> _Evaluation:
+        """Residuals, B blocks and part Jacobians of the frame's points at ``q``."""
         body = self.body
         body.forward(q)
         R, t = placements_arrays(body.part_placements())
-        residual, valid, B = residuals_and_blocks(
+        points = residuals_and_blocks(
             R, t, pts.part, pts.local, pts.camera, self._packed_rig, pts.target
         )
-        return residual, valid, B, body.part_jacobians()
+        return _Evaluation(q, points, body.part_jacobians())
 
     def _pinned(self, pts: _Points) -> np.ndarray:
         """Coordinates moved by fewer than ``min_pixels`` associated pixels."""
@@ -288,14 +295,14 @@ class Tracker:
 
     def _linear(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
         q = self.q
-        _, valid, B, J = self._evaluate(q, pts)
-        w = pts.weight * valid
-        ne = normal_equations(B, pts.part, J, pts.displacement, w, with_squared=True)
+        at = self._evaluate(q, pts)
+        valid, B, J = at.points.valid, at.points.B, at.J
+        ne = normal_equations(B, pts.part, J, pts.displacement, pts.weight * valid, True)
         delta = self._solve(ne.H, ne.g, q, pinned)
         q_next = self.body.clip(self.body.integrate(q, delta))
         twist = J @ delta  # (P, 6): each part's spatial twist for the step
         residual = pts.displacement - np.einsum("nij,nj->ni", B, twist[pts.part])
-        norms = np.linalg.norm(residual, axis=1)[valid]
+        norms = np.sqrt(np.einsum("ni,ni->n", residual, residual))[valid]
         sigma = residual_scale(norms, 1e-12)
         med = float(np.median(norms)) if len(norms) else float("nan")
         return FrameResult(
@@ -314,66 +321,63 @@ class Tracker:
         # pinned coordinates keep that prediction, their velocity decaying (coast) or zero
         decay = opt.coast_decay if opt.unobserved == "coast" else 0.0
         velocity = np.where(pinned, decay * self._velocity, self._velocity)
-        q = self.body.clip(self.body.integrate(self.q, velocity))
-        residual, valid, B, J = self._evaluate(q, pts)
+        at = self._evaluate(self.body.clip(self.body.integrate(self.q, velocity)), pts)
         stages = self._stages if opt.order == "root-first" else [np.ones(self.body.nv, bool)]
+        n = max(len(pts.part), 1)
         iterations = 0
         costs: list[float] = []
         sigma = c = 0.0
         for free in stages:
             stage_pinned = pinned | ~free
             for _ in range(opt.max_iterations):
-                norms = np.linalg.norm(residual, axis=1)
-                base_w = pts.weight * valid
+                p = at.points
+                base_w = pts.weight * p.valid
                 if iterations < opt.scale_iterations:
                     # re-estimate the robust scale; the objective changes, so restart its record
-                    sigma = residual_scale(norms[valid], opt.min_scale)
+                    sigma = residual_scale(p.norm[p.valid], opt.min_scale)
                     c = opt.loss_k * sigma
-                    costs = [robust_cost(norms, c, opt.loss, base_w)]
+                    costs = [robust_cost(p.norm, c, opt.loss, base_w)]
                 cost = costs[-1]
-                w = base_w * robust_weights(norms, c, opt.loss)
-                ne = normal_equations(B, pts.part, J, residual, w)
-                delta = self._solve(ne.H, ne.g, q, stage_pinned)
+                w = base_w * robust_weights(p.norm, c, opt.loss)
+                ne = normal_equations(p.B, pts.part, at.J, p.residual, w)
+                delta = self._solve(ne.H, ne.g, at.q, stage_pinned)
                 iterations += 1
                 if np.abs(delta).max() < opt.step_tolerance:
                     break
                 # backtracking: accept the largest step that does not increase the cost
                 alpha = 1.0
                 for _ in range(8):
-                    q_try = self.body.integrate(q, alpha * delta)
-                    r_try, v_try, B_try, J_try = self._evaluate(q_try, pts)
-                    n_try = np.linalg.norm(r_try, axis=1)
-                    c_try = robust_cost(n_try, c, opt.loss, pts.weight * v_try)
-                    if c_try <= cost * (1.0 + 1e-12) + 1e-20 * len(norms):
+                    trial = self._evaluate(self.body.integrate(at.q, alpha * delta), pts)
+                    tp = trial.points
+                    c_try = robust_cost(tp.norm, c, opt.loss, pts.weight * tp.valid)
+                    if c_try <= cost * (1.0 + 1e-12) + 1e-20 * n:
                         break
                     alpha *= 0.5
                 else:
                     break  # no decrease along the step: converged to numerical precision
-                q, residual, valid, B, J = q_try, r_try, v_try, B_try, J_try
+                at = trial
                 costs.append(c_try)
                 if np.abs(alpha * delta).max() < opt.step_tolerance:
                     break
                 if cost - c_try < opt.cost_tolerance * cost:
                     break
-                if 2.0 * c_try < opt.residual_tolerance**2 * max(len(norms), 1):
+                if 2.0 * c_try < opt.residual_tolerance**2 * n:
                     break  # exact data: the residual is at numerical precision
-        q = self.body.clip(q)
-        norms = np.linalg.norm(residual, axis=1)
-        base_w = pts.weight * valid
+        p = at.points
+        base_w = pts.weight * p.valid
         if iterations == 0:  # nothing to fit (no pixels): a scale for the record only
-            sigma = residual_scale(norms[valid], opt.min_scale)
+            sigma = residual_scale(p.norm[p.valid], opt.min_scale)
             c = opt.loss_k * sigma
-        w = base_w * robust_weights(norms, c, opt.loss)
-        ne = normal_equations(B, pts.part, J, residual, w, with_squared=True)
-        noise = residual_scale(norms[valid], 1e-12)
-        med = float(np.median(norms[valid])) if valid.any() else float("nan")
+        w = base_w * robust_weights(p.norm, c, opt.loss)
+        ne = normal_equations(p.B, pts.part, at.J, p.residual, w, with_squared=True)
+        used = p.norm[p.valid]
         return FrameResult(
             frame,
-            q,
-            n_used=int(valid.sum()),
-            residual_median=med,
+            self.body.clip(at.q),
+            n_used=len(used),
+            residual_median=float(np.median(used)) if len(used) else float("nan"),
             iterations=iterations,
             scale=sigma,
             costs=costs,
-            _covariance_inputs=_CovarianceInputs(ne, noise**2, ~pinned),
+            _covariance_inputs=_CovarianceInputs(ne, residual_scale(used, 1e-12) ** 2, ~pinned),
         )
