@@ -4,12 +4,13 @@ Each pixel's ray (undistorted with its camera's model) is cast onto the body
 at a pose; the first hit over all parts wins, so occlusions between parts
 and self-occlusion fall out. Every part keeps a static embree acceleration
 structure (embree, through embreex) in its own joint frame; rays are moved
-into the part frame (``iMo``) instead of moving meshes. Each ray is first
-sent only to the parts it can hit: the image of a part's bounding box (in the
-part frame) lies inside the rectangle spanned by its eight projected corners,
-so a comparison in undistorted normalised coordinates culls the rest. Embree
-reports the triangle in float32; the hit point is then recomputed in float64
-on that triangle's plane.
+into the part frame (``iMo``) instead of moving meshes. Camera by camera,
+parts are visited nearest first, and a ray is sent only to the parts it can
+hit before its best hit so far: a cheap test first (the image of a part's box
+lies inside the rectangle spanned by its eight projected corners), then an
+exact one (the ray enters the box, in the part frame, before that depth).
+Embree reports the triangle in float32; the hit point is then recomputed in
+float64 on that triangle's plane. The per-ray loops are compiled (numba).
 """
 
 from __future__ import annotations
@@ -73,10 +74,9 @@ class RayCaster:
         """First hits of the rays through distorted ``pixels`` (N, 2) of cameras ``camera`` (N,).
 
         ``camera`` holds indices into ``rig``; ``placements`` are the parts'
-        ``oMi`` (see :meth:`Body.part_placements`). All cameras' rays go to a
-        part's acceleration structure in one call; parts are visited nearest
-        first, and a ray already stopped before a part's bounding sphere
-        begins is not sent to that part.
+        ``oMi`` (see :meth:`Body.part_placements`). Camera by camera, parts
+        are visited nearest first, and a ray goes to a part's acceleration
+        structure only if it enters the part's box before its best hit so far.
         """
         n = len(pixels)
         best = np.full(n, np.inf)
@@ -85,47 +85,42 @@ class RayCaster:
         if n == 0:
             return Hits(np.zeros(0, bool), part, local, best)
         R, t = placements_arrays(placements)
-        eyes = np.array([cam.center for cam in rig])  # (C, 3) ray origins
-        n_cams = len(rig)
-        directions = np.empty((n, 3))
-        xn = np.empty((n, 2))
         corners = np.einsum("pij,pkj->pki", R, self._corners) + t[:, None, :]  # (P, 8, 3)
-        boxes = np.empty((len(R), n_cams, 4))  # image rectangles (lo_x, lo_y, hi_x, hi_y)
+        centers = np.einsum("pij,pj->pi", R, self._centers) + t
         for c, cam in enumerate(rig):
             sel = np.flatnonzero(camera == c)
-            boxes[:, c] = _image_boxes(corners, cam)
-            if len(sel):
-                xn[sel] = cam.undistort(pixels[sel])
-                directions[sel] = cam.directions(xn[sel])
-        centers = np.einsum("pij,pj->pi", R, self._centers) + t
-        near = np.maximum(
-            np.linalg.norm(centers[:, None, :] - eyes[None, :, :], axis=2) - self._radii[:, None],
-            0.0,
-        )  # (P, C): lower bound of the depth of any hit on the part, per camera
-        camera = np.ascontiguousarray(camera, dtype=np.int64)
-        for k in np.argsort(near.min(axis=1)):
-            rays, o_k, d_k = _part_rays(
-                xn, camera, boxes[k], self._bounds[k], best, eyes, directions, R[k], t[k]
-            )
-            if len(rays) == 0:
+            if len(sel) == 0:
                 continue
-            prim = self._scenes[k].run(o_k, d_k)
-            _keep_closer(
-                rays,
-                prim,
-                self._first[k],
-                self._normals,
-                self._offsets,
-                R[k],
-                t[k],
-                eyes,
-                camera,
-                directions,
-                k,
-                best,
-                part,
-                local,
-            )
+            xn = cam.undistort(pixels[sel])
+            directions = cam.directions(xn)
+            boxes = _image_boxes(corners, cam)
+            eye = cam.center
+            # lower bound of the depth of any hit on each part, from its bounding sphere
+            near = np.maximum(np.linalg.norm(centers - eye, axis=1) - self._radii, 0.0)
+            best_c, part_c, local_c = best[sel], part[sel], local[sel]
+            for k in np.argsort(near):  # nearest first, so that later parts are culled
+                rays, o_k, d_k = _part_rays(
+                    xn, boxes[k], self._bounds[k], best_c, eye, directions, R[k], t[k]
+                )
+                if len(rays) == 0:
+                    continue
+                prim = self._scenes[k].run(o_k, d_k)
+                _keep_closer(
+                    rays,
+                    prim,
+                    self._first[k],
+                    self._normals,
+                    self._offsets,
+                    eye,
+                    t[k],
+                    directions,
+                    R[k],
+                    k,
+                    best_c,
+                    part_c,
+                    local_c,
+                )
+            best[sel], part[sel], local[sel] = best_c, part_c, local_c
         return Hits(np.isfinite(best), part, local, best)
 
 
@@ -146,50 +141,45 @@ def _image_boxes(corners: np.ndarray, camera: Camera) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True)
-def _part_rays(xn, camera, image_box, box, best, eyes, directions, R, t):  # pragma: no cover
-    """Rays that can hit one part, moved into its frame (float32 for embree).
+def _part_rays(xn, image_box, box, best, eye, directions, R, t):  # pragma: no cover
+    """One camera's rays that can hit one part, moved into its frame (float32 for embree).
 
     A ray is kept when its normalised point lies in the part's image
     rectangle and the ray, in the part frame, enters the part's box (slab
     test) before the depth of the best hit so far.
     """
     n = len(xn)
-    n_cams = len(eyes)
-    origin = np.empty((n_cams, 3))  # camera centres in the part frame: R^T (e - t)
-    for c in range(n_cams):
-        for a in range(3):
-            origin[c, a] = (
-                R[0, a] * (eyes[c, 0] - t[0])
-                + R[1, a] * (eyes[c, 1] - t[1])
-                + R[2, a] * (eyes[c, 2] - t[2])
-            )
+    origin = np.empty(3)  # the camera centre in the part frame: R^T (e - t)
+    for a in range(3):
+        origin[a] = (
+            R[0, a] * (eye[0] - t[0]) + R[1, a] * (eye[1] - t[1]) + R[2, a] * (eye[2] - t[2])
+        )
     rays = np.empty(n, dtype=np.int64)
     o_k = np.empty((n, 3), dtype=np.float32)
     d_k = np.empty((n, 3), dtype=np.float32)
+    d = np.empty(3)
     m = 0
     for i in range(n):
-        c = camera[i]
         x, y = xn[i, 0], xn[i, 1]
-        if x < image_box[c, 0] or y < image_box[c, 1] or x > image_box[c, 2] or y > image_box[c, 3]:
+        if x < image_box[0] or y < image_box[1] or x > image_box[2] or y > image_box[3]:
             continue
         t_in, t_out = 0.0, best[i]
-        d = np.empty(3)
         for a in range(3):
             d[a] = (
                 R[0, a] * directions[i, 0] + R[1, a] * directions[i, 1] + R[2, a] * directions[i, 2]
             )
             if d[a] != 0.0:
-                t0 = (box[0, a] - origin[c, a]) / d[a]
-                t1 = (box[1, a] - origin[c, a]) / d[a]
+                t0 = (box[0, a] - origin[a]) / d[a]
+                t1 = (box[1, a] - origin[a]) / d[a]
                 t_in = max(t_in, min(t0, t1))
                 t_out = min(t_out, max(t0, t1))
-            elif origin[c, a] < box[0, a] or origin[c, a] > box[1, a]:
+            elif origin[a] < box[0, a] or origin[a] > box[1, a]:
                 t_in = np.inf
         if t_in > t_out:  # misses the box, or enters it behind the best hit
             continue
         rays[m] = i
         for a in range(3):
-            o_k[m, a] = origin[c, a]
+            o_k[m, a] = origin[a]
             d_k[m, a] = d[a]
         m += 1
     return rays[:m], o_k[:m], d_k[:m]
@@ -197,19 +187,22 @@ def _part_rays(xn, camera, image_box, box, best, eyes, directions, R, t):  # pra
 
 @numba.njit(cache=True, nogil=True)
 def _keep_closer(
-    rays, prim, first, normals, offsets, R, t, eyes, camera, directions, k, best, part, local
+    rays, prim, first, normals, offsets, eye, t, directions, R, k, best, part, local
 ):  # pragma: no cover
-    """Record part ``k``'s hits closer than the best so far, on the float64 triangle plane."""
+    """Record part ``k``'s hits closer than the best so far, on the float64 triangle plane.
+
+    Embree saw the ray in float32; it is redone here in float64 in the part frame.
+    """
+    e0, e1, e2 = eye[0] - t[0], eye[1] - t[1], eye[2] - t[2]
+    o0 = R[0, 0] * e0 + R[1, 0] * e1 + R[2, 0] * e2
+    o1 = R[0, 1] * e0 + R[1, 1] * e1 + R[2, 1] * e2
+    o2 = R[0, 2] * e0 + R[1, 2] * e1 + R[2, 2] * e2
     for j in range(len(rays)):
         if prim[j] < 0:
             continue
         i = rays[j]
         tri = first + prim[j]
-        e, d = eyes[camera[i]], directions[i]
-        # ray in the part frame, float64
-        o0 = R[0, 0] * (e[0] - t[0]) + R[1, 0] * (e[1] - t[1]) + R[2, 0] * (e[2] - t[2])
-        o1 = R[0, 1] * (e[0] - t[0]) + R[1, 1] * (e[1] - t[1]) + R[2, 1] * (e[2] - t[2])
-        o2 = R[0, 2] * (e[0] - t[0]) + R[1, 2] * (e[1] - t[1]) + R[2, 2] * (e[2] - t[2])
+        d = directions[i]
         d0 = R[0, 0] * d[0] + R[1, 0] * d[1] + R[2, 0] * d[2]
         d1 = R[0, 1] * d[0] + R[1, 1] * d[1] + R[2, 1] * d[2]
         d2 = R[0, 2] * d[0] + R[1, 2] * d[1] + R[2, 2] * d[2]
