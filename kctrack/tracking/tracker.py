@@ -265,17 +265,7 @@ class Tracker:
                 scale=0.0,
             )
         rows, part, local = self.associate(self.q, uv, camera)
-        order = np.argsort(part, kind="stable")  # grouped by part for the normal equations
-        rows, part, local = rows[order], part[order], local[order]
-        cams = camera[rows]
-        pts = _Points(
-            cams,
-            part,
-            local,
-            uv[rows] + duv[rows],
-            duv[rows],
-            weight[rows],
-        )
+        pts = _Points(camera[rows], part, local, uv[rows] + duv[rows], duv[rows], weight[rows])
         pinned = self._pinned(pts)
         if self.options.method == "linear":
             result = self._linear(frame, pts, pinned)
