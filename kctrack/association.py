@@ -104,7 +104,7 @@ class RayCaster:
                 )
                 if len(rays) == 0:
                     continue
-                prim = self._scenes[k].run(o_k, d_k)
+                prim = np.asarray(self._scenes[k].run(o_k, d_k), dtype=np.int32)
                 _keep_closer(
                     rays,
                     prim,
@@ -140,7 +140,16 @@ def _image_boxes(corners: np.ndarray, camera: Camera) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+_F8_1, _F8_2 = numba.float64[::1], numba.float64[:, ::1]
+_I8_1 = numba.int64[::1]
+
+
+@numba.njit(
+    (_F8_2, _F8_1, _F8_2, _F8_1, _F8_1, _F8_2, _F8_2, _F8_1),
+    cache=True,
+    nogil=True,
+    error_model="numpy",
+)  # compiled at import (cached)
 def _part_rays(xn, image_box, box, best, eye, directions, R, t):  # pragma: no cover
     """One camera's rays that can hit one part, moved into its frame (float32 for embree).
 
@@ -185,7 +194,15 @@ def _part_rays(xn, image_box, box, best, eye, directions, R, t):  # pragma: no c
     return rays[:m], o_k[:m], d_k[:m]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(
+    (
+        (_I8_1, numba.int32[::1], numba.int64, _F8_2, _F8_1, _F8_1, _F8_1, _F8_2, _F8_2)
+        + (numba.int64, _F8_1, _I8_1, _F8_2)
+    ),
+    cache=True,
+    nogil=True,
+    error_model="numpy",
+)
 def _keep_closer(
     rays, prim, first, normals, offsets, eye, t, directions, R, k, best, part, local
 ):  # pragma: no cover

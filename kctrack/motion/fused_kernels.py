@@ -55,7 +55,17 @@ class PackedRig:
         )
 
 
-@numba.njit(cache=True, nogil=True)
+_F8_1, _F8_2, _F8_3 = numba.float64[::1], numba.float64[:, ::1], numba.float64[:, :, ::1]
+_I8_1 = numba.int64[::1]
+
+
+@numba.njit(
+    (_F8_3, _F8_2, _I8_1, _F8_2, _I8_1, _F8_3, _F8_2, _F8_2, _F8_2, _F8_2)
+    + (_F8_2, _F8_1, numba.boolean[::1], _F8_3),
+    cache=True,
+    nogil=True,
+    error_model="numpy",
+)  # compiled at import (cached)
 def _residuals_and_blocks(
     part_R, part_t, part, local, camera, cam_R, cam_t, intr, dist, target, residual, norm, valid, B
 ):  # pragma: no cover - compiled; checked against the numpy reference in the tests
@@ -168,7 +178,12 @@ def residuals_and_blocks(
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(
+    (_F8_3, _I8_1, _F8_2, _F8_1, numba.boolean, _F8_3, _F8_2, _F8_3),
+    cache=True,
+    nogil=True,
+    error_model="numpy",
+)  # compiled at import (cached)
 def _part_blocks(B, part, residual, weights, squared, G, b, G2):  # pragma: no cover - compiled
     for n in range(B.shape[0]):
         w = weights[n]
