@@ -6,9 +6,12 @@ Times, on one core, the whole ``Tracker.step`` (ray-cast association plus
 the iterative proxsuite QPs), and for the same frames the alternative a
 user would otherwise pick: ``scipy.optimize.least_squares`` (method trf,
 joint limits as bounds, finite-difference Jacobian) minimising the same
-reprojection residuals of the same associated points.
+reprojection residuals of the same associated points, started from the last
+pose and from the tracker's own constant-velocity start. Each frame's time
+is the fastest of ``--repeats`` passes for both contenders; the ratio
+compares the same frames.
 
-    python benchmarks/step_speed.py [--frames 30] [--scipy-frames 3]
+    python benchmarks/step_speed.py [--frames 30] [--scipy-frames 4] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -31,14 +34,20 @@ from kctrack.motion.point_velocity import placements_arrays, world_points  # noq
 from kctrack.simulate.sequence import SimulationSettings, simulate  # noqa: E402
 from kctrack.tracking.tracker import Tracker  # noqa: E402
 
-SCIPY_SETTINGS = {
-    "default tolerances": {},
-    "tight (1e-10, x_scale='jac')": {"x_scale": "jac", "xtol": 1e-10, "ftol": 1e-10, "gtol": 1e-10},
+#: (start, tolerances) of the scipy runs: from the last pose (what a plain per-frame solve
+#: does) and from the tracker's own constant-velocity start
+SCIPY_RUNS = {
+    "last pose, default tolerances": ("last", {}),
+    "constant-velocity start, default tolerances": ("predicted", {}),
+    "constant-velocity start, tight (1e-10, x_scale='jac')": (
+        "predicted",
+        {"x_scale": "jac", "xtol": 1e-10, "ftol": 1e-10, "gtol": 1e-10},
+    ),
 }
 
 
-def scipy_step(body, rig, q, part, local, target, cams, settings):
-    """Solve one frame with least_squares over the tangent step (same residuals)."""
+def scipy_step(body, rig, q, x0, part, local, target, cams, settings):
+    """Solve one frame with least_squares over the tangent step from ``x0`` (same residuals)."""
     lo, hi = body.limit_gaps(q)
     lo, hi = np.minimum(lo, -1e-12), np.maximum(hi, 1e-12)  # scipy wants lower < upper
 
@@ -53,7 +62,7 @@ def scipy_step(body, rig, q, part, local, target, cams, settings):
 
     res = least_squares(
         residual,
-        np.zeros(body.nv),
+        np.clip(x0, lo, hi),
         bounds=(lo, hi),
         method="trf",
         jac="2-point",
@@ -65,52 +74,67 @@ def scipy_step(body, rig, q, part, local, target, cams, settings):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=30)
-    parser.add_argument("--scipy-frames", type=int, default=3)
+    parser.add_argument("--scipy-frames", type=int, default=4)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
 
     body = Body.from_urdf(body_urdf("erd_human"))
     sim = simulate(body, SimulationSettings(frames=args.frames, stride=3.2, seed=0))
     obs = sim.observations
-    medians = []
-    for _ in range(args.repeats):  # the best of a few passes: timing noise only adds
+    # per frame, the fastest of a few passes (timing noise only adds), for both contenders
+    kc_times = np.full((args.repeats, args.frames), np.inf)
+    for p in range(args.repeats):
         tracker = Tracker(body, sim.rig, sim.qs[0])
-        times, errors, pixels = [], [], []
+        errors, pixels = [], []
         for f in range(args.frames):
             rows = obs.rows(f)
             t0 = time.perf_counter()
             r = tracker.step(f, obs.uv[rows], obs.duv[rows], obs.camera[rows], obs.weight[rows])
-            times.append(time.perf_counter() - t0)
+            kc_times[p, f] = time.perf_counter() - t0
             pixels.append(r.n_used)
             errors.append(np.abs(body.joint_values(r.q) - body.joint_values(sim.qs[f + 1])).max())
-        medians.append(np.median(times[1:]))  # frame 0 has no velocity prediction yet
-    kc = min(medians) * 1e3  # frame 0 has no velocity prediction yet
+    per_frame = kc_times.min(axis=0)[1:]  # frame 0 has no velocity prediction yet
+    kc = np.median(per_frame) * 1e3
     print(
-        f"kctrack  Tracker.step: median {kc:.1f} ms/frame (best of {args.repeats} passes; "
-        f"medians {', '.join(f'{1e3 * m:.1f}' for m in medians)}) over {args.frames} frames, "
+        f"kctrack  Tracker.step: median {kc:.1f} ms/frame over frames 1-{args.frames - 1} "
+        f"(fastest of {args.repeats} passes per frame; pass medians "
+        f"{', '.join(f'{1e3 * np.median(m[1:]):.1f}' for m in kc_times)}), "
         f"{int(np.median(pixels))} pixels/frame, worst joint error "
         f"{np.degrees(max(errors)):.2e} deg"
     )
+    frames = range(1, 1 + args.scipy_frames)
+    kc_same = np.median(kc_times.min(axis=0)[list(frames)]) * 1e3
+    print(
+        f"kctrack on the frames scipy solves ({frames.start}-{frames.stop - 1}): {kc_same:.1f} ms"
+    )
 
-    for label, settings in SCIPY_SETTINGS.items():
-        s_times, s_err = [], []
-        for f in range(1, 1 + args.scipy_frames):
-            rows = obs.rows(f)
-            q = sim.qs[f]
-            t0 = time.perf_counter()
-            hit, part, local = tracker.associate(q, obs.uv[rows], obs.camera[rows])
-            order = np.argsort(part, kind="stable")
-            hit, part, local = hit[order], part[order], local[order]
-            uv, duv = obs.uv[rows][hit], obs.duv[rows][hit]
-            cams = obs.camera[rows][hit]
-            q_est, _ = scipy_step(body, sim.rig, q, part, local, uv + duv, cams, settings)
-            s_times.append(time.perf_counter() - t0)
-            s_err.append(np.abs(body.joint_values(q_est) - body.joint_values(sim.qs[f + 1])).max())
-        sp = np.median(s_times) * 1e3
+    for label, (start, settings) in SCIPY_RUNS.items():
+        s_times = np.full((args.repeats, len(frames)), np.inf)
+        s_err = []
+        for p in range(args.repeats):
+            for j, f in enumerate(frames):
+                rows = obs.rows(f)
+                q = sim.qs[f]
+                x0 = np.zeros(body.nv)
+                if start == "predicted":  # the tracker's start: the last step repeated
+                    x0 = pin.difference(body.model, sim.qs[f - 1], q)
+                t0 = time.perf_counter()
+                hit, part, local = tracker.associate(q, obs.uv[rows], obs.camera[rows])
+                order = np.argsort(part, kind="stable")  # world_points: one product per part
+                hit, part, local = hit[order], part[order], local[order]
+                uv, duv = obs.uv[rows][hit], obs.duv[rows][hit]
+                cams = obs.camera[rows][hit]
+                q_est, _ = scipy_step(body, sim.rig, q, x0, part, local, uv + duv, cams, settings)
+                s_times[p, j] = time.perf_counter() - t0
+                s_err.append(
+                    np.abs(body.joint_values(q_est) - body.joint_values(sim.qs[f + 1])).max()
+                )
+        sp = np.median(s_times.min(axis=0)) * 1e3
         print(
-            f"scipy least_squares (trf, bounds, 2-point FD Jacobian, {label}, same association): "
-            f"median {sp:.0f} ms/frame over {args.scipy_frames} frames, worst joint error "
-            f"{np.degrees(max(s_err)):.2e} deg; ratio scipy / kctrack {sp / kc:.0f}x"
+            f"scipy least_squares (trf, bounds, 2-point FD Jacobian, same association; {label}): "
+            f"median {sp:.0f} ms/frame over frames {frames.start}-{frames.stop - 1}, "
+            f"worst joint error {np.degrees(max(s_err)):.2e} deg; "
+            f"ratio scipy / kctrack {sp / kc_same:.0f}x"
         )
 
 

@@ -145,9 +145,8 @@ class Camera:
 
     def directions(self, normalized: np.ndarray) -> np.ndarray:
         """Unit world directions (N, 3) of undistorted normalised image points (N, 2)."""
-        d_c = np.concatenate([normalized, np.ones((len(normalized), 1))], axis=1)
-        d_o = d_c @ self.R  # R^T d_c, row-wise
-        return d_o / np.linalg.norm(d_o, axis=1, keepdims=True)
+        d_o = normalized @ self.R[:2] + self.R[2]  # R^T (x, y, 1), row-wise
+        return d_o / np.sqrt(np.einsum("ij,ij->i", d_o, d_o))[:, None]
 
     def rays(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World rays through distorted pixels: origin (3,) and unit directions (N, 3)."""
