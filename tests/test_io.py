@@ -209,6 +209,18 @@ def test_package_dir_resolves_meshes(tmp_path):
     np.testing.assert_allclose(body.parts[0].mesh.extents, [0.2, 0.4, 0.6], rtol=1e-2)
 
 
+def test_meshes_trimesh_cannot_read_come_through_assimp(recwarn):
+    # anymal's foot .dae has a broken texture reference: pycollada drops its geometry
+    from kctrack.body.packages import default_package_dirs
+
+    robots = default_package_dirs()[0] / "example-robot-data" / "robots"
+    body = Body.from_urdf(robots / "anymal_b_simple_description" / "robots" / "anymal.urdf")
+    shank = next(p for p in body.parts if p.name == "LF_KFE")
+    assert "LF_ADAPTER" in shank.links  # the foot mesh, fixed to the shank
+    assert shank.mesh.bounds[0, 2] < -0.3  # it reaches down to the foot
+    assert not [w for w in recwarn if "holds no triangles" in str(w.message)]
+
+
 def test_observations_round_trip_and_errors(tmp_path):
     rig = ring_rig(2)
     rng = np.random.default_rng(0)

@@ -27,15 +27,40 @@ def _primitive(geometry: yourdfpy.Geometry) -> trimesh.Trimesh | None:
 
 
 def _load_mesh(path: Path, urdf_path: Path) -> trimesh.Trimesh | None:
-    """The triangles of a mesh file; None (with a warning) for a file that has none."""
+    """The triangles of a mesh file; None (with a warning) for a file that has none.
+
+    trimesh reads the file; when it finds no triangles (pycollada drops the
+    geometry of COLLADA files with a broken material reference, for one),
+    assimp reads it through coal, Pinocchio's geometry library, as Pinocchio
+    itself would.
+    """
     try:
         loaded = trimesh.load(str(path), force="mesh", process=False)
     except Exception as exc:  # trimesh raises many types for bad files
         raise MeshNotFound(f"cannot read mesh {path}: {exc}", urdf_path) from exc
-    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+    if isinstance(loaded, trimesh.Trimesh) and len(loaded.faces):
+        return loaded
+    loaded = _load_with_assimp(path)
+    if loaded is None:
         warnings.warn(f"{urdf_path}: mesh {path} holds no triangles; ignored", stacklevel=3)
-        return None
     return loaded
+
+
+def _load_with_assimp(path: Path) -> trimesh.Trimesh | None:
+    """The mesh as assimp (through coal) reads it; None if coal is absent or finds nothing."""
+    try:
+        import coal
+    except ImportError:
+        return None
+    try:
+        bvh = coal.MeshLoader().load(str(path), np.ones(3))
+    except Exception:  # coal raises RuntimeError/ValueError from C++ for unreadable files
+        return None
+    if bvh.num_tris == 0:
+        return None
+    vertices = np.asarray(bvh.vertices(), dtype=float)
+    faces = np.array([[t[0], t[1], t[2]] for t in map(bvh.tri_indices, range(bvh.num_tris))])
+    return trimesh.Trimesh(vertices, faces, process=False)
 
 
 def link_meshes(
