@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 import pinocchio as pin
-from embreex import rtcore_scene
+from embreex import rtcore, rtcore_scene
 from embreex.mesh_construction import TriangleMesh
 
 from kctrack.body.body import Body
@@ -48,9 +48,10 @@ class RayCaster:
     def __init__(self, body: Body) -> None:
         self.body = body
         triangles = [np.asarray(p.mesh.triangles, dtype=float) for p in body.parts]
+        device = rtcore.EmbreeDevice()  # one embree device for every part
         self._scenes = []
         for tri in triangles:
-            scene = rtcore_scene.EmbreeScene()
+            scene = rtcore_scene.EmbreeScene(device)
             TriangleMesh(scene, tri.astype(np.float32))
             self._scenes.append(scene)
         # float64 supporting planes n . x = c of every triangle, all parts concatenated
