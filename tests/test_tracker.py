@@ -163,6 +163,21 @@ def test_covariance_matches_monte_carlo(body_cache):
     assert 0.6 < inside.mean() < 0.76
 
 
+def test_stopping_at_a_tenth_of_sigma_keeps_the_converged_estimate(body_cache):
+    body = load_body(body_cache, "human")
+    sim = simulate(body, SimulationSettings(frames=4, stride=5, seed=6, noise=0.5))
+    early = run(body, sim)
+    converged = run(
+        body, sim, TrackerOptions(step_sigma_tolerance=0.0, cost_tolerance=1e-13, max_iterations=40)
+    )
+    for a, b in zip(early, converged, strict=True):
+        std = np.sqrt(np.diag(b.covariance))
+        free = std > 0
+        gap = np.abs(pin.difference(body.model, b.q, a.q))
+        assert np.all(gap[free] < 0.05 * std[free]), (gap[free] / std[free]).max()
+    assert sum(r.iterations for r in early) < sum(r.iterations for r in converged)
+
+
 def test_root_first_reaches_the_same_estimate(body_cache):
     body = load_body(body_cache, "paper_chain")
     sim = simulate(body, SimulationSettings(frames=4, stride=5, seed=9))

@@ -47,6 +47,12 @@ class TrackerOptions:
         max_iterations: Gauss-Newton steps per frame (per stage when root-first).
         step_tolerance: stop when the step's largest component is below [rad|m].
         cost_tolerance: stop when a step lowers the cost by less than this fraction.
+        step_sigma_tolerance: stop when every coordinate's last step is below
+            this many of its standard deviations (sigma^2 H^-1, sigma the
+            residual scale at the new iterate, not floored, so exact data still
+            converge to numerical precision). IRLS converges linearly, about
+            tenfold per step here, so the estimate is then within ~1 % of a
+            standard deviation of its limit; steps beyond that only cost time.
         residual_tolerance: stop when the RMS residual is below this [px].
         scale_iterations: the robust scale is re-estimated at the start of this
             many first steps, then frozen, so that each frame minimises one
@@ -70,6 +76,7 @@ class TrackerOptions:
     max_iterations: int = 15
     step_tolerance: float = 1e-9
     cost_tolerance: float = 1e-6
+    step_sigma_tolerance: float = 0.1
     residual_tolerance: float = 1e-6
     scale_iterations: int = 2
     loss: Loss = "cauchy"
@@ -353,6 +360,11 @@ class Tracker:
                     break
                 if 2.0 * c_try < opt.residual_tolerance**2 * n:
                     break  # exact data: the residual is at numerical precision
+                noise = residual_scale(tp.norm[tp.valid], 0.0)  # unfloored: exact data converge
+                if _within_sigma(
+                    alpha * delta, ne.H, noise, ~stage_pinned, opt.step_sigma_tolerance
+                ):
+                    break
         p = at.points
         base_w = pts.weight * p.valid
         if iterations == 0:  # nothing to fit (no pixels): a scale for the record only
@@ -371,3 +383,18 @@ class Tracker:
             costs=costs,
             _covariance_inputs=_CovarianceInputs(ne, residual_scale(used, 1e-12) ** 2, ~pinned),
         )
+
+
+def _within_sigma(
+    step: np.ndarray, H: np.ndarray, sigma: float, free: np.ndarray, tolerance: float
+) -> bool:
+    r"""Whether ``|step_j| < tolerance * sigma * sqrt((H^-1)_jj)`` for every free coordinate."""
+    if tolerance <= 0.0 or not free.any():
+        return False
+    try:
+        cov_diag = np.diag(np.linalg.inv(H[np.ix_(free, free)]))
+    except np.linalg.LinAlgError:
+        return False
+    if np.any(cov_diag <= 0.0):
+        return False
+    return bool(np.all(np.abs(step[free]) < tolerance * sigma * np.sqrt(cov_diag)))
