@@ -96,6 +96,14 @@ def cmd_track(args: argparse.Namespace) -> int:
             f"{', '.join(names)}; clipped",
             file=sys.stderr,
         )
+    invisible = body.coordinates_without_geometry()
+    if invisible:
+        print(
+            f"kctrack: warning: {args.urdf}: these joints move no geometry, so no pixel can "
+            f"show them; they keep their start values: {', '.join(invisible[:12])}"
+            + (f" ... ({len(invisible)} in all)" if len(invisible) > 12 else ""),
+            file=sys.stderr,
+        )
     seq = track_sequence(
         body,
         rig,

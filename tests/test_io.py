@@ -221,6 +221,26 @@ def test_meshes_trimesh_cannot_read_come_through_assimp(recwarn):
     assert not [w for w in recwarn if "holds no triangles" in str(w.message)]
 
 
+def test_joints_that_move_no_geometry_are_named(tmp_path):
+    sphere = '<visual><geometry><sphere radius="0.1"/></geometry></visual>'
+    joint = (
+        '<joint name="{0}" type="revolute"><parent link="{1}"/><child link="{2}"/>'
+        '<origin xyz="0 0 0.3"/><axis xyz="1 0 0"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+    )
+    (tmp_path / "t.urdf").write_text(
+        f'<robot name="t"><link name="a">{sphere}</link><link name="b">{sphere}</link>'
+        '<link name="c"/>'
+        + joint.format("j1", "a", "b")
+        + joint.format("j2", "b", "c")
+        + "</robot>"
+    )
+    body = Body.from_urdf(tmp_path / "t.urdf")
+    assert body.coordinates_without_geometry() == ["j2"]
+    support = body.part_support()
+    assert support.shape == (len(body.parts), body.nv) and not support[:, -1].any()
+
+
 def test_observations_round_trip_and_errors(tmp_path):
     rig = ring_rig(2)
     rng = np.random.default_rng(0)

@@ -319,6 +319,21 @@ class Body:
                 out.append(self.data.oMi[part.joint_id])
         return out
 
+    def part_support(self) -> np.ndarray:
+        """Mask ``(n_parts, nv)``: which tangent coordinates move each part.
+
+        Read off the part Jacobians' nonzero pattern at a seeded random
+        configuration (a generic pose, where no column vanishes by accident).
+        """
+        q = self.random_configuration(np.random.default_rng(0))
+        self.forward(q)
+        return np.any(self.part_jacobians() != 0.0, axis=1)
+
+    def coordinates_without_geometry(self) -> list[str]:
+        """Pose-table joints that move no part with geometry: no pixel can ever show them."""
+        moves = self.part_support().any(axis=0)
+        return [c.name for c in self.coordinates if not moves[c.idx_v]]
+
     def part_jacobians(self) -> np.ndarray:
         """WORLD-frame joint Jacobians of every part, shape ``(n_parts, 6, nv)``.
 

@@ -182,19 +182,12 @@ class Tracker:
         self.caster = RayCaster(body)
         self._packed_rig = PackedRig.from_rig(rig)
         self.solver = StepSolver(body.nv)
-        self._support = self._part_support()
+        self._support = body.part_support()
         self._stages = self._root_first_stages()
         self._names = body.tangent_names()
         self._velocity = np.zeros(body.nv)  # last frame's tangent step, to predict the next
 
     # ----------------------------------------------------------- structure
-    def _part_support(self) -> np.ndarray:
-        """Mask (n_parts, nv): which tangent coordinates move each part."""
-        body = self.body
-        q = body.random_configuration(np.random.default_rng(0))
-        body.forward(q)
-        return np.any(body.part_jacobians() != 0.0, axis=1)
-
     def _root_first_stages(self) -> list[np.ndarray]:
         """Masks of the coordinates freed at each root-first stage (cumulative)."""
         # A coordinate's depth is the number of parts strictly above it: the parts
