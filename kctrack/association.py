@@ -100,22 +100,21 @@ class RayCaster:
             near = np.maximum(np.linalg.norm(centers - eye, axis=1) - self._radii, 0.0)
             best_c, part_c, local_c = best[sel], part[sel], local[sel]
             for k in np.argsort(near):  # nearest first, so that later parts are culled
-                rays, o_k, d_k = _part_rays(
-                    xn, boxes[k], self._bounds[k], best_c, eye, directions, R[k], t[k]
+                origin = R[k].T @ (eye - t[k])  # the camera centre in the part frame
+                rays, d_k, o32, d32 = _part_rays(
+                    xn, boxes[k], self._bounds[k], best_c, origin, directions, R[k]
                 )
                 if len(rays) == 0:
                     continue
-                prim = np.asarray(self._scenes[k].run(o_k, d_k), dtype=np.int32)
+                prim = self._scenes[k].run(o32, d32)
                 _keep_closer(
                     rays,
-                    prim,
+                    np.asarray(prim, dtype=np.int32),
                     self._first[k],
                     self._normals,
                     self._offsets,
-                    eye,
-                    t[k],
-                    directions,
-                    R[k],
+                    origin,
+                    d_k,
                     k,
                     best_c,
                     part_c,
@@ -146,28 +145,24 @@ _I8_1 = numba.int64[::1]
 
 
 @numba.njit(
-    (_F8_2, _F8_1, _F8_2, _F8_1, _F8_1, _F8_2, _F8_2, _F8_1),
+    (_F8_2, _F8_1, _F8_2, _F8_1, _F8_1, _F8_2, _F8_2),
     cache=True,
     nogil=True,
     error_model="numpy",
 )  # compiled at import (cached)
-def _part_rays(xn, image_box, box, best, eye, directions, R, t):  # pragma: no cover
-    """One camera's rays that can hit one part, moved into its frame (float32 for embree).
+def _part_rays(xn, image_box, box, best, origin, directions, R):  # pragma: no cover
+    """One camera's rays that can hit one part: indices, part-frame directions, float32 rays.
 
-    A ray is kept when its normalised point lies in the part's image
-    rectangle and the ray, in the part frame, enters the part's box (slab
+    The float32 origins and directions are for embree. A ray is kept when its
+    normalised point lies in the part's image rectangle and the ray, from
+    ``origin`` along ``R^T d`` in the part frame, enters the part's box (slab
     test) before the depth of the best hit so far.
     """
     n = len(xn)
-    origin = np.empty(3)  # the camera centre in the part frame: R^T (e - t)
-    for a in range(3):
-        origin[a] = (
-            R[0, a] * (eye[0] - t[0]) + R[1, a] * (eye[1] - t[1]) + R[2, a] * (eye[2] - t[2])
-        )
     rays = np.empty(n, dtype=np.int64)
-    o_k = np.empty((n, 3), dtype=np.float32)
-    d_k = np.empty((n, 3), dtype=np.float32)
-    d = np.empty(3)
+    d_k = np.empty((n, 3))
+    o32 = np.empty((n, 3), dtype=np.float32)
+    d32 = np.empty((n, 3), dtype=np.float32)
     m = 0
     for i in range(n):
         x, y = xn[i, 0], xn[i, 1]
@@ -175,12 +170,11 @@ def _part_rays(xn, image_box, box, best, eye, directions, R, t):  # pragma: no c
             continue
         t_in, t_out = 0.0, best[i]
         for a in range(3):
-            d[a] = (
-                R[0, a] * directions[i, 0] + R[1, a] * directions[i, 1] + R[2, a] * directions[i, 2]
-            )
-            if d[a] != 0.0:
-                t0 = (box[0, a] - origin[a]) / d[a]
-                t1 = (box[1, a] - origin[a]) / d[a]
+            d = R[0, a] * directions[i, 0] + R[1, a] * directions[i, 1] + R[2, a] * directions[i, 2]
+            d_k[m, a] = d
+            if d != 0.0:
+                t0 = (box[0, a] - origin[a]) / d
+                t1 = (box[1, a] - origin[a]) / d
                 t_in = max(t_in, min(t0, t1))
                 t_out = min(t_out, max(t0, t1))
             elif origin[a] < box[0, a] or origin[a] > box[1, a]:
@@ -189,41 +183,34 @@ def _part_rays(xn, image_box, box, best, eye, directions, R, t):  # pragma: no c
             continue
         rays[m] = i
         for a in range(3):
-            o_k[m, a] = origin[a]
-            d_k[m, a] = d[a]
+            o32[m, a] = origin[a]
+            d32[m, a] = d_k[m, a]
         m += 1
-    return rays[:m], o_k[:m], d_k[:m]
+    return rays[:m], d_k[:m], o32[:m], d32[:m]
 
 
 @numba.njit(
-    (
-        (_I8_1, numba.int32[::1], numba.int64, _F8_2, _F8_1, _F8_1, _F8_1, _F8_2, _F8_2)
-        + (numba.int64, _F8_1, _I8_1, _F8_2)
-    ),
+    (_I8_1, numba.int32[::1], numba.int64, _F8_2, _F8_1, _F8_1, _F8_2)
+    + (numba.int64, _F8_1, _I8_1, _F8_2),
     cache=True,
     nogil=True,
     error_model="numpy",
 )
 def _keep_closer(
-    rays, prim, first, normals, offsets, eye, t, directions, R, k, best, part, local
+    rays, prim, first, normals, offsets, origin, d_k, k, best, part, local
 ):  # pragma: no cover
     """Record part ``k``'s hits closer than the best so far, on the float64 triangle plane.
 
-    Embree saw the ray in float32; it is redone here in float64 in the part frame.
+    Embree saw the rays in float32; each is redone here in float64 in the part
+    frame, from ``origin`` along ``d_k`` (as :func:`_part_rays` returned them).
     """
-    e0, e1, e2 = eye[0] - t[0], eye[1] - t[1], eye[2] - t[2]
-    o0 = R[0, 0] * e0 + R[1, 0] * e1 + R[2, 0] * e2
-    o1 = R[0, 1] * e0 + R[1, 1] * e1 + R[2, 1] * e2
-    o2 = R[0, 2] * e0 + R[1, 2] * e1 + R[2, 2] * e2
+    o0, o1, o2 = origin[0], origin[1], origin[2]
     for j in range(len(rays)):
         if prim[j] < 0:
             continue
         i = rays[j]
         tri = first + prim[j]
-        d = directions[i]
-        d0 = R[0, 0] * d[0] + R[1, 0] * d[1] + R[2, 0] * d[2]
-        d1 = R[0, 1] * d[0] + R[1, 1] * d[1] + R[2, 1] * d[2]
-        d2 = R[0, 2] * d[0] + R[1, 2] * d[1] + R[2, 2] * d[2]
+        d0, d1, d2 = d_k[j, 0], d_k[j, 1], d_k[j, 2]
         nrm = normals[tri]
         depth = (offsets[tri] - (nrm[0] * o0 + nrm[1] * o1 + nrm[2] * o2)) / (
             nrm[0] * d0 + nrm[1] * d1 + nrm[2] * d2
