@@ -36,9 +36,15 @@ DEFAULT_K = {"huber": 2.5, "cauchy": 4.0, "none": np.inf}
 
 def residual_scale(norms: np.ndarray, floor: float) -> float:
     """Robust per-axis noise scale [px] from 2D residual norms ``(N,)``."""
+    return median_and_scale(norms, floor)[1]
+
+
+def median_and_scale(norms: np.ndarray, floor: float) -> tuple[float, float]:
+    """The median of 2D residual norms ``(N,)`` (NaN if none) and the scale from it [px]."""
     if len(norms) == 0:
-        return floor
-    return max(floor, float(np.median(norms)) / RAYLEIGH_MEDIAN)
+        return float("nan"), floor
+    median = float(np.median(norms))
+    return median, max(floor, median / RAYLEIGH_MEDIAN)
 
 
 def robust_weights(norms: np.ndarray, threshold: float, loss: Loss) -> np.ndarray:

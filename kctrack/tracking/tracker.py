@@ -33,7 +33,14 @@ from kctrack.motion.pixel_jacobian import NormalEquations, normal_equations
 from kctrack.motion.point_velocity import placements_arrays
 from kctrack.tracking.covariance import motion_covariance
 from kctrack.tracking.qp import StepSolver, build_step_qp
-from kctrack.tracking.robust import DEFAULT_K, Loss, residual_scale, robust_cost, robust_weights
+from kctrack.tracking.robust import (
+    DEFAULT_K,
+    Loss,
+    median_and_scale,
+    residual_scale,
+    robust_cost,
+    robust_weights,
+)
 
 
 @dataclass
@@ -293,8 +300,7 @@ class Tracker:
         twist = J @ delta  # (P, 6): each part's spatial twist for the step
         residual = pts.displacement - np.einsum("nij,nj->ni", B, twist[pts.part])
         norms = np.sqrt(np.einsum("ni,ni->n", residual, residual))[valid]
-        sigma = residual_scale(norms, 1e-12)
-        med = float(np.median(norms)) if len(norms) else float("nan")
+        med, sigma = median_and_scale(norms, 1e-12)
         return FrameResult(
             frame,
             q_next,
@@ -366,15 +372,16 @@ class Tracker:
         w = base_w * robust_weights(p.norm, c, opt.loss)
         ne = normal_equations(p.B, pts.part, at.J, p.residual, w, with_squared=True)
         used = p.norm[p.valid]
+        median, noise = median_and_scale(used, 1e-12)
         return FrameResult(
             frame,
             self.body.clip(at.q),
             n_used=len(used),
-            residual_median=float(np.median(used)) if len(used) else float("nan"),
+            residual_median=median,
             iterations=iterations,
             scale=sigma,
             costs=costs,
-            _covariance_inputs=_CovarianceInputs(ne, residual_scale(used, 1e-12) ** 2, ~pinned),
+            _covariance_inputs=_CovarianceInputs(ne, noise**2, ~pinned),
         )
 
 
