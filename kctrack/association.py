@@ -98,11 +98,11 @@ class RayCaster:
             eye = cam.center
             # lower bound of the depth of any hit on each part, from its bounding sphere
             near = np.maximum(np.linalg.norm(centers - eye, axis=1) - self._radii, 0.0)
+            origins = np.einsum("pji,pj->pi", R, eye - t)  # the camera centre in part frames
             best_c, part_c, local_c = best[sel], part[sel], local[sel]
             for k in np.argsort(near):  # nearest first, so that later parts are culled
-                origin = R[k].T @ (eye - t[k])  # the camera centre in the part frame
                 rays, d_k, o32, d32 = _part_rays(
-                    xn, boxes[k], self._bounds[k], best_c, origin, directions, R[k]
+                    xn, boxes[k], self._bounds[k], best_c, origins[k], directions, R[k]
                 )
                 if len(rays) == 0:
                     continue
@@ -113,7 +113,7 @@ class RayCaster:
                     self._first[k],
                     self._normals,
                     self._offsets,
-                    origin,
+                    origins[k],
                     d_k,
                     k,
                     best_c,
