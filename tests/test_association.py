@@ -56,4 +56,81 @@ def test_first_hits_match_a_brute_force_caster(body_cache, name):
     same_part = hits.part[ray][both] == ref_part[both]
     assert same_part.mean() > 0.99  # where parts interpenetrate, first hits are ties
     got = world_points(*placements_arrays(placements), hits.part[ray], hits.local[ray])
-    np.testing.assert_allclose(got[both][same_part], where[both][same_part], atol=1e-6)
+    # Embree traverses in float32 from the camera (3 m away): near a crease it may report
+    # the neighbouring triangle, whose float64 plane is microns off (1 px is about 4 mm)
+    np.testing.assert_allclose(got[both][same_part], where[both][same_part], atol=1e-5)
+
+
+def test_instanced_scene_reports_the_moved_part_and_triangle():
+    """Embree's instance id is the part index, and a new placement moves the part's triangles."""
+    from kctrack.association import embree4
+    from kctrack.association.ray_caster import _cast
+
+    square = (
+        np.array([[-3, -3, 0], [3, -3, 0], [3, 3, 0], [-3, 3, 0]], float),
+        np.array([[0, 1, 2], [0, 2, 3]]),
+    )
+    scene = embree4.InstancedScene([square, square])
+    # part 0 at z = 2, part 1 at z = 1 shifted 3.55 to the side: x / z > 0.55 sees part 1
+    R = np.stack([np.eye(3)] * 2)
+    t = np.array([[0.0, 0.0, 2.0], [3.55, 0.0, 1.0]])
+    scene.set_placements(R, t)
+    xs = np.linspace(-0.9, 0.9, 19)
+    directions = np.stack([xs, np.zeros_like(xs), np.ones_like(xs)], axis=1)
+    directions /= np.linalg.norm(directions, axis=1)[:, None]
+    eye = np.zeros(3)
+    every = np.concatenate([square[0][square[1]]] * 2)
+    normals = np.cross(every[:, 1] - every[:, 0], every[:, 2] - every[:, 0])
+    offsets = np.einsum("ti,ti->t", normals, every[:, 0])
+    best, part, local = np.full(19, np.inf), np.full(19, -1), np.zeros((19, 3))
+
+    def cast() -> None:
+        _cast(
+            embree4.INTERSECT16,
+            scene.top,
+            scene.arguments,
+            embree4.aligned_words(embree4.PACKET_WORDS),
+            embree4.aligned_words(embree4.PACKET).view(np.int32),
+            directions,
+            eye,
+            np.einsum("pji,pj->pi", R, eye - t),
+            R,
+            np.array([0, 2]),
+            normals,
+            offsets,
+            np.arange(19),
+            best,
+            part,
+            local,
+        )
+
+    cast()
+    near = xs > 0.55
+    np.testing.assert_array_equal(part, np.where(near, 1, 0))
+    np.testing.assert_allclose(best * directions[:, 2], np.where(near, 1.0, 2.0), atol=1e-12)
+    np.testing.assert_allclose(local[:, 2], 0.0, atol=1e-12)  # on the square, in its frame
+    t[1] = (0.0, 0.0, 3.0)  # part 1 moves behind part 0
+    scene.set_placements(R, t)
+    best[:] = np.inf
+    cast()
+    np.testing.assert_array_equal(part, 0)
+    np.testing.assert_allclose(best * directions[:, 2], 2.0, atol=1e-12)
+
+
+def test_hits_do_not_depend_on_the_order_of_the_pixels(body_cache):
+    from conftest import load_body
+
+    body = load_body(body_cache, "human")
+    rng = np.random.default_rng(7)
+    placements = body.part_placements(body.random_configuration(rng, scale=0.3))
+    rig = ring_rig(3, distance=3.0)
+    camera = rng.integers(0, 3, 3000)
+    pixels = rng.uniform((200, 100), (440, 380), (3000, 2))
+    caster = RayCaster(body)
+    hits = caster.cast_pixels(placements, rig, camera, pixels)
+    shuffle = rng.permutation(3000)
+    again = caster.cast_pixels(placements, rig, camera[shuffle], pixels[shuffle])
+    assert hits.hit.sum() > 300
+    np.testing.assert_array_equal(again.hit, hits.hit[shuffle])
+    np.testing.assert_array_equal(again.part, hits.part[shuffle])
+    np.testing.assert_array_equal(again.local, hits.local[shuffle])
