@@ -76,9 +76,9 @@ def test_instanced_scene_reports_the_moved_part_and_triangle():
     t = np.array([[0.0, 0.0, 2.0], [3.55, 0.0, 1.0]])
     scene.set_placements(R, t)
     xs = np.linspace(-0.9, 0.9, 19)
-    directions = np.stack([xs, np.zeros_like(xs), np.ones_like(xs)], axis=1)
-    directions /= np.linalg.norm(directions, axis=1)[:, None]
-    eye = np.zeros(3)
+    normalized = np.stack([xs, np.zeros_like(xs)], axis=1)  # camera at the origin, looking +z
+    cos = 1.0 / np.sqrt(1.0 + xs**2)  # depth along z per unit of ray length
+    eye = np.zeros((1, 3))
     every = np.concatenate([square[0][square[1]]] * 2)
     normals = np.cross(every[:, 1] - every[:, 0], every[:, 2] - every[:, 0])
     offsets = np.einsum("ti,ti->t", normals, every[:, 0])
@@ -91,9 +91,11 @@ def test_instanced_scene_reports_the_moved_part_and_triangle():
             scene.arguments,
             embree4.aligned_words(embree4.PACKET_WORDS),
             embree4.aligned_words(embree4.PACKET).view(np.int32),
-            directions,
+            normalized,
+            np.array([0, 19]),
+            np.eye(3)[None],
             eye,
-            np.einsum("pji,pj->pi", R, eye - t),
+            np.einsum("pji,cpj->cpi", R, eye[:, None, :] - t[None]),
             R,
             np.array([0, 2]),
             normals,
@@ -107,14 +109,14 @@ def test_instanced_scene_reports_the_moved_part_and_triangle():
     cast()
     near = xs > 0.55
     np.testing.assert_array_equal(part, np.where(near, 1, 0))
-    np.testing.assert_allclose(best * directions[:, 2], np.where(near, 1.0, 2.0), atol=1e-12)
+    np.testing.assert_allclose(best * cos, np.where(near, 1.0, 2.0), atol=1e-12)
     np.testing.assert_allclose(local[:, 2], 0.0, atol=1e-12)  # on the square, in its frame
     t[1] = (0.0, 0.0, 3.0)  # part 1 moves behind part 0
     scene.set_placements(R, t)
     best[:] = np.inf
     cast()
     np.testing.assert_array_equal(part, 0)
-    np.testing.assert_allclose(best * directions[:, 2], 2.0, atol=1e-12)
+    np.testing.assert_allclose(best * cos, 2.0, atol=1e-12)
 
 
 def test_hits_do_not_depend_on_the_order_of_the_pixels(body_cache):

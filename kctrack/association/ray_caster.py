@@ -85,33 +85,47 @@ class RayCaster:
             return Hits(np.zeros(0, bool), part, local, best)
         R, t = placements_arrays(placements)
         self._scene.set_placements(R, t)
+        order, bounds = _camera_raster_order(rig, camera, pixels)  # neighbours share packets
+        normalized = np.empty((n, 2))
         for c, cam in enumerate(rig):
-            sel = np.flatnonzero(camera == c)
-            if len(sel) == 0:
-                continue
-            uv = pixels[sel]
-            raster = np.rint(uv[:, 1]) * (cam.size[0] + 1.0) + uv[:, 0]
-            sel = sel[np.argsort(raster, kind="stable")]  # neighbours share packets
-            eye = cam.center
-            _cast(
-                embree4.INTERSECT16,
-                self._scene.top,
-                self._scene.arguments,
-                self._packet,
-                self._valid,
-                cam.directions(cam.undistort(pixels[sel])),
-                eye,
-                np.einsum("pji,pj->pi", R, eye - t),  # the camera centre in part frames
-                R,
-                self._first,
-                self._normals,
-                self._offsets,
-                sel,
-                best,
-                part,
-                local,
-            )
+            rows = order[bounds[c] : bounds[c + 1]]
+            if len(rows):
+                normalized[bounds[c] : bounds[c + 1]] = cam.undistort(pixels[rows])
+        eyes = np.array([cam.center for cam in rig])
+        _cast(
+            embree4.INTERSECT16,
+            self._scene.top,
+            self._scene.arguments,
+            self._packet,
+            self._valid,
+            normalized,
+            bounds,
+            np.array([cam.R for cam in rig]),
+            eyes,
+            np.einsum("pji,cpj->cpi", R, eyes[:, None, :] - t[None]),  # centres in part frames
+            R,
+            self._first,
+            self._normals,
+            self._offsets,
+            order,
+            best,
+            part,
+            local,
+        )
         return Hits(np.isfinite(best), part, local, best)
+
+
+def _camera_raster_order(
+    rig: Rig, camera: np.ndarray, pixels: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rows sorted by camera, then in raster order in each image; each camera's slice bounds."""
+    width = max(cam.size[0] for cam in rig) + 2.0
+    height = max(cam.size[1] for cam in rig) + 2.0
+    u = np.clip(pixels[:, 0], -1.0, width - 2.0) + 1.0  # clipped: cameras never mix
+    v = np.clip(np.rint(pixels[:, 1]), -1.0, height - 2.0) + 1.0
+    order = np.argsort((camera * height + v) * width + u, kind="stable")
+    bounds = np.searchsorted(camera[order], np.arange(len(rig) + 1))
+    return order, bounds
 
 
 _F8_1, _F8_2, _F8_3 = numba.float64[::1], numba.float64[:, ::1], numba.float64[:, :, ::1]
@@ -120,7 +134,7 @@ _I8_1 = numba.int64[::1]
 
 @numba.njit(
     (numba.uint64, numba.uint64, numba.float32[::1], numba.float32[::1], numba.int32[::1])
-    + (_F8_2, _F8_1, _F8_2, _F8_3, _I8_1, _F8_2, _F8_1, _I8_1, _F8_1, _I8_1, _F8_2),
+    + (_F8_2, _I8_1, _F8_3, _F8_2, _F8_3, _F8_3, _I8_1, _F8_2, _F8_1, _I8_1, _F8_1, _I8_1, _F8_2),
     cache=True,
     nogil=True,
     error_model="numpy",
@@ -131,8 +145,10 @@ def _cast(
     arguments,
     packet,
     valid,
-    directions,
-    eye,
+    normalized,
+    bounds,
+    camera_R,
+    eyes,
     origins,
     R,
     first,
@@ -143,55 +159,66 @@ def _cast(
     part,
     local,
 ):  # pragma: no cover - compiled
-    """One camera's rays from ``eye`` along unit world ``directions``, 16 at a time.
+    """Every camera's rays, 16 at a time; ray ``j`` is row ``rows[j]`` of the outputs.
 
-    Ray ``j`` is row ``rows[j]`` of the outputs. For a hit on part ``k``
-    (Embree's instance id), the ray is redone in float64 in the part frame,
-    from ``origins[k]`` along ``R[k]^T d``, onto the hit triangle's plane.
+    Camera ``c`` holds rays ``bounds[c]:bounds[c + 1]``, through the undistorted
+    ``normalized`` image points: from ``eyes[c]`` along the unit world direction
+    ``w = R_c^T (x, y, 1) / |.|``. For a hit on part ``k`` (Embree's instance
+    id), the ray is redone in float64 in the part frame, from ``origins[c, k]``
+    along ``R_k^T w``, onto the hit triangle's plane.
     """
     words = packet.view(np.uint32)
-    n = len(directions)
-    for start in range(0, n, PACKET):
-        m = min(PACKET, n - start)
-        for j in range(PACKET):
-            if j >= m:
-                valid[j] = 0
-                continue
-            valid[j] = -1
-            for a in range(3):
-                packet[RAY_ORG + PACKET * a + j] = eye[a]
-                packet[RAY_DIR + PACKET * a + j] = directions[start + j, a]
-            packet[RAY_TNEAR + j] = 0.0
-            packet[RAY_TIME + j] = 0.0
-            packet[RAY_TFAR + j] = np.inf
-            words[RAY_MASK + j] = INVALID_ID  # all mask bits
-            words[RAY_ID + j] = 0
-            words[RAY_FLAGS + j] = 0
-            words[HIT_GEOM_ID + j] = INVALID_ID
-            words[HIT_INST_ID + j] = INVALID_ID
-        call4(
-            intersect16,
-            numba.uint64(valid.ctypes.data),
-            scene,
-            numba.uint64(packet.ctypes.data),
-            numba.uint64(arguments.ctypes.data),
-        )
-        for j in range(m):
-            if words[HIT_GEOM_ID + j] == INVALID_ID:
-                continue
-            k = np.int64(words[HIT_INST_ID + j])
-            tri = first[k] + np.int64(words[HIT_PRIM_ID + j])
-            o, Rk, w = origins[k], R[k], directions[start + j]
-            d0 = Rk[0, 0] * w[0] + Rk[1, 0] * w[1] + Rk[2, 0] * w[2]  # R_k^T w
-            d1 = Rk[0, 1] * w[0] + Rk[1, 1] * w[1] + Rk[2, 1] * w[2]
-            d2 = Rk[0, 2] * w[0] + Rk[1, 2] * w[1] + Rk[2, 2] * w[2]
-            nrm = normals[tri]
-            depth = (offsets[tri] - (nrm[0] * o[0] + nrm[1] * o[1] + nrm[2] * o[2])) / (
-                nrm[0] * d0 + nrm[1] * d1 + nrm[2] * d2
+    w = np.empty((PACKET, 3))
+    for c in range(len(bounds) - 1):
+        Rc, eye = camera_R[c], eyes[c]
+        for start in range(bounds[c], bounds[c + 1], PACKET):
+            m = min(PACKET, bounds[c + 1] - start)
+            for j in range(PACKET):
+                if j >= m:
+                    valid[j] = 0
+                    continue
+                valid[j] = -1
+                x, y = normalized[start + j, 0], normalized[start + j, 1]
+                norm = 0.0
+                for a in range(3):
+                    w[j, a] = Rc[0, a] * x + Rc[1, a] * y + Rc[2, a]
+                    norm += w[j, a] * w[j, a]
+                norm = np.sqrt(norm)
+                for a in range(3):
+                    w[j, a] /= norm
+                    packet[RAY_ORG + PACKET * a + j] = eye[a]
+                    packet[RAY_DIR + PACKET * a + j] = w[j, a]
+                packet[RAY_TNEAR + j] = 0.0
+                packet[RAY_TIME + j] = 0.0
+                packet[RAY_TFAR + j] = np.inf
+                words[RAY_MASK + j] = INVALID_ID  # all mask bits
+                words[RAY_ID + j] = 0
+                words[RAY_FLAGS + j] = 0
+                words[HIT_GEOM_ID + j] = INVALID_ID
+                words[HIT_INST_ID + j] = INVALID_ID
+            call4(
+                intersect16,
+                numba.uint64(valid.ctypes.data),
+                scene,
+                numba.uint64(packet.ctypes.data),
+                numba.uint64(arguments.ctypes.data),
             )
-            r = rows[start + j]
-            best[r] = depth
-            part[r] = k
-            local[r, 0] = o[0] + depth * d0
-            local[r, 1] = o[1] + depth * d1
-            local[r, 2] = o[2] + depth * d2
+            for j in range(m):
+                if words[HIT_GEOM_ID + j] == INVALID_ID:
+                    continue
+                k = np.int64(words[HIT_INST_ID + j])
+                tri = first[k] + np.int64(words[HIT_PRIM_ID + j])
+                o, Rk = origins[c, k], R[k]
+                d0 = Rk[0, 0] * w[j, 0] + Rk[1, 0] * w[j, 1] + Rk[2, 0] * w[j, 2]  # R_k^T w
+                d1 = Rk[0, 1] * w[j, 0] + Rk[1, 1] * w[j, 1] + Rk[2, 1] * w[j, 2]
+                d2 = Rk[0, 2] * w[j, 0] + Rk[1, 2] * w[j, 1] + Rk[2, 2] * w[j, 2]
+                nrm = normals[tri]
+                depth = (offsets[tri] - (nrm[0] * o[0] + nrm[1] * o[1] + nrm[2] * o[2])) / (
+                    nrm[0] * d0 + nrm[1] * d1 + nrm[2] * d2
+                )
+                r = rows[start + j]
+                best[r] = depth
+                part[r] = k
+                local[r, 0] = o[0] + depth * d0
+                local[r, 1] = o[1] + depth * d1
+                local[r, 2] = o[2] + depth * d2
