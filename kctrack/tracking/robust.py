@@ -41,10 +41,13 @@ def residual_scale(norms: np.ndarray, floor: float) -> float:
 
 def median_and_scale(norms: np.ndarray, floor: float) -> tuple[float, float]:
     """The median of 2D residual norms ``(N,)`` (NaN if none) and the scale from it [px]."""
-    if len(norms) == 0:
-        return float("nan"), floor
-    median = float(np.median(norms))
-    return median, max(floor, median / RAYLEIGH_MEDIAN)
+    median = float(np.median(norms)) if len(norms) else float("nan")
+    return median, scale_from_median(median, floor)
+
+
+def scale_from_median(median: float, floor: float) -> float:
+    """The per-axis noise scale [px] from the median 2D residual norm, at least ``floor``."""
+    return max(floor, median / RAYLEIGH_MEDIAN) if np.isfinite(median) else floor
 
 
 def robust_weights(norms: np.ndarray, threshold: float, loss: Loss) -> np.ndarray:

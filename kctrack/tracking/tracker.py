@@ -37,9 +37,9 @@ from kctrack.tracking.robust import (
     DEFAULT_K,
     Loss,
     median_and_scale,
-    residual_scale,
     robust_cost,
     robust_weights,
+    scale_from_median,
 )
 
 
@@ -168,6 +168,11 @@ class _Evaluation:
     q: np.ndarray
     points: PointResiduals
     J: np.ndarray
+
+    @cached_property
+    def median(self) -> float:
+        """Median residual norm of the valid points [px] (NaN if none); computed once."""
+        return median_and_scale(self.points.norm[self.points.valid], 0.0)[0]
 
 
 class Tracker:
@@ -330,7 +335,7 @@ class Tracker:
                 base_w = pts.weight * p.valid
                 if iterations < opt.scale_iterations:
                     # re-estimate the robust scale; the objective changes, so restart its record
-                    sigma = residual_scale(p.norm[p.valid], opt.min_scale)
+                    sigma = scale_from_median(at.median, opt.min_scale)
                     c = opt.loss_k * sigma
                     costs = [robust_cost(p.norm, c, opt.loss, base_w)]
                 cost = costs[-1]
@@ -359,7 +364,7 @@ class Tracker:
                     break
                 if 2.0 * c_try < opt.residual_tolerance**2 * n:
                     break  # exact data: the residual is at numerical precision
-                noise = residual_scale(tp.norm[tp.valid], 0.0)  # unfloored: exact data converge
+                noise = scale_from_median(at.median, 0.0)  # unfloored: exact data converge
                 if _within_sigma(
                     alpha * delta, ne.H, noise, ~stage_pinned, opt.step_sigma_tolerance
                 ):
@@ -367,17 +372,16 @@ class Tracker:
         p = at.points
         base_w = pts.weight * p.valid
         if iterations == 0:  # nothing to fit (no pixels): a scale for the record only
-            sigma = residual_scale(p.norm[p.valid], opt.min_scale)
+            sigma = scale_from_median(at.median, opt.min_scale)
             c = opt.loss_k * sigma
         w = base_w * robust_weights(p.norm, c, opt.loss)
         ne = normal_equations(p.B, pts.part, at.J, p.residual, w, with_squared=True)
-        used = p.norm[p.valid]
-        median, noise = median_and_scale(used, 1e-12)
+        noise = scale_from_median(at.median, 1e-12)
         return FrameResult(
             frame,
             self.body.clip(at.q),
-            n_used=len(used),
-            residual_median=median,
+            n_used=int(np.count_nonzero(p.valid)),
+            residual_median=at.median,
             iterations=iterations,
             scale=sigma,
             costs=costs,
