@@ -47,7 +47,9 @@ FEATURE_FLAGS_ALL = 0xFFFFFFFF
 INVALID_ID = 0xFFFFFFFF
 _ZERO, _FORMAT_XFM = np.uint64(0), np.uint64(FORMAT_FLOAT3X4_COLUMN_MAJOR)
 
-# RTCRayHit16 as 32-bit words: 12 ray fields, then the hit's, each an array of 16 lanes
+# RTCRayHit16 as 32-bit words: 12 ray fields, then the hit's, each an array of 16 lanes.
+# The compiled kernels capture these at compile time: after changing one, delete the
+# numba cache (kctrack/association/__pycache__/*.nb[ic]).
 PACKET = 16
 RAY_ORG = 0  # org_x, org_y, org_z
 RAY_TNEAR = 3 * PACKET
