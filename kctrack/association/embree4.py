@@ -87,9 +87,13 @@ def _load_library() -> ctypes.CDLL:
     errors = []
     for path in candidates:
         try:
-            return ctypes.CDLL(path)
+            lib = ctypes.CDLL(path)
         except OSError as exc:
             errors.append(f"{path}: {exc}")
+            continue
+        if hasattr(lib, "rtcIntersect16") and hasattr(lib, "rtcSetGeometryInstancedScene"):
+            return lib
+        errors.append(f"{path}: not Embree 4 (no rtcIntersect16)")
     raise KctrackError(
         "cannot load Embree 4's shared library (looked in the embreex package and the system"
         + (f"; {'; '.join(errors)}" if errors else ": nothing found")
@@ -174,7 +178,7 @@ class InstancedScene:
     """
 
     def __init__(self, meshes: list[tuple[np.ndarray, np.ndarray]]) -> None:
-        self.device = rtcNewDevice(None)
+        self.device = rtcNewDevice(b"threads=1")  # one core: builds are once, or tiny
         if not self.device:
             raise KctrackError("Embree could not create a device on this machine")
         self._parts: list[int] = []
