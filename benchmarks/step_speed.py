@@ -8,10 +8,11 @@ user would otherwise pick: ``scipy.optimize.least_squares`` (method trf,
 joint limits as bounds, finite-difference Jacobian) minimising the same
 reprojection residuals of the same associated points, started from the last
 pose and from the tracker's own constant-velocity start. Each frame's time
-is the fastest of ``--repeats`` passes for both contenders; the ratio
-compares the same frames.
+is the fastest of ``--repeats`` passes for both contenders (each pass times
+both, so that the machine's slow spells hit both); the ratio compares the
+same frames.
 
-    python benchmarks/step_speed.py [--frames 30] [--scipy-frames 4] [--repeats 3]
+    python benchmarks/step_speed.py [--frames 30] [--scipy-frames 6] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -74,15 +75,20 @@ def scipy_step(body, rig, q, x0, part, local, target, cams, settings):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=30)
-    parser.add_argument("--scipy-frames", type=int, default=4)
+    parser.add_argument("--scipy-frames", type=int, default=6)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
 
     body = Body.from_urdf(body_urdf("erd_human"))
     sim = simulate(body, SimulationSettings(frames=args.frames, stride=3.2, seed=0))
     obs = sim.observations
-    # per frame, the fastest of a few passes (timing noise only adds), for both contenders
+    frames = range(1, 1 + args.scipy_frames)
+    # per frame, the fastest of a few passes (timing noise only adds), for both contenders;
+    # each pass times kctrack's sequence and then scipy's frames, so that a slow spell of
+    # the machine hits both
     kc_times = np.full((args.repeats, args.frames), np.inf)
+    s_times = {label: np.full((args.repeats, len(frames)), np.inf) for label in SCIPY_RUNS}
+    s_err: dict[str, list[float]] = {label: [] for label in SCIPY_RUNS}
     for p in range(args.repeats):
         tracker = Tracker(body, sim.rig, sim.qs[0])
         errors, pixels = [], []
@@ -93,25 +99,7 @@ def main() -> None:
             kc_times[p, f] = time.perf_counter() - t0
             pixels.append(r.n_used)
             errors.append(np.abs(body.joint_values(r.q) - body.joint_values(sim.qs[f + 1])).max())
-    per_frame = kc_times.min(axis=0)[1:]  # frame 0 has no velocity prediction yet
-    kc = np.median(per_frame) * 1e3
-    print(
-        f"kctrack  Tracker.step: median {kc:.1f} ms/frame over frames 1-{args.frames - 1} "
-        f"(fastest of {args.repeats} passes per frame; pass medians "
-        f"{', '.join(f'{1e3 * np.median(m[1:]):.1f}' for m in kc_times)}), "
-        f"{int(np.median(pixels))} pixels/frame, worst joint error "
-        f"{np.degrees(max(errors)):.2e} deg"
-    )
-    frames = range(1, 1 + args.scipy_frames)
-    kc_same = np.median(kc_times.min(axis=0)[list(frames)]) * 1e3
-    print(
-        f"kctrack on the frames scipy solves ({frames.start}-{frames.stop - 1}): {kc_same:.1f} ms"
-    )
-
-    for label, (start, settings) in SCIPY_RUNS.items():
-        s_times = np.full((args.repeats, len(frames)), np.inf)
-        s_err = []
-        for p in range(args.repeats):
+        for label, (start, settings) in SCIPY_RUNS.items():
             for j, f in enumerate(frames):
                 rows = obs.rows(f)
                 q = sim.qs[f]
@@ -125,15 +113,29 @@ def main() -> None:
                 uv, duv = obs.uv[rows][hit], obs.duv[rows][hit]
                 cams = obs.camera[rows][hit]
                 q_est, _ = scipy_step(body, sim.rig, q, x0, part, local, uv + duv, cams, settings)
-                s_times[p, j] = time.perf_counter() - t0
-                s_err.append(
+                s_times[label][p, j] = time.perf_counter() - t0
+                s_err[label].append(
                     np.abs(body.joint_values(q_est) - body.joint_values(sim.qs[f + 1])).max()
                 )
-        sp = np.median(s_times.min(axis=0)) * 1e3
+    per_frame = kc_times.min(axis=0)[1:]  # frame 0 has no velocity prediction yet
+    kc = np.median(per_frame) * 1e3
+    print(
+        f"kctrack  Tracker.step: median {kc:.1f} ms/frame over frames 1-{args.frames - 1} "
+        f"(fastest of {args.repeats} passes per frame; pass medians "
+        f"{', '.join(f'{1e3 * np.median(m[1:]):.1f}' for m in kc_times)}), "
+        f"{int(np.median(pixels))} pixels/frame, worst joint error "
+        f"{np.degrees(max(errors)):.2e} deg"
+    )
+    kc_same = np.median(kc_times.min(axis=0)[list(frames)]) * 1e3
+    print(
+        f"kctrack on the frames scipy solves ({frames.start}-{frames.stop - 1}): {kc_same:.1f} ms"
+    )
+    for label in SCIPY_RUNS:
+        sp = np.median(s_times[label].min(axis=0)) * 1e3
         print(
             f"scipy least_squares (trf, bounds, 2-point FD Jacobian, same association; {label}): "
             f"median {sp:.0f} ms/frame over frames {frames.start}-{frames.stop - 1}, "
-            f"worst joint error {np.degrees(max(s_err)):.2e} deg; "
+            f"worst joint error {np.degrees(max(s_err[label])):.2e} deg; "
             f"ratio scipy / kctrack {sp / kc_same:.0f}x"
         )
 

@@ -178,7 +178,7 @@ class InstancedScene:
     """
 
     def __init__(self, meshes: list[tuple[np.ndarray, np.ndarray]]) -> None:
-        self.device = rtcNewDevice(b"threads=1")  # one core: builds are once, or tiny
+        self.device = rtcNewDevice(None)
         if not self.device:
             raise KctrackError("Embree could not create a device on this machine")
         self._parts: list[int] = []
