@@ -136,3 +136,12 @@ def test_hits_do_not_depend_on_the_order_of_the_pixels(body_cache):
     np.testing.assert_array_equal(again.hit, hits.hit[shuffle])
     np.testing.assert_array_equal(again.part, hits.part[shuffle])
     np.testing.assert_array_equal(again.local, hits.local[shuffle])
+    # a NaN pixel misses and leaves the others alone, whatever its camera
+    spoiled = pixels.copy()
+    spoiled[::7] = np.nan
+    nan_hits = caster.cast_pixels(placements, rig, camera, spoiled)
+    assert not nan_hits.hit[::7].any()
+    keep = np.ones(3000, bool)
+    keep[::7] = False
+    np.testing.assert_array_equal(nan_hits.part[keep], hits.part[keep])
+    np.testing.assert_array_equal(nan_hits.local[keep], hits.local[keep])

@@ -91,6 +91,10 @@ class RayCaster:
             rows = order[bounds[c] : bounds[c + 1]]
             if len(rows):
                 normalized[bounds[c] : bounds[c + 1]] = cam.undistort(pixels[rows])
+        if not np.isfinite(normalized).all():  # NaN pixels (or undistortion's) cast no ray
+            finite = np.isfinite(normalized).all(axis=1)
+            order, normalized = order[finite], normalized[finite]
+            bounds = np.searchsorted(camera[order], np.arange(len(rig) + 1))
         eyes = np.array([cam.center for cam in rig])
         _cast(
             embree4.INTERSECT16,
@@ -121,8 +125,10 @@ def _camera_raster_order(
     """Rows sorted by camera, then in raster order in each image; each camera's slice bounds."""
     width = max(cam.size[0] for cam in rig) + 2.0
     height = max(cam.size[1] for cam in rig) + 2.0
-    u = np.clip(pixels[:, 0], -1.0, width - 2.0) + 1.0  # clipped: cameras never mix
-    v = np.clip(np.rint(pixels[:, 1]), -1.0, height - 2.0) + 1.0
+    # finite, clipped keys: cameras never mix
+    uv = pixels if np.isfinite(pixels).all() else np.nan_to_num(pixels, nan=-1.0)
+    u = np.clip(uv[:, 0], -1.0, width - 2.0) + 1.0
+    v = np.clip(np.rint(uv[:, 1]), -1.0, height - 2.0) + 1.0
     order = np.argsort((camera * height + v) * width + u, kind="stable")
     bounds = np.searchsorted(camera[order], np.arange(len(rig) + 1))
     return order, bounds
