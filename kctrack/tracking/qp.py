@@ -86,19 +86,21 @@ class StepSolver:
     def solve(self, problem: BoxQP) -> np.ndarray:
         """The minimiser of ``problem``; :class:`NoSolutionFound` if proxsuite fails."""
         qp = self._qp
-        diag = np.diag(problem.P)
-        if np.any(~np.isfinite(problem.P)) or np.any(diag <= 0):
+        diag = problem.P.diagonal()
+        if not (np.all(diag > 0) and np.isfinite(problem.P).all()):
             raise NoSolutionFound("step QP has a non-finite or non-positive diagonal cost")
         D = 1.0 / np.sqrt(diag)
-        P = problem.P * D[:, None] * D[None, :]
+        P = problem.P * np.outer(D, D)
         g = -problem.q * D
-        lower = np.where(problem.lower <= -INFINITY, -INFINITY, problem.lower / D)
-        upper = np.where(problem.upper >= INFINITY, INFINITY, problem.upper / D)
+        lower = np.maximum(problem.lower / D, -INFINITY)
+        upper = np.minimum(problem.upper / D, INFINITY)
         args = (P, g, None, None, None, None, None, lower, upper)
         if self._initialised:
             warm = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             qp.settings.initial_guess = warm
-            qp.update(*args, update_preconditioner=True)
+            # the Jacobi scaling gives every problem a unit diagonal: the equilibration
+            # proxsuite computed at init still fits
+            qp.update(*args, update_preconditioner=False)
         else:
             qp.init(*args)
             self._initialised = True
