@@ -256,3 +256,19 @@ def test_inputs_are_copied_not_aliased(body_cache):
     np.testing.assert_array_equal(q0, sim.qs[0])
     np.testing.assert_array_equal(uv, obs.uv)
     np.testing.assert_array_equal(duv, obs.duv)
+
+
+def test_pixels_off_the_body_are_counted_and_ignored(body_cache):
+    body = load_body(body_cache, "paper_chain")
+    sim = simulate(body, SimulationSettings(frames=1, stride=6, seed=14))
+    obs = sim.observations
+    alone = Tracker(body, sim.rig, sim.qs[0]).step(0, obs.uv, obs.duv, obs.camera)
+    # the same rows, interleaved with rows in an image corner, far from the body
+    n = len(obs.uv)
+    uv = np.empty((2 * n, 2))
+    uv[0::2], uv[1::2] = obs.uv, (0.0, 0.0)
+    duv = np.repeat(obs.duv, 2, axis=0)
+    camera = np.repeat(obs.camera, 2)
+    mixed = Tracker(body, sim.rig, sim.qs[0]).step(0, uv, duv, camera)
+    assert (mixed.n_pixels, mixed.n_used) == (2 * n, alone.n_used)
+    np.testing.assert_allclose(mixed.q, alone.q, atol=1e-12)

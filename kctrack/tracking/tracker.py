@@ -226,6 +226,8 @@ class Tracker:
         """Rows that hit the body at ``q``, their part indices and part-frame points."""
         hits = self.caster.cast_pixels(self.body.part_placements(q), self.rig, camera, uv)
         rows = np.flatnonzero(hits.hit)
+        if len(rows) == len(uv):  # every ray hit: no copies
+            return rows, hits.part, hits.local
         return rows, hits.part[rows], hits.local[rows]
 
     # ----------------------------------------------------------- evaluation
@@ -277,14 +279,17 @@ class Tracker:
                 iterations=0,
                 scale=0.0,
             )
+        n_pixels = len(uv)
         rows, part, local = self.associate(self.q, uv, camera)
-        pts = _Points(camera[rows], part, local, uv[rows] + duv[rows], duv[rows], weight[rows])
+        if len(rows) < n_pixels:  # only the rows that hit the body
+            camera, uv, duv, weight = camera[rows], uv[rows], duv[rows], weight[rows]
+        pts = _Points(camera, part, local, uv + duv, duv, weight)
         pinned = self._pinned(pts)
         if self.options.method == "linear":
             result = self._linear(frame, pts, pinned)
         else:
             result = self._iterative(frame, pts, pinned)
-        result.n_pixels = len(uv)
+        result.n_pixels = n_pixels
         # coordinates that move no part (mimic-derived, or without geometry below) are
         # never estimated; only the ones that lack pixels this frame are news
         result.pinned = [self._names[v] for v in np.flatnonzero(pinned & self._support.any(0))]
