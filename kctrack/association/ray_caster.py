@@ -90,7 +90,7 @@ class RayCaster:
         for c, cam in enumerate(rig):
             rows = order[bounds[c] : bounds[c + 1]]
             if len(rows):
-                normalized[bounds[c] : bounds[c + 1]] = cam.undistort(pixels[rows])
+                normalized[bounds[c] : bounds[c + 1]] = cam.undistort(np.take(pixels, rows, axis=0))
         if not np.isfinite(normalized).all():  # NaN pixels (or undistortion's) cast no ray
             finite = np.isfinite(normalized).all(axis=1)
             order, normalized = order[finite], normalized[finite]

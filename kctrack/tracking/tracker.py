@@ -228,7 +228,7 @@ class Tracker:
         rows = np.flatnonzero(hits.hit)
         if len(rows) == len(uv):  # every ray hit: no copies
             return rows, hits.part, hits.local
-        return rows, hits.part[rows], hits.local[rows]
+        return rows, hits.part[rows], np.take(hits.local, rows, axis=0)
 
     # ----------------------------------------------------------- evaluation
     def _evaluate(self, q: np.ndarray, pts: _Points) -> _Evaluation:
@@ -282,7 +282,8 @@ class Tracker:
         n_pixels = len(uv)
         rows, part, local = self.associate(self.q, uv, camera)
         if len(rows) < n_pixels:  # only the rows that hit the body
-            camera, uv, duv, weight = camera[rows], uv[rows], duv[rows], weight[rows]
+            camera, weight = camera[rows], weight[rows]
+            uv, duv = np.take(uv, rows, axis=0), np.take(duv, rows, axis=0)  # fast 2-D gathers
         pts = _Points(camera, part, local, uv + duv, duv, weight)
         pinned = self._pinned(pts)
         if self.options.method == "linear":
