@@ -145,3 +145,19 @@ def test_hits_do_not_depend_on_the_order_of_the_pixels(body_cache):
     keep[::7] = False
     np.testing.assert_array_equal(nan_hits.part[keep], hits.part[keep])
     np.testing.assert_array_equal(nan_hits.local[keep], hits.local[keep])
+
+
+def test_a_missing_or_wrong_embree_library_is_a_clear_error(monkeypatch):
+    import ctypes.util
+
+    from kctrack.association import embree4
+    from kctrack.exceptions import KctrackError
+
+    monkeypatch.setattr(embree4, "_library_candidates", lambda: ["/nonexistent/libembree4.so"])
+    with pytest.raises(KctrackError, match="cannot load Embree 4.*nonexistent"):
+        embree4._load_library()
+    libc = ctypes.util.find_library("c")
+    if libc:  # a loadable library without Embree's symbols is passed over
+        monkeypatch.setattr(embree4, "_library_candidates", lambda: [libc])
+        with pytest.raises(KctrackError, match="not Embree 4"):
+            embree4._load_library()
