@@ -57,3 +57,24 @@ def test_box_constrained_step_matches_a_reference_solver():
     x2 = solver.solve(qp2)
     assert np.all(x2 >= lower) and np.all(x2 <= upper)
     assert 0.5 * x2 @ qp2.P @ x2 - 1.01 * g @ x2 <= 0.5 * x @ qp2.P @ x - 1.01 * g @ x + 1e-12
+
+
+def test_unbounded_coordinates_reach_proxsuite_unbounded_whatever_the_scaling():
+    """A coordinate without limits is +-INFINITY for proxsuite after the Jacobi scaling.
+
+    With a diagonal below 1 the scaled bound would be a finite +-1e18 otherwise,
+    which proxsuite treats as a real constraint (the demo ran 2x slower so).
+    """
+    from kctrack.tracking.qp import BoxQP
+
+    solver = StepSolver(3)
+    P = np.diag([1e-4, 1e-4, 4.0])
+    g = np.array([1e-4, -2e-4, 1.0])
+    lower = np.array([-INFINITY, -0.5, -INFINITY])
+    upper = np.array([INFINITY, 0.5, INFINITY])
+    for _ in range(2):  # init, then the warm-started update
+        x = solver.solve(BoxQP(P, g, lower, upper))
+        box = solver._qp.model
+        np.testing.assert_array_equal(box.l_box[[0, 2]], -INFINITY)
+        np.testing.assert_array_equal(box.u_box[[0, 2]], INFINITY)
+        np.testing.assert_allclose(x, [1.0, -0.5, 0.25], atol=1e-8)

@@ -92,8 +92,9 @@ class StepSolver:
         D = 1.0 / np.sqrt(diag)
         P = problem.P * np.outer(D, D)
         g = -problem.q * D
-        lower = np.maximum(problem.lower / D, -INFINITY)
-        upper = np.minimum(problem.upper / D, INFINITY)
+        # unbounded stays exactly +-INFINITY (proxsuite's "no bound"), whatever D is
+        lower = np.where(problem.lower <= -INFINITY, -INFINITY, problem.lower / D)
+        upper = np.where(problem.upper >= INFINITY, INFINITY, problem.upper / D)
         args = (P, g, None, None, None, None, None, lower, upper)
         if self._initialised:
             warm = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT

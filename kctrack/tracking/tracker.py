@@ -24,7 +24,6 @@ from typing import Literal
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import lapack
 
 from kctrack.association import RayCaster
 from kctrack.body.body import Body
@@ -402,12 +401,10 @@ def _within_sigma(
     r"""Whether ``|step_j| < tolerance * sigma * sqrt((H^-1)_jj)`` for every free coordinate."""
     if tolerance <= 0.0 or not free.any():
         return False
-    # diag(H^-1) from the Cholesky factor (LAPACK potrf, potri)
-    factor, info = lapack.dpotrf(H if free.all() else H[np.ix_(free, free)])
-    if info != 0:
+    try:
+        cov_diag = np.diag(np.linalg.inv(H if free.all() else H[np.ix_(free, free)]))
+    except np.linalg.LinAlgError:
         return False
-    inverse, info = lapack.dpotri(factor)
-    cov_diag = inverse.diagonal()
-    if info != 0 or np.any(cov_diag <= 0.0):
+    if np.any(cov_diag <= 0.0):
         return False
     return bool(np.all(np.abs(step[free]) < tolerance * sigma * np.sqrt(cov_diag)))
