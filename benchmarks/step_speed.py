@@ -47,6 +47,20 @@ SCIPY_RUNS = {
 }
 
 
+class AssociationTimer:
+    """Wraps ``Tracker.associate``; ``last`` is the duration of the last call [s]."""
+
+    def __init__(self, associate):  # noqa: ANN001
+        self.associate = associate
+        self.last = float("nan")
+
+    def __call__(self, *args):  # noqa: ANN002, ANN204
+        t0 = time.perf_counter()
+        out = self.associate(*args)
+        self.last = time.perf_counter() - t0
+        return out
+
+
 def scipy_step(body, rig, q, x0, part, local, target, cams, settings):
     """Solve one frame with least_squares over the tangent step from ``x0`` (same residuals)."""
     lo, hi = body.limit_gaps(q)
@@ -87,18 +101,22 @@ def main() -> None:
     # each pass times kctrack's sequence and then scipy's frames, so that a slow spell of
     # the machine hits both
     kc_times = np.full((args.repeats, args.frames), np.inf)
+    assoc_times = np.full((args.repeats, args.frames), np.inf)  # the association inside the step
     s_times = {label: np.full((args.repeats, len(frames)), np.inf) for label in SCIPY_RUNS}
     s_err: dict[str, list[float]] = {label: [] for label in SCIPY_RUNS}
     for p in range(args.repeats):
         tracker = Tracker(body, sim.rig, sim.qs[0])
+        tracker.associate = timer = AssociationTimer(tracker.associate)
         errors, pixels = [], []
         for f in range(args.frames):
             rows = obs.rows(f)
             t0 = time.perf_counter()
             r = tracker.step(f, obs.uv[rows], obs.duv[rows], obs.camera[rows], obs.weight[rows])
             kc_times[p, f] = time.perf_counter() - t0
+            assoc_times[p, f] = timer.last
             pixels.append(r.n_used)
             errors.append(np.abs(body.joint_values(r.q) - body.joint_values(sim.qs[f + 1])).max())
+        del tracker.associate  # the scipy runs use the plain method
         for label, (start, settings) in SCIPY_RUNS.items():
             for j, f in enumerate(frames):
                 rows = obs.rows(f)
@@ -126,6 +144,9 @@ def main() -> None:
         f"{int(np.median(pixels))} pixels/frame, worst joint error "
         f"{np.degrees(max(errors)):.2e} deg"
     )
+    fastest = kc_times[:, 1:].argmin(axis=0)  # the association's share in each fastest pass
+    assoc = np.median(assoc_times[fastest, np.arange(1, args.frames)]) * 1e3
+    print(f"  of which association (ray casting): median {assoc:.1f} ms, the rest Gauss-Newton")
     kc_same = np.median(kc_times.min(axis=0)[list(frames)]) * 1e3
     print(
         f"kctrack on the frames scipy solves ({frames.start}-{frames.stop - 1}): {kc_same:.1f} ms"
