@@ -24,6 +24,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
 
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
@@ -50,11 +51,11 @@ SCIPY_RUNS = {
 class AssociationTimer:
     """Wraps ``Tracker.associate``; ``last`` is the duration of the last call [s]."""
 
-    def __init__(self, associate):  # noqa: ANN001
+    def __init__(self, associate: Callable) -> None:
         self.associate = associate
         self.last = float("nan")
 
-    def __call__(self, *args):  # noqa: ANN002, ANN204
+    def __call__(self, *args: object) -> tuple:
         t0 = time.perf_counter()
         out = self.associate(*args)
         self.last = time.perf_counter() - t0

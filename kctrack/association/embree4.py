@@ -25,6 +25,7 @@ import ctypes.util
 import glob
 import os
 import weakref
+from collections.abc import Callable
 from ctypes import c_float, c_int, c_size_t, c_uint, c_void_p
 
 import numba
@@ -136,10 +137,10 @@ SET_TRANSFORM = ctypes.cast(_LIB.rtcSetGeometryTransform, c_void_p).value
 COMMIT_GEOMETRY = ctypes.cast(_LIB.rtcCommitGeometry, c_void_p).value
 
 
-def _call_codegen(arity: int):  # noqa: ANN202
+def _call_codegen(arity: int) -> Callable:
     """Code for ``call(address, a, ...)``: call ``void f(a, ...)`` at ``address``, 64-bit words."""
 
-    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+    def codegen(context, builder, signature, args):  # numba's lowering hook
         word = ir.IntType(64)
         fnty = ir.FunctionType(ir.VoidType(), [word] * arity)
         builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
@@ -152,13 +153,13 @@ _WORD = numba.types.uint64
 
 
 @intrinsic
-def call1(typingctx, address, a):  # noqa: ANN001, ANN201
+def call1(typingctx, address, a):  # numba's typing hook
     """Compiled code only: ``f(a)`` for the C function ``void f(a)`` at ``address``."""
     return numba.types.void(_WORD, _WORD), _call_codegen(1)
 
 
 @intrinsic
-def call4(typingctx, address, a, b, c, d):  # noqa: ANN001, ANN201
+def call4(typingctx, address, a, b, c, d):  # numba's typing hook
     """Compiled code only: ``f(a, b, c, d)`` for the C function at ``address``."""
     return numba.types.void(_WORD, *(_WORD,) * 4), _call_codegen(4)
 
