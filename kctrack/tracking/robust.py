@@ -34,11 +34,6 @@ Loss = Literal["huber", "cauchy", "none"]
 DEFAULT_K = {"huber": 2.5, "cauchy": 4.0, "none": np.inf}
 
 
-def residual_scale(norms: np.ndarray, floor: float) -> float:
-    """Robust per-axis noise scale [px] from 2D residual norms ``(N,)``."""
-    return median_and_scale(norms, floor)[1]
-
-
 def median_and_scale(norms: np.ndarray, floor: float) -> tuple[float, float]:
     """The median of 2D residual norms ``(N,)`` (NaN if none) and the scale from it [px]."""
     median = float(np.median(norms)) if len(norms) else float("nan")
