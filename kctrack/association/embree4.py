@@ -186,7 +186,7 @@ class InstancedScene:
         self._instances: list[int] = []
         for vertices, faces in meshes:
             scene = rtcNewScene(self.device)
-            rtcSetSceneFlags(scene, SCENE_FLAG_ROBUST)  # watertight: no ray slips between
+            rtcSetSceneFlags(scene, SCENE_FLAG_ROBUST)  # watertight: no ray slips through
             geom = rtcNewGeometry(self.device, GEOMETRY_TYPE_TRIANGLE)
             _fill(geom, BUFFER_TYPE_VERTEX, FORMAT_FLOAT3, c_float, vertices)
             _fill(geom, BUFFER_TYPE_INDEX, FORMAT_UINT3, c_uint, faces)
