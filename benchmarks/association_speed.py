@@ -20,14 +20,13 @@ import time
 
 import numpy as np
 import trimesh
+from human_case import human_case  # benchmarks/, the script's folder
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
 from kctrack import Body
 from kctrack.association import RayCaster
 from kctrack.camera.calibration import Rig
-from kctrack.data import body_urdf
 from kctrack.motion.point_velocity import placements_arrays, world_points
-from kctrack.simulate.sequence import SimulationSettings, simulate
 
 
 def trimesh_first_hits(
@@ -61,8 +60,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
 
-    body = Body.from_urdf(body_urdf("erd_human"))
-    sim = simulate(body, SimulationSettings(frames=args.frames, stride=3.2, seed=0))
+    body, sim = human_case(args.frames)
     obs = sim.observations
     caster = RayCaster(body)
     ours = np.full((args.repeats, args.frames), np.inf)

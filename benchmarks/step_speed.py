@@ -28,12 +28,10 @@ from collections.abc import Callable  # noqa: E402
 
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
+from human_case import human_case  # noqa: E402  (benchmarks/, the script's folder)
 from scipy.optimize import least_squares  # noqa: E402
 
-from kctrack import Body  # noqa: E402
-from kctrack.data import body_urdf  # noqa: E402
 from kctrack.motion.point_velocity import placements_arrays, world_points  # noqa: E402
-from kctrack.simulate.sequence import SimulationSettings, simulate  # noqa: E402
 from kctrack.tracking.tracker import Tracker  # noqa: E402
 
 #: (start, tolerances) of the scipy runs: from the last pose (what a plain per-frame solve
@@ -94,8 +92,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
 
-    body = Body.from_urdf(body_urdf("erd_human"))
-    sim = simulate(body, SimulationSettings(frames=args.frames, stride=3.2, seed=0))
+    body, sim = human_case(args.frames)
     obs = sim.observations
     frames = range(1, 1 + args.scipy_frames)
     # per frame, the fastest of a few passes (timing noise only adds), for both contenders;
