@@ -67,3 +67,18 @@ def test_e_block_is_zero_for_non_ancestor_joints(body_cache):
     base_points = part == 0  # the base part is an ancestor of no joint
     assert np.all(M[base_points][:, :, 6:] == 0.0)
     assert np.abs(M[~base_points][:, :, 6:]).max() > 0.01
+
+
+def test_part_jacobians_equal_pinocchios_joint_jacobians(any_body):
+    """The masked data.J shortcut gives getJointJacobian(WORLD) of each part's joint."""
+    body = any_body
+    body.forward(body.random_configuration(np.random.default_rng(3)))
+    J = body.part_jacobians()
+    for k, part in enumerate(body.parts):
+        expected = np.zeros((6, body.nv))
+        if part.joint_id:
+            expected = pin.getJointJacobian(body.model, body.data, part.joint_id, pin.WORLD)
+        for m in body.mimics:  # kctrack's own couplings fold onto the parent
+            expected[:, m.parent_idx_v] += m.multiplier * expected[:, m.idx_v]
+            expected[:, m.idx_v] = 0.0
+        np.testing.assert_array_equal(J[k], expected)

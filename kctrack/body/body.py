@@ -105,6 +105,7 @@ class Body:
         self._scalar_q = np.array([c.idx_q for c in scalar], dtype=int)  # revolute, prismatic
         self._scalar_v = np.array([c.idx_v for c in scalar], dtype=int)
         self.lower, self.upper = self._tangent_limits()
+        self._jacobian_columns = self._supporting_columns()
 
     # ------------------------------------------------------------------ loading
     @classmethod
@@ -334,16 +335,35 @@ class Body:
         moves = self.part_support().any(axis=0)
         return [c.name for c in self.coordinates if not moves[c.idx_v]]
 
+    def _supporting_columns(self) -> np.ndarray | None:
+        """Mask ``(n_parts, nv)`` of the tangent columns of each part's joint support.
+
+        None when Pinocchio models mimic joints itself (its ``data.J`` then
+        spans the extended tangent, not ``nv`` columns).
+        """
+        if self.data.J.shape[1] != self.nv:
+            return None
+        mask = np.zeros((len(self.parts), self.nv))
+        for k, part in enumerate(self.parts):
+            for j in self.model.supports[part.joint_id] if part.joint_id else ():
+                joint = self.model.joints[j]
+                mask[k, joint.idx_v : joint.idx_v + joint.nv] = 1.0
+        return mask
+
     def part_jacobians(self) -> np.ndarray:
         """WORLD-frame joint Jacobians of every part, shape ``(n_parts, 6, nv)``.
 
         Row order is Pinocchio's: linear velocity of the point at the world
         origin, then angular velocity. Requires :meth:`forward` first.
         """
-        out = np.zeros((len(self.parts), 6, self.nv))
-        for k, part in enumerate(self.parts):
-            if part.joint_id != 0:
-                out[k] = pin.getJointJacobian(self.model, self.data, part.joint_id, pin.WORLD)
+        if self._jacobian_columns is not None:
+            # getJointJacobian(WORLD) of joint i is data.J on the columns that support i
+            out = self.data.J[None] * self._jacobian_columns[:, None, :]
+        else:  # Pinocchio's own mimic joints: data.J spans the extended tangent
+            out = np.zeros((len(self.parts), 6, self.nv))
+            for k, part in enumerate(self.parts):
+                if part.joint_id != 0:
+                    out[k] = pin.getJointJacobian(self.model, self.data, part.joint_id, pin.WORLD)
         for m in self.mimics:  # chain rule through q_m = multiplier q_p + offset
             out[:, :, m.parent_idx_v] += m.multiplier * out[:, :, m.idx_v]
             out[:, :, m.idx_v] = 0.0

@@ -43,9 +43,8 @@ def w_block(points_o: np.ndarray) -> np.ndarray:
 
 def placements_arrays(placements: list[pin.SE3]) -> tuple[np.ndarray, np.ndarray]:
     """Rotations ``(P, 3, 3)`` and translations ``(P, 3)`` of a list of ``oMi``."""
-    R = np.array([M.rotation for M in placements]).reshape(-1, 3, 3)
-    t = np.array([M.translation for M in placements]).reshape(-1, 3)
-    return R, t
+    H = np.array([M.homogeneous for M in placements]).reshape(-1, 4, 4)  # one copy per part
+    return np.ascontiguousarray(H[:, :3, :3]), np.ascontiguousarray(H[:, :3, 3])
 
 
 def world_points(
