@@ -190,15 +190,23 @@ def _part_blocks(B, part, residual, weights, squared, G, b, G2):  # pragma: no c
         if w == 0.0:
             continue
         k = part[n]
-        for r in range(2):
-            rr = w * residual[n, r]
+        e0, e1 = w * residual[n, 0], w * residual[n, 1]
+        # o_ij = (B^T B)_ij of the point, once; two loop bodies so that each vectorises
+        if squared:
+            w2 = w * w
             for i in range(6):
-                wBi = w * B[n, r, i]
-                b[k, i] += B[n, r, i] * rr
+                u, v = B[n, 0, i], B[n, 1, i]
+                b[k, i] += u * e0 + v * e1
                 for j in range(i, 6):
-                    G[k, i, j] += wBi * B[n, r, j]
-                    if squared:
-                        G2[k, i, j] += wBi * w * B[n, r, j]
+                    o = u * B[n, 0, j] + v * B[n, 1, j]
+                    G[k, i, j] += w * o
+                    G2[k, i, j] += w2 * o
+        else:
+            for i in range(6):
+                u, v = B[n, 0, i], B[n, 1, i]
+                b[k, i] += u * e0 + v * e1
+                for j in range(i, 6):
+                    G[k, i, j] += w * (u * B[n, 0, j] + v * B[n, 1, j])
     for k in range(G.shape[0]):  # mirror the upper triangles
         for i in range(6):
             for j in range(i + 1, 6):
