@@ -65,6 +65,7 @@ _I8_1 = numba.int64[::1]
     cache=True,
     nogil=True,
     error_model="numpy",
+    fastmath={"contract"},  # fused multiply-adds: faster, and no less accurate
 )  # compiled at import (cached)
 def _residuals_and_blocks(
     part_R, part_t, part, local, camera, cam_R, cam_t, intr, dist, target, residual, norm, valid, B

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from typing import Literal
 
+import numba
 import numpy as np
 
 RAYLEIGH_MEDIAN = 1.1774
@@ -38,6 +39,26 @@ def median_and_scale(norms: np.ndarray, floor: float) -> tuple[float, float]:
     """The median of 2D residual norms ``(N,)`` (NaN if none) and the scale from it [px]."""
     median = float(np.median(norms)) if len(norms) else float("nan")
     return median, scale_from_median(median, floor)
+
+
+@numba.njit((numba.float64[::1], numba.boolean[::1]), cache=True, nogil=True)
+def _masked_median(values, mask):  # pragma: no cover - compiled
+    kept = np.empty(values.shape[0])
+    n = 0
+    for i in range(values.shape[0]):
+        if mask[i]:
+            kept[n] = values[i]
+            n += 1
+    return np.median(kept[:n]) if n else np.nan
+
+
+def masked_median(values: np.ndarray, mask: np.ndarray) -> float:
+    """``np.median(values[mask])`` (NaN if the mask is empty) in one compiled pass, no copy."""
+    return float(
+        _masked_median(
+            np.ascontiguousarray(values, dtype=float), np.ascontiguousarray(mask, dtype=np.bool_)
+        )
+    )
 
 
 def scale_from_median(median: float, floor: float) -> float:

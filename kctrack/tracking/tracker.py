@@ -36,6 +36,7 @@ from kctrack.tracking.qp import StepSolver, build_step_qp
 from kctrack.tracking.robust import (
     DEFAULT_K,
     Loss,
+    masked_median,
     median_and_scale,
     robust_cost,
     robust_weights,
@@ -172,7 +173,7 @@ class _Evaluation:
     @cached_property
     def median(self) -> float:
         """Median residual norm of the valid points [px] (NaN if none); computed once."""
-        return median_and_scale(self.points.norm[self.points.valid], 0.0)[0]
+        return masked_median(self.points.norm, self.points.valid)
 
 
 class Tracker:
