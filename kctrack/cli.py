@@ -50,6 +50,13 @@ class _Progress:
         sys.stderr.flush()
 
 
+def _non_negative(text: str) -> float:
+    value = float(text)
+    if not value >= 0.0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
+
+
 def _load_body(args: argparse.Namespace) -> Body:
     return Body.from_urdf(body_urdf(args.urdf), args.package_dir, fixed_base=args.fixed_base)
 
@@ -61,6 +68,7 @@ def _options(args: argparse.Namespace) -> TrackerOptions:
         loss=args.loss,
         max_iterations=args.max_iterations,
         unobserved=args.unobserved,
+        motion_prior=args.motion_prior,
     )
 
 
@@ -318,6 +326,14 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["coast", "hold"],
         default="coast",
         help="joints seen by too few pixels keep a decaying velocity or stay put",
+    )
+    p.add_argument(
+        "--motion-prior",
+        type=_non_negative,
+        default=TrackerOptions.motion_prior,
+        metavar="S",
+        help="how far [rad or m] one frame may depart from constant velocity, for the "
+        "filtered motion prior that steadies weakly seen joints (0: off; default %(default)s)",
     )
     p.add_argument(
         "--std",

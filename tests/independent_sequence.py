@@ -121,6 +121,9 @@ def _resolve(uri: str, folder: Path) -> Path:
     raise FileNotFoundError(uri)
 
 
+AMPLITUDE = 0.35
+
+
 def motion(
     model: Model, frames: int, fps: float, seed: int, fixed_base: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -136,7 +139,7 @@ def motion(
         lo, hi = (-1.0, 1.0) if joint.limit is None else (joint.limit.lower, joint.limit.upper)
         if joint.type == "continuous":
             lo, hi = -np.pi, np.pi
-        mid, half = 0.5 * (lo + hi), 0.35 * (hi - lo)
+        mid, half = 0.5 * (lo + hi), AMPLITUDE * (hi - lo)
         cfg[:, j] = mid + half * np.sin(2 * np.pi * rng.uniform(0.3, 0.6) * t + rng.uniform(0, 6))
     base = np.tile(np.eye(4), (frames, 1, 1))
     for f, s in enumerate(0.0 * t if fixed_base else t):

@@ -32,6 +32,7 @@ from kctrack.motion.fused_kernels import PackedRig, PointResiduals, residuals_an
 from kctrack.motion.pixel_jacobian import NormalEquations, normal_equations
 from kctrack.motion.point_velocity import placements_arrays
 from kctrack.tracking.covariance import motion_covariance
+from kctrack.tracking.motion_prior import StepFilter
 from kctrack.tracking.qp import StepSolver, build_step_qp
 from kctrack.tracking.robust import (
     DEFAULT_K,
@@ -77,6 +78,9 @@ class TrackerOptions:
             follows its motion and a long-hidden one comes to rest) or
             ``"hold"`` (stay exactly where they are).
         coast_decay: per-frame factor on a pinned joint's velocity when coasting.
+        motion_prior: standard deviation s [rad or m] of one frame's departure of
+            a coordinate from constant velocity, for the filtered prior of
+            :mod:`kctrack.tracking.motion_prior` (0 disables it).
     """
 
     method: Literal["iterative", "linear"] = "iterative"
@@ -94,6 +98,7 @@ class TrackerOptions:
     min_pixels: int = 3
     unobserved: Literal["coast", "hold"] = "coast"
     coast_decay: float = 0.8
+    motion_prior: float = 0.1
 
     def __post_init__(self) -> None:
         if self.method not in ("iterative", "linear"):
@@ -102,6 +107,8 @@ class TrackerOptions:
             raise ValueError(f"order must be 'simultaneous' or 'root-first', got {self.order!r}")
         if self.unobserved not in ("coast", "hold"):
             raise ValueError(f"unobserved must be 'coast' or 'hold', got {self.unobserved!r}")
+        if not self.motion_prior >= 0.0:
+            raise ValueError(f"motion_prior must be >= 0, got {self.motion_prior}")
         if not 0.0 <= self.coast_decay < 1.0:
             raise ValueError(f"coast_decay must lie in [0, 1), got {self.coast_decay}")
         if self.loss not in DEFAULT_K:
@@ -199,6 +206,10 @@ class Tracker:
         self._stages = self._root_first_stages()
         self._names = body.tangent_names()
         self._velocity = np.zeros(body.nv)  # last frame's tangent step, to predict the next
+        self._noise = 0.0  # the last frame's final pixel noise scale [px], for the motion prior
+        self._filter = StepFilter(
+            body.nv, self.options.motion_prior, exact=self.options.residual_tolerance
+        )
 
     # ----------------------------------------------------------- structure
     def _root_first_stages(self) -> list[np.ndarray]:
@@ -324,12 +335,16 @@ class Tracker:
         )
 
     def _iterative(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
-        opt = self.options
+        opt, body = self.options, self.body
         # start Gauss-Newton from a constant-velocity prediction (last frame's step);
         # pinned coordinates keep that prediction, their velocity decaying (coast) or zero
         decay = opt.coast_decay if opt.unobserved == "coast" else 0.0
         velocity = np.where(pinned, decay * self._velocity, self._velocity)
-        at = self._evaluate(self.body.clip(self.body.integrate(self.q, velocity)), pts)
+        q_pred = self.body.clip(self.body.integrate(self.q, velocity))
+        at = self._evaluate(q_pred, pts)
+        # the filtered constant-velocity prior, weighted by the pixel noise the last frame
+        # ended with: fixed over the frame, nothing on exact data
+        prior = self._filter.prior(body.model, q_pred, self._noise)
         stages = self._stages if opt.order == "root-first" else [np.ones(self.body.nv, bool)]
         n = max(len(pts.part), 1)
         iterations = 0
@@ -344,20 +359,22 @@ class Tracker:
                     # re-estimate the robust scale; the objective changes, so restart its record
                     sigma = scale_from_median(at.median, opt.min_scale)
                     c = opt.loss_k * sigma
-                    costs = [robust_cost(p.norm, c, opt.loss, base_w)]
+                    costs = [robust_cost(p.norm, c, opt.loss, base_w) + prior.cost(at.q)]
                 cost = costs[-1]
                 w = base_w * robust_weights(p.norm, c, opt.loss)
                 ne = normal_equations(p.B, pts.part, at.J, p.residual, w)
-                delta = self._solve(ne.H, ne.g, at.q, stage_pinned)
+                H, g = prior.add_to(ne.H, ne.g, at.q)
+                delta = self._solve(H, g, at.q, stage_pinned)
                 iterations += 1
                 if np.abs(delta).max() < opt.step_tolerance:
                     break
                 # backtracking: accept the largest step that does not increase the cost
                 alpha = 1.0
                 for _ in range(8):
-                    trial = self._evaluate(self.body.integrate(at.q, alpha * delta), pts)
+                    trial = self._evaluate(body.integrate(at.q, alpha * delta), pts)
                     tp = trial.points
                     c_try = robust_cost(tp.norm, c, opt.loss, pts.weight * tp.valid)
+                    c_try += prior.cost(trial.q)
                     if c_try <= cost * (1.0 + 1e-12) + 1e-20 * n:
                         break
                     alpha *= 0.5
@@ -372,9 +389,7 @@ class Tracker:
                 if 2.0 * c_try < opt.residual_tolerance**2 * n:
                     break  # exact data: the residual is at numerical precision
                 noise = scale_from_median(at.median, 0.0)  # unfloored: exact data converge
-                if _within_sigma(
-                    alpha * delta, ne.H, noise, ~stage_pinned, opt.step_sigma_tolerance
-                ):
+                if _within_sigma(alpha * delta, H, noise, ~stage_pinned, opt.step_sigma_tolerance):
                     break
         p = at.points
         base_w = pts.weight * p.valid
@@ -384,6 +399,8 @@ class Tracker:
         w = base_w * robust_weights(p.norm, c, opt.loss)
         ne = normal_equations(p.B, pts.part, at.J, p.residual, w, with_squared=True)
         noise = scale_from_median(at.median, 1e-12)
+        self._noise = scale_from_median(at.median, 0.0)
+        self._filter.update(ne.H, self._noise, ~pinned)
         return FrameResult(
             frame,
             self.body.clip(at.q),

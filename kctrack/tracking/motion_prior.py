@@ -1,0 +1,117 @@
+r"""A constant-velocity prior on each frame's step, filtered over the frames.
+
+The paper's estimator uses the displacements alone, so a direction they
+barely constrain (two axes of a 3-DoF shoulder lining up near gimbal lock, a
+part seen edge-on by every camera) gets an estimate as wild as its variance:
+with 0.5 px noise a shoulder angle can jump by tens of degrees for a frame.
+
+The tracker therefore filters the per-frame step :math:`\delta_f` (the
+tangent motion from image f to f + 1) as a random walk,
+:math:`\delta_f = \delta_{f-1} + a_f` with :math:`a_f \sim N(0, s^2 I)`
+(``s`` [rad or m per frame] the departure from constant velocity one frame
+allows). Before frame f the prediction is the last step, with covariance
+:math:`P^- = P_{f-1} + s^2 I`; the frame's robust objective (px^2) gets
+
+.. math::
+
+    \tfrac12\, d(q)^\top W d(q), \qquad d(q) = q \ominus q_{pred}, \qquad
+    W = \sigma^2 (P^-)^{-1}
+
+with :math:`q_{pred}` the constant-velocity prediction and :math:`\sigma`
+the pixel noise the last frame ended with [px], not floored. Dividing the
+objective by :math:`\sigma^2` makes it the negative log posterior, so each
+frame is an iterated extended Kalman update, and the step's posterior
+covariance :math:`P_f = (H / \sigma^2 + (P^-)^{-1})^{-1}` carries over.
+
+Against the pixels of a visible part the prior weighs next to nothing (a
+relative pull of about 1e-5 on the human at 0.5 px noise), and on exact data
+(:math:`\sigma \to 0`) it vanishes, so the estimate stays exact. Where the
+pixels say almost nothing, the prediction wins; where the last steps were
+themselves uncertain, :math:`P_{f-1}` makes the prediction count for less.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+#: prior variance of a step nothing has measured yet [rad^2 or m^2 per frame^2]
+UNKNOWN = 1e4
+
+
+@dataclass(frozen=True)
+class MotionPrior:
+    """``1/2 d^T W d``, ``d = difference(q_pred, q)``; ``W`` (nv, nv) [px^2 / rad^2] or None."""
+
+    model: pin.Model
+    q_pred: np.ndarray
+    W: np.ndarray | None
+
+    def cost(self, q: np.ndarray) -> float:
+        """The prior's share of the objective at ``q`` [px^2]."""
+        if self.W is None:
+            return 0.0
+        d = pin.difference(self.model, self.q_pred, q)
+        return 0.5 * float(d @ self.W @ d)
+
+    def add_to(self, H: np.ndarray, g: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r"""Gauss-Newton terms added: ``H + D^T W D`` and ``g - D^T W d`` at ``q``.
+
+        ``D = d d(q (+) delta) / d delta`` at 0 (``pin.dDifference``, the
+        identity on joints), so the step minimises the prior's linearisation
+        together with the pixels'.
+        """
+        if self.W is None:
+            return H, g
+        d = pin.difference(self.model, self.q_pred, q)
+        D = pin.dDifference(self.model, self.q_pred, q, pin.ARG1)
+        WD = self.W @ D
+        return H + D.T @ WD, g - WD.T @ d
+
+
+class StepFilter:
+    """The step's covariance ``P`` across frames (module docstring); ``std`` = s, 0 disables.
+
+    Pixel noise below ``exact`` [px] (the tracker's residual tolerance) means
+    exact data: the step is then known (P = 0) and no prior is needed.
+    """
+
+    def __init__(self, nv: int, std: float, exact: float = 0.0) -> None:
+        self.std, self.exact = std, exact
+        self.P = np.eye(nv) * UNKNOWN  # nothing known of the first step
+        self._Q = std**2 * np.eye(nv)
+        self._predicted_inverse: np.ndarray | None = None  # inv(P + Q), kept for update()
+
+    def _inverse_predicted(self) -> np.ndarray:
+        if self._predicted_inverse is None:
+            self._predicted_inverse = np.linalg.inv(self.P + self._Q)
+        return self._predicted_inverse
+
+    def prior(self, model: pin.Model, q_pred: np.ndarray, sigma: float) -> MotionPrior:
+        """The frame's prior around ``q_pred``, for pixel noise ``sigma`` [px]."""
+        if self.std <= 0.0 or not sigma > self.exact:
+            return MotionPrior(model, q_pred, None)
+        return MotionPrior(model, q_pred, sigma**2 * self._inverse_predicted())
+
+    def update(self, H: np.ndarray, sigma: float, free: np.ndarray) -> None:
+        """Fold in a frame's pixel information ``H / sigma^2`` on the ``free`` coordinates."""
+        if self.std <= 0.0:
+            return
+        predicted_inverse = self._inverse_predicted()
+        self._predicted_inverse = None  # P changes below
+        if not sigma > self.exact and free.all():  # exact data: the step is known
+            self.P = np.zeros_like(self.P)
+            return
+        sigma = max(sigma, 1e-9)
+        if free.all():
+            information = predicted_inverse + H / sigma**2
+        else:
+            information = predicted_inverse.copy()
+            information[np.ix_(free, free)] += H[np.ix_(free, free)] / sigma**2
+        try:
+            P = np.linalg.inv(0.5 * (information + information.T))
+        except np.linalg.LinAlgError:  # no information to fold in: keep the prediction
+            P = None
+        self.P = P if P is not None and np.all(np.isfinite(P)) else self.P + self._Q
