@@ -121,15 +121,18 @@ def _resolve(uri: str, folder: Path) -> Path:
     raise FileNotFoundError(uri)
 
 
-AMPLITUDE = 0.35
-
-
 def motion(
-    model: Model, frames: int, fps: float, seed: int, fixed_base: bool = False
+    model: Model,
+    frames: int,
+    fps: float,
+    seed: int,
+    fixed_base: bool = False,
+    amplitude: float = 0.35,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Smooth joint motion inside the limits, and a walking, turning base: (F, 4, 4), (F, J).
 
-    A fixed base stays where the walk starts.
+    Each joint swings by ``amplitude`` times its range about the middle; a
+    fixed base stays where the walk starts.
     """
     rng = np.random.default_rng(seed)
     t = np.arange(frames) / fps
@@ -139,7 +142,7 @@ def motion(
         lo, hi = (-1.0, 1.0) if joint.limit is None else (joint.limit.lower, joint.limit.upper)
         if joint.type == "continuous":
             lo, hi = -np.pi, np.pi
-        mid, half = 0.5 * (lo + hi), AMPLITUDE * (hi - lo)
+        mid, half = 0.5 * (lo + hi), amplitude * (hi - lo)
         cfg[:, j] = mid + half * np.sin(2 * np.pi * rng.uniform(0.3, 0.6) * t + rng.uniform(0, 6))
     base = np.tile(np.eye(4), (frames, 1, 1))
     for f, s in enumerate(0.0 * t if fixed_base else t):
@@ -190,15 +193,28 @@ def read_poses(path: Path) -> dict[str, np.ndarray]:
 
 
 def write_sequence(
-    urdf: Path, out: Path, frames: int, stride: int, seed: int, fixed_base: bool = False
+    urdf: Path,
+    out: Path,
+    frames: int,
+    stride: int,
+    seed: int,
+    fixed_base: bool = False,
+    amplitude: float = 0.35,
+    noise: float = 0.0,
 ) -> Model:
-    """calibration.toml, observations.csv, start.csv and truth.csv of a new sequence in ``out``."""
+    """calibration.toml, observations.csv, start.csv and truth.csv of a new sequence in ``out``.
+
+    ``noise`` [px]: Gaussian noise of that standard deviation on each displacement axis.
+    """
     model = Model(urdf)
-    base, cfg = motion(model, frames + 1, 30.0, seed, fixed_base)
+    base, cfg = motion(model, frames + 1, 30.0, seed, fixed_base, amplitude)
     dist = np.array([-0.12, 0.03, 1e-3, -5e-4, 0.01])
     cams = ring(base[0, :3, 3], 3, 3.0, dist)
     write_toml(out / "calibration.toml", cams)
     rows = observe(model, cams, base, cfg, stride)
+    rng = np.random.default_rng(seed)
+    for key in ("du", "dv"):
+        rows[key] = list(np.asarray(rows[key]) + rng.normal(0.0, noise, len(rows[key])))
     with open(out / "observations.csv", "w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(rows)
