@@ -201,13 +201,14 @@ def write_sequence(
     fixed_base: bool = False,
     amplitude: float = 0.35,
     noise: float = 0.0,
+    fps: float = 30.0,
 ) -> Model:
     """calibration.toml, observations.csv, start.csv and truth.csv of a new sequence in ``out``.
 
     ``noise`` [px]: Gaussian noise of that standard deviation on each displacement axis.
     """
     model = Model(urdf)
-    base, cfg = motion(model, frames + 1, 30.0, seed, fixed_base, amplitude)
+    base, cfg = motion(model, frames + 1, fps, seed, fixed_base, amplitude)
     dist = np.array([-0.12, 0.03, 1e-3, -5e-4, 0.01])
     cams = ring(base[0, :3, 3], 3, 3.0, dist)
     write_toml(out / "calibration.toml", cams)
