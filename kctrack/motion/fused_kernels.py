@@ -192,7 +192,7 @@ def _part_blocks(B, part, residual, weights, squared, G, b, G2):  # pragma: no c
             continue
         k = part[n]
         e0, e1 = w * residual[n, 0], w * residual[n, 1]
-        # o_ij = (B^T B)_ij of the point, once; two loop bodies so that each vectorises
+        # o_ij = (B^T B)_ij of the point, formed once and added to G (and, weighted, to G2)
         if squared:
             w2 = w * w
             for i in range(6):
