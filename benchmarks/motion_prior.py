@@ -7,7 +7,7 @@ example-robot-data's human, 0.5 px noise on the displacements, 30 frames at
 0.35 of it (wide swings that pass the shoulders near gimbal lock). Each is
 tracked through ``kctrack track`` with and without the prior.
 
-    python benchmarks/motion_prior.py [--frames 30] [--seed 1]
+    python benchmarks/motion_prior.py [--frames 30] [--seed 1] [--plot PNG]
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from independent_sequence import read_poses, write_sequence  # noqa: E402
 
 from kctrack.body.packages import example_robot_data_share  # noqa: E402
 from kctrack.cli import main as kctrack  # noqa: E402
+from kctrack.plots import plt, save_figure  # noqa: E402
 
 
 def joint_errors(model, out: Path) -> np.ndarray:
@@ -39,10 +40,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=30)
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--plot", help="write each frame's worst joint error as a PNG")
     args = parser.parse_args()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), sharey=True)
     share = example_robot_data_share()
     urdf = share / "example-robot-data" / "robots" / "human_description" / "robots" / "human.urdf"
-    for amplitude in (0.1, 0.35):
+    for ax, amplitude in zip(axes, (0.1, 0.35), strict=True):
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp)
             model = write_sequence(
@@ -67,6 +70,15 @@ def main() -> None:
                     f"    {label:38s} RMS {np.sqrt(np.mean(e**2)):.3f} deg, "
                     f"worst {e.max():.2f} deg ({model.joints[joint]}, frame {frame})"
                 )
+                frames = np.arange(1, e.shape[1])  # frame 0 is the given start
+                style = dict(color="0.65", lw=3.0) if prior else dict(color="C0", lw=1.2)
+                ax.plot(frames, e.max(axis=0)[1:], label=label, **style)
+            ax.set(title=f"joints swinging by {amplitude} of their range", xlabel="frame")
+            ax.set_yscale("log")
+    axes[0].set_ylabel("worst joint error [deg]")
+    axes[1].legend()
+    if args.plot:
+        print(f"wrote {save_figure(fig, Path(args.plot).parent, Path(args.plot).name)}")
 
 
 if __name__ == "__main__":
