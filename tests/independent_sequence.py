@@ -202,15 +202,17 @@ def write_sequence(
     amplitude: float = 0.35,
     noise: float = 0.0,
     fps: float = 30.0,
+    distance: float = 3.0,
+    distortion: tuple[float, ...] = (-0.12, 0.03, 1e-3, -5e-4, 0.01),
 ) -> Model:
     """calibration.toml, observations.csv, start.csv and truth.csv of a new sequence in ``out``.
 
-    ``noise`` [px]: Gaussian noise of that standard deviation on each displacement axis.
+    ``noise`` [px]: Gaussian noise of that standard deviation on each displacement axis;
+    three cameras ``distance`` [m] from the start, with OpenCV ``distortion``.
     """
     model = Model(urdf)
     base, cfg = motion(model, frames + 1, fps, seed, fixed_base, amplitude)
-    dist = np.array([-0.12, 0.03, 1e-3, -5e-4, 0.01])
-    cams = ring(base[0, :3, 3], 3, 3.0, dist)
+    cams = ring(base[0, :3, 3], 3, distance, np.asarray(distortion, dtype=float))
     write_toml(out / "calibration.toml", cams)
     rows = observe(model, cams, base, cfg, stride)
     rng = np.random.default_rng(seed)

@@ -17,20 +17,26 @@ from kctrack.body.packages import example_robot_data_share
 from kctrack.cli import main
 
 HERE = Path(__file__).resolve().parent
-CASES = {
-    "toy_continuous": (HERE / "data" / "toy_continuous.urdf", False),  # primitives, mimic
-    "human": (HERE.parent / "urdf" / "human.urdf", False),  # relative mesh paths
-    "panda": (None, True),  # package:// meshes, fixed base
+CASES = {  # URDF, fixed base, rig
+    "toy_continuous": (HERE / "data" / "toy_continuous.urdf", False, {}),  # primitives, mimic
+    "human": (HERE.parent / "urdf" / "human.urdf", False, {}),  # relative mesh paths
+    # close wide-angle cameras: strong distortion, the body filling the images
+    "human_close": (
+        HERE.parent / "urdf" / "human.urdf",
+        False,
+        {"distance": 2.0, "distortion": (-0.3, 0.1, 0.0, 0.0, -0.02)},
+    ),
+    "panda": (None, True, {}),  # package:// meshes, fixed base
 }
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_track_recovers_an_independently_made_sequence(tmp_path, name, capsys):
-    urdf, fixed = CASES[name]
+    urdf, fixed, rig = CASES[name]
     if urdf is None:
         robots = example_robot_data_share() / "example-robot-data" / "robots"
         urdf = robots / "panda_description" / "urdf" / "panda.urdf"
-    model = write_sequence(urdf, tmp_path, frames=6, stride=4, seed=1, fixed_base=fixed)
+    model = write_sequence(urdf, tmp_path, frames=6, stride=4, seed=1, fixed_base=fixed, **rig)
     args = ["track", "--urdf", str(urdf), "--cameras", str(tmp_path / "calibration.toml"),
             "--observations", str(tmp_path / "observations.csv"),
             "--initial", str(tmp_path / "start.csv"), "--out", str(tmp_path / "poses.csv"),
