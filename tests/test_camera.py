@@ -101,3 +101,57 @@ def test_points_behind_camera_are_reported():
     assert not cam.in_front(behind).any()
     with pytest.raises(PointsBehindCamera, match="5 of 10"):
         cam.project(np.concatenate([X, behind]))
+
+
+STRONG = np.array([-0.35, 0.12, 2e-3, -1e-3, -0.02])  # wide angle
+
+
+@pytest.mark.parametrize("dist", [DISTORTIONS["k1"], DISTORTIONS["full"], STRONG])
+def test_newton_undistortion_equals_opencvs(dist):
+    import cv2
+
+    from kctrack.camera.undistortion import undistort_normalized
+
+    cam = ring_rig(1, distortion=dist).cameras[0]
+    w, h = cam.size
+    u, v = np.meshgrid(np.linspace(-0.5, w - 0.5, 57), np.linspace(-0.5, h - 0.5, 43))
+    pixels = np.column_stack([u.ravel(), v.ravel()])
+    ours, ok = undistort_normalized(pixels, cam.matrix, cam.distortion)
+    criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 500, 1e-14)
+    theirs = cv2.undistortPoints(
+        pixels.reshape(-1, 1, 2), cam.matrix, cam.distortion, None, None, None, criteria
+    ).reshape(-1, 2)
+    assert ok.all()  # the whole image is on the model's valid branch
+    np.testing.assert_allclose(ours, theirs, rtol=0, atol=5e-12)  # 4e-9 px at f = 800 px
+
+
+def test_pixels_newton_cannot_invert_go_to_opencv():
+    import cv2
+
+    from kctrack.camera.undistortion import undistort_normalized
+
+    cam = ring_rig(1, distortion=np.array([-0.6, 0.0, 0.0, 0.0, 0.0])).cameras[0]
+    # far outside the image the barrel model folds over: no inverse on the valid branch
+    pixels = np.array([[320.0, 240.0], [3000.0, 2400.0], [np.nan, 5.0]])
+    _, ok = undistort_normalized(pixels, cam.matrix, cam.distortion)
+    assert ok.tolist() == [True, False, False]
+    got = cam.undistort(pixels)
+    opencv = cv2.undistortPoints(
+        pixels[1:2].reshape(-1, 1, 2), cam.matrix, cam.distortion, None, None, None,
+        (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 60, 1e-9),
+    ).reshape(2)  # fmt: skip
+    np.testing.assert_array_equal(got[1], opencv)
+    assert np.isnan(got[2]).all()
+
+
+def test_skew_is_ignored_as_opencv_ignores_it():
+    import cv2
+
+    K = np.array([[800.0, 5.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
+    with pytest.warns(UserWarning, match="skew"):
+        cam = Camera("c", (640.0, 480.0), K, np.array([-0.1, 0.0, 0.0, 0.0, 0.0]))
+    assert cam.matrix[0, 1] == 0.0 and K[0, 1] == 5.0  # the caller's array is untouched
+    X = np.array([[0.3, 0.2, 2.0]])
+    expected, _ = cv2.projectPoints(X, np.zeros(3), np.zeros(3), K, cam.distortion)
+    np.testing.assert_allclose(cam.project(X), expected.reshape(1, 2))
+    np.testing.assert_allclose(cam.undistort(cam.project(X)), [[0.15, 0.1]], atol=1e-12)

@@ -8,11 +8,13 @@ centre, u right, v down) and are *distorted* coordinates.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
+from kctrack.camera.undistortion import undistort_normalized
 from kctrack.exceptions import PointsBehindCamera
 
 #: Points closer than this to the image plane (metres along z) count as behind.
@@ -35,7 +37,8 @@ class Camera:
     Attributes:
         name: identity, as used in observation tables.
         size: (width, height) in [px].
-        matrix: intrinsic matrix K (3, 3) in [px].
+        matrix: intrinsic matrix K (3, 3) in [px]; no skew (OpenCV's model has none,
+            so a nonzero K[0, 1] is set to 0 with a warning).
         distortion: OpenCV coefficients (k1, k2, p1, p2, k3), shape (5,).
         rvec: Rodrigues vector of the world -> camera rotation R.
         tvec: world -> camera translation t in [m].
@@ -49,7 +52,16 @@ class Camera:
     tvec: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     def __post_init__(self) -> None:
-        self.matrix = np.asarray(self.matrix, dtype=float).reshape(3, 3)
+        self.matrix = np.array(self.matrix, dtype=float).reshape(3, 3)
+        if self.matrix[0, 1] != 0.0:
+            # OpenCV's camera model has no skew: projectPoints and undistortPoints ignore
+            # K[0, 1], so data made with OpenCV from this calibration ignore it too
+            warnings.warn(
+                f"camera {self.name!r}: skew K[0, 1] = {self.matrix[0, 1]:g} ignored, "
+                "as OpenCV's camera model does",
+                stacklevel=2,
+            )
+            self.matrix[0, 1] = 0.0
         dist = np.zeros(5)
         given = np.asarray(self.distortion, dtype=float).ravel()
         dist[: given.size] = given
@@ -130,7 +142,9 @@ class Camera:
     def undistort(self, pixels: np.ndarray) -> np.ndarray:
         """Normalised undistorted image coordinates (N, 2) of distorted pixels (N, 2).
 
-        Uses OpenCV's iterative undistortion, run to a 1e-9 px reprojection error.
+        To a 1e-9 px reprojection error: Newton's method on OpenCV's model
+        (:mod:`kctrack.camera.undistortion`), and OpenCV's own iterative
+        undistortion for any pixel where Newton does not converge.
         """
         pixels = np.ascontiguousarray(pixels, dtype=float).reshape(-1, 1, 2)
         if pixels.shape[0] == 0:
@@ -141,7 +155,10 @@ class Camera:
             y = (xy[:, 1] - K[1, 2]) / K[1, 1]
             x = (xy[:, 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
             return np.stack([x, y], axis=1)
-        return _undistort_iter(pixels, self.matrix, self.distortion).reshape(-1, 2)
+        xy, ok = undistort_normalized(pixels, self.matrix, self.distortion)
+        if not ok.all():
+            xy[~ok] = _undistort_iter(pixels[~ok], self.matrix, self.distortion).reshape(-1, 2)
+        return xy
 
     def directions(self, normalized: np.ndarray) -> np.ndarray:
         """Unit world directions (N, 3) of undistorted normalised image points (N, 2)."""
