@@ -23,8 +23,9 @@ objective by :math:`\sigma^2` makes it the negative log posterior, so each
 frame is an iterated extended Kalman update, and the step's posterior
 covariance :math:`P_f = (H / \sigma^2 + (P^-)^{-1})^{-1}` carries over.
 
-Against the pixels of a visible part the prior weighs next to nothing (a
-relative pull of about 1e-5 on the human at 0.5 px noise), and on exact data
+Against the pixels of a visible part the prior weighs next to nothing (on
+the erd human at 0.5 px noise, diag(W) / diag(H) is 8e-6 at the median
+joint and 8e-4 at the least seen one), and on exact data
 (:math:`\sigma \to 0`) it vanishes, so the estimate stays exact. Where the
 pixels say almost nothing, the prediction wins; where the last steps were
 themselves uncertain, :math:`P_{f-1}` makes the prediction count for less.
