@@ -41,9 +41,11 @@ def test_prior_gradient_matches_finite_differences_on_the_manifold(body_cache):
 def test_step_filter_is_the_kalman_filter_of_a_random_walk():
     s, sigma, h = 0.1, 0.5, np.array([[40.0, 0.0], [0.0, 3.0]])
     filt = StepFilter(2, s)
-    p = np.full(2, 1e4)  # the scalar recursion, per (decoupled) coordinate
+    assert filt.prior(None, np.zeros(2)).W is None  # no noise measured yet: no prior
+    filt.update(h, sigma, np.ones(2, bool))
+    p = 1.0 / (1.0 / (1e4 + s**2) + np.diag(h) / sigma**2)  # the scalar recursion, per coordinate
     for _ in range(3):
-        W = filt.prior(None, np.zeros(2), sigma).W
+        W = filt.prior(None, np.zeros(2)).W
         np.testing.assert_allclose(W, np.diag(sigma**2 / (p + s**2)))
         filt.update(h, sigma, np.ones(2, bool))
         p = 1.0 / (1.0 / (p + s**2) + np.diag(h) / sigma**2)
@@ -55,8 +57,10 @@ def test_step_filter_is_the_kalman_filter_of_a_random_walk():
 def test_no_prior_on_exact_data_or_when_disabled():
     exact = StepFilter(3, 0.1, exact=1e-6)
     exact.update(np.eye(3), 1e-8, np.ones(3, bool))
-    assert not exact.P.any() and exact.prior(None, np.zeros(3), 1e-8).W is None
-    assert StepFilter(3, 0.0).prior(None, np.zeros(3), 0.5).W is None
+    assert not exact.P.any() and exact.prior(None, np.zeros(3)).W is None
+    disabled = StepFilter(3, 0.0)
+    disabled.update(np.eye(3), 0.5, np.ones(3, bool))
+    assert disabled.prior(None, np.zeros(3)).W is None
 
 
 def test_prior_steadies_a_direction_the_pixels_barely_see(tmp_path):

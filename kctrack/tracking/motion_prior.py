@@ -75,12 +75,15 @@ class MotionPrior:
 class StepFilter:
     """The step's covariance ``P`` across frames (module docstring); ``std`` = s, 0 disables.
 
-    Pixel noise below ``exact`` [px] (the tracker's residual tolerance) means
-    exact data: the step is then known (P = 0) and no prior is needed.
+    ``sigma`` is the pixel noise [px] the last update ended with (0 before the
+    first: no prior). Noise below ``exact`` [px] (the tracker's residual
+    tolerance) means exact data: the step is then known (P = 0) and no prior
+    is needed.
     """
 
     def __init__(self, nv: int, std: float, exact: float = 0.0) -> None:
         self.std, self.exact = std, exact
+        self.sigma = 0.0
         self.P = np.eye(nv) * UNKNOWN  # nothing known of the first step
         self._Q = std**2 * np.eye(nv)
         self._predicted_inverse: np.ndarray | None = None  # inv(P + Q), kept for update()
@@ -90,14 +93,18 @@ class StepFilter:
             self._predicted_inverse = np.linalg.inv(self.P + self._Q)
         return self._predicted_inverse
 
-    def prior(self, model: pin.Model, q_pred: np.ndarray, sigma: float) -> MotionPrior:
-        """The frame's prior around ``q_pred``, for pixel noise ``sigma`` [px]."""
-        if self.std <= 0.0 or not sigma > self.exact:
+    def prior(self, model: pin.Model, q_pred: np.ndarray) -> MotionPrior:
+        """The next frame's prior around ``q_pred``, weighted by the last noise ``sigma``."""
+        if self.std <= 0.0 or not self.sigma > self.exact:
             return MotionPrior(model, q_pred, None)
-        return MotionPrior(model, q_pred, sigma**2 * self._inverse_predicted())
+        return MotionPrior(model, q_pred, self.sigma**2 * self._inverse_predicted())
 
     def update(self, H: np.ndarray, sigma: float, free: np.ndarray) -> None:
-        """Fold in a frame's pixel information ``H / sigma^2`` on the ``free`` coordinates."""
+        """Fold in a frame's pixel information ``H / sigma^2`` on the ``free`` coordinates.
+
+        ``sigma`` [px] is the frame's final pixel noise scale, not floored.
+        """
+        self.sigma = sigma
         if self.std <= 0.0:
             return
         predicted_inverse = self._inverse_predicted()

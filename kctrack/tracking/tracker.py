@@ -206,7 +206,6 @@ class Tracker:
         self._stages = self._root_first_stages()
         self._names = body.tangent_names()
         self._velocity = np.zeros(body.nv)  # last frame's tangent step, to predict the next
-        self._noise = 0.0  # the last frame's final pixel noise scale [px], for the motion prior
         self._filter = StepFilter(
             body.nv, self.options.motion_prior, exact=self.options.residual_tolerance
         )
@@ -344,7 +343,7 @@ class Tracker:
         at = self._evaluate(q_pred, pts)
         # the filtered constant-velocity prior, weighted by the pixel noise the last frame
         # ended with: fixed over the frame, nothing on exact data
-        prior = self._filter.prior(body.model, q_pred, self._noise)
+        prior = self._filter.prior(body.model, q_pred)
         stages = self._stages if opt.order == "root-first" else [np.ones(self.body.nv, bool)]
         n = max(len(pts.part), 1)
         iterations = 0
@@ -399,8 +398,7 @@ class Tracker:
         w = base_w * robust_weights(p.norm, c, opt.loss)
         ne = normal_equations(p.B, pts.part, at.J, p.residual, w, with_squared=True)
         noise = scale_from_median(at.median, 1e-12)
-        self._noise = scale_from_median(at.median, 0.0)
-        self._filter.update(ne.H, self._noise, ~pinned)
+        self._filter.update(ne.H, scale_from_median(at.median, 0.0), ~pinned)
         return FrameResult(
             frame,
             self.body.clip(at.q),
