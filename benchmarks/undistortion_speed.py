@@ -47,23 +47,20 @@ def main() -> None:
     pixels = np.column_stack([rng.uniform(0, 639, args.pixels), rng.uniform(0, 479, args.pixels)])
     for name, dist in LENSES.items():
         cam = ring_rig(1, distortion=np.array(dist)).cameras[0]
-        opencv = cv2.undistortPoints(
-            pixels.reshape(-1, 1, 2), cam.matrix, cam.distortion, None, None, None,
-            _UNDISTORT_CRITERIA,
-        ).reshape(-1, 2)  # fmt: skip
-        ours = cam.undistort(pixels)
-        t_ours = best_of(lambda cam=cam: cam.undistort(pixels), args.repeats)
-        t_cv = best_of(
-            lambda cam=cam: cv2.undistortPoints(
+
+        def opencv(cam=cam):
+            return cv2.undistortPoints(
                 pixels.reshape(-1, 1, 2), cam.matrix, cam.distortion, None, None, None,
                 _UNDISTORT_CRITERIA,
-            ),
-            args.repeats,
-        )  # fmt: skip
+            ).reshape(-1, 2)  # fmt: skip
+
+        difference = np.abs(cam.undistort(pixels) - opencv()).max()
+        t_ours = best_of(lambda cam=cam: cam.undistort(pixels), args.repeats)
+        t_cv = best_of(opencv, args.repeats)
         print(
             f"{name:15s} Camera.undistort {t_ours:6.2f} ms, cv2.undistortPoints {t_cv:6.2f} ms "
             f"({t_cv / t_ours:4.1f}x) for {args.pixels} pixels; largest difference "
-            f"{np.abs(ours - opencv).max() * cam.matrix[0, 0]:.1e} px"
+            f"{difference * cam.matrix[0, 0]:.1e} px"
         )
 
 

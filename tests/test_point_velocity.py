@@ -72,6 +72,8 @@ def test_e_block_is_zero_for_non_ancestor_joints(body_cache):
 def test_part_jacobians_equal_pinocchios_joint_jacobians(any_body):
     """The masked data.J shortcut gives getJointJacobian(WORLD) of each part's joint."""
     body = any_body
+    if body._jacobian_columns is None:
+        pytest.skip("Pinocchio's own mimic joints: part_jacobians calls getJointJacobian itself")
     body.forward(body.random_configuration(np.random.default_rng(3)))
     J = body.part_jacobians()
     for k, part in enumerate(body.parts):
