@@ -38,6 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from kctrack.tracking.spd_inverse import spd_inverse
+
 #: prior variance of a step nothing has measured yet [rad^2 or m^2 per frame^2]
 UNKNOWN = 1e4
 
@@ -90,7 +92,7 @@ class StepFilter:
 
     def _inverse_predicted(self) -> np.ndarray:
         if self._predicted_inverse is None:
-            self._predicted_inverse = np.linalg.inv(self.P + self._Q)
+            self._predicted_inverse = spd_inverse(self.P + self._Q)  # P >= 0, Q > 0
         return self._predicted_inverse
 
     def prior(self, model: pin.Model, q_pred: np.ndarray) -> MotionPrior:
@@ -107,19 +109,18 @@ class StepFilter:
         self.sigma = sigma
         if self.std <= 0.0:
             return
-        predicted_inverse = self._inverse_predicted()
-        self._predicted_inverse = None  # P changes below
         if not sigma > self.exact and free.all():  # exact data: the step is known
             self.P = np.zeros_like(self.P)
+            self._predicted_inverse = None
             return
+        predicted_inverse = self._inverse_predicted()
+        self._predicted_inverse = None  # P changes below
         sigma = max(sigma, 1e-9)
         if free.all():
             information = predicted_inverse + H / sigma**2
         else:
             information = predicted_inverse.copy()
             information[np.ix_(free, free)] += H[np.ix_(free, free)] / sigma**2
-        try:
-            P = np.linalg.inv(0.5 * (information + information.T))
-        except np.linalg.LinAlgError:  # no information to fold in: keep the prediction
-            P = None
+        P = spd_inverse(0.5 * (information + information.T))
+        # None only if the information is not positive definite (non-finite H): predict only
         self.P = P if P is not None and np.all(np.isfinite(P)) else self.P + self._Q

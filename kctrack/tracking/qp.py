@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import proxsuite
 
@@ -54,14 +55,52 @@ def build_step_qp(
         damping: Levenberg-Marquardt factor lambda (dimensionless).
         pinned: mask (nv,) of coordinates held fixed.
     """
-    diag = np.diag(H).copy()
-    floor = 1e-9 * max(float(diag.max(initial=0.0)), 1e-12)
-    P = H + np.diag(damping * np.maximum(diag, floor) + floor)
-    lower = np.clip(q_lower_gap, -INFINITY, 0.0)
-    upper = np.clip(q_upper_gap, 0.0, INFINITY)
-    lower = np.where(pinned, 0.0, lower)
-    upper = np.where(pinned, 0.0, upper)
-    return BoxQP(0.5 * (P + P.T), g, lower, upper)
+    P, lower, upper = _damped_box(H, q_lower_gap, q_upper_gap, damping, pinned)
+    return BoxQP(P, g, lower, upper)
+
+
+@numba.njit(cache=True, nogil=True)
+def _damped_box(H, lower_gap, upper_gap, damping, pinned):  # pragma: no cover - compiled
+    """Symmetrised ``H + lambda max(diag H, floor) + floor`` and the clipped, pinned box."""
+    n = len(lower_gap)
+    top = 0.0
+    for j in range(n):
+        top = max(top, H[j, j])
+    floor = 1e-9 * max(top, 1e-12)
+    P = np.empty((n, n))
+    lower, upper = np.empty(n), np.empty(n)
+    for i in range(n):
+        for j in range(n):
+            P[i, j] = 0.5 * (H[i, j] + H[j, i])
+        P[i, i] += damping * max(H[i, i], floor) + floor
+        lower[i] = 0.0 if pinned[i] else min(max(lower_gap[i], -INFINITY), 0.0)
+        upper[i] = 0.0 if pinned[i] else max(min(upper_gap[i], INFINITY), 0.0)
+    return P, lower, upper
+
+
+@numba.njit(cache=True, nogil=True)
+def _jacobi_scaled(P, q, lower, upper):  # pragma: no cover - compiled
+    """Whether P is usable, then ``D P D``, ``-D q``, the box over ``D``, ``D = diag(P)^-1/2``.
+
+    Usable: a positive diagonal and finite entries.
+    Unbounded stays exactly +-INFINITY (proxsuite's "no bound"), whatever D is.
+    """
+    n = len(q)
+    ok = True
+    D = np.empty(n)
+    for i in range(n):
+        ok &= P[i, i] > 0.0
+        D[i] = 1.0 / np.sqrt(P[i, i]) if P[i, i] > 0.0 else 1.0
+    scaled = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            ok &= np.isfinite(P[i, j])
+            scaled[i, j] = P[i, j] * D[i] * D[j]
+    g, lo, hi = -q * D, np.empty(n), np.empty(n)
+    for i in range(n):
+        lo[i] = -INFINITY if lower[i] <= -INFINITY else lower[i] / D[i]
+        hi[i] = INFINITY if upper[i] >= INFINITY else upper[i] / D[i]
+    return ok, scaled, g, lo, hi, D
 
 
 class StepSolver:
@@ -86,26 +125,23 @@ class StepSolver:
     def solve(self, problem: BoxQP) -> np.ndarray:
         """The minimiser of ``problem``; :class:`NoSolutionFound` if proxsuite fails."""
         qp = self._qp
-        diag = problem.P.diagonal()
-        if not (np.all(diag > 0) and np.isfinite(problem.P).all()):
+        ok, P, g, lower, upper, D = _jacobi_scaled(
+            problem.P, problem.q, problem.lower, problem.upper
+        )
+        if not ok:
             raise NoSolutionFound("step QP has a non-finite or non-positive diagonal cost")
-        D = 1.0 / np.sqrt(diag)
-        P = problem.P * np.outer(D, D)
-        g = -problem.q * D
-        # unbounded stays exactly +-INFINITY (proxsuite's "no bound"), whatever D is
-        lower = np.where(problem.lower <= -INFINITY, -INFINITY, problem.lower / D)
-        upper = np.where(problem.upper >= INFINITY, INFINITY, problem.upper / D)
         args = (P, g, None, None, None, None, None, lower, upper)
         if self._initialised:
-            warm = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            qp.settings.initial_guess = warm
             # the Jacobi scaling gives every problem a unit diagonal: the equilibration
             # proxsuite computed at init still fits
             qp.update(*args, update_preconditioner=False)
         else:
             qp.init(*args)
-            self._initialised = True
         qp.solve()
+        if not self._initialised:  # from now on, start from the last solution
+            warm = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            qp.settings.initial_guess = warm
+            self._initialised = True
         status = qp.results.info.status
         x = qp.results.x * D
         if status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:

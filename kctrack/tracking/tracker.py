@@ -43,6 +43,7 @@ from kctrack.tracking.robust import (
     robust_weights,
     scale_from_median,
 )
+from kctrack.tracking.spd_inverse import spd_inverse_diagonal
 
 
 @dataclass
@@ -417,10 +418,7 @@ def _within_sigma(
     r"""Whether ``|step_j| < tolerance * sigma * sqrt((H^-1)_jj)`` for every free coordinate."""
     if tolerance <= 0.0 or not free.any():
         return False
-    try:
-        cov_diag = np.diag(np.linalg.inv(H if free.all() else H[np.ix_(free, free)]))
-    except np.linalg.LinAlgError:
-        return False
-    if np.any(cov_diag <= 0.0):
+    cov_diag = spd_inverse_diagonal(H if free.all() else H[np.ix_(free, free)])
+    if cov_diag is None:
         return False
     return bool(np.all(np.abs(step[free]) < tolerance * sigma * np.sqrt(cov_diag)))
