@@ -78,3 +78,15 @@ def test_unbounded_coordinates_reach_proxsuite_unbounded_whatever_the_scaling():
         np.testing.assert_array_equal(box.l_box[[0, 2]], -INFINITY)
         np.testing.assert_array_equal(box.u_box[[0, 2]], INFINITY)
         np.testing.assert_allclose(x, [1.0, -0.5, 0.25], atol=1e-8)
+
+
+def test_unusable_cost_is_refused_before_proxsuite_sees_it():
+    import pytest
+
+    from kctrack.exceptions import NoSolutionFound
+    from kctrack.tracking.qp import BoxQP
+
+    box = (np.full(2, -1.0), np.full(2, 1.0))
+    for P in (np.array([[1.0, np.nan], [np.nan, 1.0]]), np.diag([1.0, 0.0])):
+        with pytest.raises(NoSolutionFound, match="non-finite or non-positive"):
+            StepSolver(2).solve(BoxQP(P, np.ones(2), *box))
