@@ -186,9 +186,7 @@ class InstancedScene:
         self._instances: list[int] = []
         for vertices, faces in meshes:
             scene = rtcNewScene(self.device)
-            # Embree's default (fast) triangle test, as trimesh uses it: 13 % faster casts
-            # than SCENE_FLAG_ROBUST's watertight one; on the benchmark's 228,939 rays
-            # (30 frames) the two differ on 3, a part on 1 (slips through an edge)
+            rtcSetSceneFlags(scene, SCENE_FLAG_ROBUST)  # watertight: no ray slips through
             geom = rtcNewGeometry(self.device, GEOMETRY_TYPE_TRIANGLE)
             _fill(geom, BUFFER_TYPE_VERTEX, FORMAT_FLOAT3, c_float, vertices)
             _fill(geom, BUFFER_TYPE_INDEX, FORMAT_UINT3, c_uint, faces)
