@@ -61,10 +61,11 @@ class RayCaster:
         self.body = body
         meshes = [(p.mesh.vertices, p.mesh.faces) for p in body.parts]
         self._scene = embree4.InstancedScene(meshes)
-        # float64 supporting planes n . x = c of every triangle, all parts concatenated
+        # float64 supporting planes n . x = c of every triangle, all parts concatenated,
+        # as rows (n, c): a hit reads one cache line
         every = np.concatenate([np.asarray(p.mesh.triangles, dtype=float) for p in body.parts])
-        self._normals = np.cross(every[:, 1] - every[:, 0], every[:, 2] - every[:, 0])
-        self._offsets = np.einsum("ti,ti->t", self._normals, every[:, 0])
+        normals = np.cross(every[:, 1] - every[:, 0], every[:, 2] - every[:, 0])
+        self._planes = np.c_[normals, np.einsum("ti,ti->t", normals, every[:, 0])]
         self._first = np.cumsum([0] + [len(m[1]) for m in meshes])[:-1].astype(np.int64)
         self._packet = embree4.aligned_words(PACKET_WORDS)  # RTCRayHit16
         self._valid = embree4.aligned_words(PACKET).view(np.int32)
@@ -109,8 +110,7 @@ class RayCaster:
             np.einsum("pji,cpj->cpi", R, eyes[:, None, :] - t[None]),  # centres in part frames
             R,
             self._first,
-            self._normals,
-            self._offsets,
+            self._planes,
             order,
             best,
             part,
@@ -140,7 +140,7 @@ _I8_1 = numba.int64[::1]
 
 @numba.njit(
     (numba.uint64, numba.uint64, numba.float32[::1], numba.float32[::1], numba.int32[::1])
-    + (_F8_2, _I8_1, _F8_3, _F8_2, _F8_3, _F8_3, _I8_1, _F8_2, _F8_1, _I8_1, _F8_1, _I8_1, _F8_2),
+    + (_F8_2, _I8_1, _F8_3, _F8_2, _F8_3, _F8_3, _I8_1, _F8_2, _I8_1, _F8_1, _I8_1, _F8_2),
     cache=True,
     nogil=True,
     error_model="numpy",
@@ -158,8 +158,7 @@ def _cast(
     origins,
     R,
     first,
-    normals,
-    offsets,
+    planes,
     rows,
     best,
     part,
@@ -218,8 +217,8 @@ def _cast(
                 d0 = Rk[0, 0] * w[j, 0] + Rk[1, 0] * w[j, 1] + Rk[2, 0] * w[j, 2]  # R_k^T w
                 d1 = Rk[0, 1] * w[j, 0] + Rk[1, 1] * w[j, 1] + Rk[2, 1] * w[j, 2]
                 d2 = Rk[0, 2] * w[j, 0] + Rk[1, 2] * w[j, 1] + Rk[2, 2] * w[j, 2]
-                nrm = normals[tri]
-                depth = (offsets[tri] - (nrm[0] * o[0] + nrm[1] * o[1] + nrm[2] * o[2])) / (
+                nrm = planes[tri]
+                depth = (nrm[3] - (nrm[0] * o[0] + nrm[1] * o[1] + nrm[2] * o[2])) / (
                     nrm[0] * d0 + nrm[1] * d1 + nrm[2] * d2
                 )
                 r = rows[start + j]
