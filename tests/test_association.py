@@ -81,7 +81,7 @@ def test_instanced_scene_reports_the_moved_part_and_triangle():
     eye = np.zeros((1, 3))
     every = np.concatenate([square[0][square[1]]] * 2)
     normals = np.cross(every[:, 1] - every[:, 0], every[:, 2] - every[:, 0])
-    offsets = np.einsum("ti,ti->t", normals, every[:, 0])
+    planes = np.c_[normals, np.einsum("ti,ti->t", normals, every[:, 0])]
     best, part, local = np.full(19, np.inf), np.full(19, -1), np.zeros((19, 3))
 
     def cast() -> None:
@@ -98,8 +98,7 @@ def test_instanced_scene_reports_the_moved_part_and_triangle():
             np.einsum("pji,cpj->cpi", R, eye[:, None, :] - t[None]),
             R,
             np.array([0, 2]),
-            normals,
-            offsets,
+            planes,
             np.arange(19),
             best,
             part,
