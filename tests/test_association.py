@@ -160,3 +160,26 @@ def test_a_missing_or_wrong_embree_library_is_a_clear_error(monkeypatch):
         monkeypatch.setattr(embree4, "_library_candidates", lambda: [libc])
         with pytest.raises(KctrackError, match="not Embree 4"):
             embree4._load_library()
+
+
+def test_raster_order_sorts_by_camera_then_row_and_keeps_ordered_rows():
+    from types import SimpleNamespace
+
+    from kctrack.association.ray_caster import _camera_raster_order
+
+    rig = [SimpleNamespace(size=(640.0, 480.0))] * 3
+    rng = np.random.default_rng(0)
+    camera = np.sort(rng.integers(0, 3, 500))
+    pixels = rng.uniform(0, [640, 480], (500, 2))
+    pixels[7] = np.nan  # a NaN pixel gets a finite key inside its camera's range
+    order, bounds = _camera_raster_order(rig, camera, pixels)
+    cams, rows = camera[order], np.rint(pixels[order, 1])
+    assert np.all(np.diff(cams) >= 0)
+    np.testing.assert_array_equal(bounds, np.searchsorted(camera, np.arange(4)))
+    for c in range(3):
+        sel = (cams == c) & np.isfinite(rows)
+        assert np.all(np.diff(rows[sel]) >= 0)
+    # rows already in that order come back as they are, and so do their bounds
+    again, bounds_again = _camera_raster_order(rig, cams, pixels[order])
+    np.testing.assert_array_equal(again, np.arange(500))
+    np.testing.assert_array_equal(bounds_again, bounds)

@@ -122,16 +122,42 @@ class RayCaster:
 def _camera_raster_order(
     rig: Rig, camera: np.ndarray, pixels: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Rows sorted by camera, then in raster order in each image; each camera's slice bounds."""
+    """Rows sorted by camera, then in raster order in each image; each camera's slice bounds.
+
+    Rows that already come in that order (as a camera's pixels usually do) are
+    not sorted again.
+    """
     width = max(cam.size[0] for cam in rig) + 2.0
     height = max(cam.size[1] for cam in rig) + 2.0
-    # finite, clipped keys: cameras never mix
-    uv = pixels if np.isfinite(pixels).all() else np.nan_to_num(pixels, nan=-1.0)
-    u = np.clip(uv[:, 0], -1.0, width - 2.0) + 1.0
-    v = np.clip(np.rint(uv[:, 1]), -1.0, height - 2.0) + 1.0
-    order = np.argsort((camera * height + v) * width + u, kind="stable")
+    keys, ordered = _raster_keys(
+        np.ascontiguousarray(camera, dtype=np.int64), pixels, width, height
+    )
+    order = np.arange(len(keys)) if ordered else np.argsort(keys, kind="stable")
     bounds = np.searchsorted(camera[order], np.arange(len(rig) + 1))
     return order, bounds
+
+
+@numba.njit(
+    (numba.int64[::1], numba.float64[:, :], numba.float64, numba.float64),
+    cache=True,
+    nogil=True,
+)  # compiled at import (cached)
+def _raster_keys(camera, pixels, width, height):  # pragma: no cover - compiled
+    """Sort keys (camera, row, column) of the pixels, and whether they already ascend.
+
+    Keys are finite and clipped to the image (NaN as -1), so cameras never mix.
+    """
+    n = len(camera)
+    keys = np.empty(n)
+    ordered = True
+    for i in range(n):
+        u, v = pixels[i, 0], pixels[i, 1]
+        u = -1.0 if np.isnan(u) else min(max(u, -1.0), width - 2.0)
+        v = -1.0 if np.isnan(v) else min(max(np.rint(v), -1.0), height - 2.0)
+        keys[i] = (camera[i] * height + v + 1.0) * width + u + 1.0
+        if i and keys[i] < keys[i - 1]:
+            ordered = False
+    return keys, ordered
 
 
 _F8_1, _F8_2, _F8_3 = numba.float64[::1], numba.float64[:, ::1], numba.float64[:, :, ::1]
