@@ -8,12 +8,22 @@ Columns ``frame, camera, u, v, du, dv[, weight]``, as ``.npz`` or ``.csv``.
 from __future__ import annotations
 
 import csv
+import numbers
+import pickle
 import warnings
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
+
+try:
+    from numpy._core.multiarray import _reconstruct  # numpy 2
+    from numpy._core.multiarray import scalar as _scalar
+except ImportError:  # pragma: no cover - numpy 1
+    from numpy.core.multiarray import _reconstruct
+    from numpy.core.multiarray import scalar as _scalar
 
 from kctrack.camera.calibration import Rig
 from kctrack.exceptions import ObservationError
@@ -117,11 +127,63 @@ def read_observations(path: str | Path, rig: Rig) -> Observations:
 
 
 def _read_npz(path: Path) -> dict[str, np.ndarray]:
+    """The arrays of an ``.npz``.
+
+    A column of Python strings or numbers (an object array, as pandas'
+    ``to_numpy()`` gives) is read without running the pickle it is stored as.
+    """
     try:
         with np.load(path, allow_pickle=False) as archive:
-            return {name: archive[name] for name in archive.files}
-    except (OSError, ValueError, zipfile.BadZipFile) as exc:
+            columns = {}
+            for name in archive.files:
+                try:
+                    columns[name] = archive[name]
+                except ValueError as exc:  # an object array: numpy would unpickle it
+                    if "allow_pickle" not in str(exc):
+                        raise
+                    columns[name] = _read_object_column(archive.zip, name, path)
+            return columns
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
         raise ObservationError(f"cannot read .npz: {exc}", path) from exc
+
+
+class _ArrayUnpickler(pickle.Unpickler):
+    """Unpickles numpy arrays and builtin values only: no other class can be named."""
+
+    _allowed: ClassVar[dict[tuple[str, str], object]] = {
+        ("numpy._core.multiarray", "_reconstruct"): _reconstruct,
+        ("numpy.core.multiarray", "_reconstruct"): _reconstruct,  # numpy < 2 wrote this
+        ("numpy._core.multiarray", "scalar"): _scalar,  # numpy scalars inside
+        ("numpy.core.multiarray", "scalar"): _scalar,
+        ("numpy", "ndarray"): np.ndarray,
+        ("numpy", "dtype"): np.dtype,
+    }
+
+    def find_class(self, module: str, name: str) -> object:
+        try:
+            return self._allowed[(module, name)]
+        except KeyError:
+            raise pickle.UnpicklingError(f"refusing to load {module}.{name}") from None
+
+
+def _read_object_column(archive: zipfile.ZipFile, name: str, path: Path) -> np.ndarray:
+    """Column ``name`` of an ``.npz`` stored as a pickled object array: strings or numbers."""
+    with archive.open(f"{name}.npy") as handle:
+        version = np.lib.format.read_magic(handle)
+        if version == (1, 0):
+            np.lib.format.read_array_header_1_0(handle)
+        else:
+            np.lib.format.read_array_header_2_0(handle)
+        try:
+            values = _ArrayUnpickler(handle).load()
+        except (pickle.UnpicklingError, AttributeError, TypeError, ValueError) as exc:
+            raise ObservationError(f"column {name!r}: {exc}", path) from exc
+    items = values.ravel().tolist() if isinstance(values, np.ndarray) else None
+    if items is not None and all(isinstance(v, (str, bytes)) for v in items):
+        return np.array([v.decode() if isinstance(v, bytes) else v for v in items], str)
+    if items is not None and all(isinstance(v, numbers.Real) for v in items):
+        return np.array(items, float)
+    raise ObservationError(f"column {name!r} holds Python objects; store numbers or strings", path)
 
 
 def _read_csv(path: Path) -> dict[str, np.ndarray | list[str]]:

@@ -310,3 +310,41 @@ def test_clip_and_limit_gaps_follow_the_urdf_limits(body_cache):
     gap_lo, gap_hi = body.limit_gaps(clipped)
     np.testing.assert_allclose(gap_lo, lo - clipped)
     np.testing.assert_allclose(gap_hi, hi - clipped)
+
+
+class _Planted:
+    """Pickles as a call that would leave a file behind if it ran."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (Path.touch, (self.marker,))
+
+
+def test_observation_npz_object_columns_are_read_without_running_pickles(tmp_path):
+    """Object arrays (pandas' to_numpy()) of strings and numbers load; other pickles don't."""
+    rig = ring_rig(2)
+    columns = {
+        "frame": np.array([1, 0], dtype=object),
+        "camera": np.array(["cam2", b"cam1"], dtype=object),
+        "u": np.array([10.0, np.float64(11.0)], dtype=object),
+        "v": np.array([20.0, 21.0]),
+        "du": np.array([0.5, 0.25]),
+        "dv": np.array([-0.5, 0.0]),
+    }
+    np.savez(tmp_path / "o.npz", **columns)
+    obs = read_observations(tmp_path / "o.npz", rig)
+    assert obs.frame.tolist() == [0, 1] and obs.camera.tolist() == [0, 1]
+    np.testing.assert_allclose(obs.uv, [[11, 21], [10, 20]])
+
+    marker = tmp_path / "ran"
+    planted = np.empty(2, dtype=object)
+    planted[:] = [_Planted(marker), "cam1"]
+    np.savez(tmp_path / "evil.npz", **{**columns, "camera": planted})
+    with pytest.raises(ObservationError, match=r"evil.npz.*'camera'.*refusing to load"):
+        read_observations(tmp_path / "evil.npz", rig)
+    assert not marker.exists()
+    np.savez(tmp_path / "odd.npz", **{**columns, "u": np.array([[1.0], "a"], dtype=object)})
+    with pytest.raises(ObservationError, match="'u' holds Python objects"):
+        read_observations(tmp_path / "odd.npz", rig)
