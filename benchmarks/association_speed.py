@@ -3,7 +3,7 @@
 Case (issue 3): example-robot-data's 42-DoF human, 3 cameras (640x480,
 f = 800 px, 3 m away), about 8,000 surface pixels per frame. kctrack keeps
 one static Embree BVH per part and only moves the parts' instances, casting
-16 rays at a time. The alternative a user would otherwise write: pose every
+8 rays at a time. The alternative a user would otherwise write: pose every
 part's mesh, concatenate them, build trimesh's embree-backed
 ``RayMeshIntersector`` on the result and ask for the first hits
 (``intersects_id``), every frame. Both get the same undistorted rays; each

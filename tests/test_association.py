@@ -86,7 +86,7 @@ def test_instanced_scene_reports_the_moved_part_and_triangle():
 
     def cast() -> None:
         _cast(
-            embree4.INTERSECT16,
+            embree4.INTERSECT,
             scene.top,
             scene.arguments,
             embree4.aligned_words(embree4.PACKET_WORDS),

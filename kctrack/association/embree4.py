@@ -9,8 +9,10 @@ embreex ships Embree 4's shared library but binds only single-ray queries
   instance per part whose transform is the part's placement ``oMi``. A new
   pose only updates the instance transforms and rebuilds the top-level BVH
   over the parts' boxes, which takes microseconds;
-- **ray packets**: ``rtcIntersect16`` traverses 16 rays at a time, which for
-  a camera's neighbouring pixels (coherent rays) beats 16 single-ray calls.
+- **ray packets**: ``rtcIntersect8`` traverses 8 rays at a time (a camera's
+  neighbouring pixels, coherent rays). On the development machine (AMD EPYC,
+  AVX-512) it casts the benchmark's rays 8-17 % faster than 16-ray packets,
+  with identical hits.
 
 The compiled loops call Embree through :func:`call4`, which takes the C
 function's address as a run-time argument, so that numba can cache them.
@@ -48,10 +50,10 @@ FEATURE_FLAGS_ALL = 0xFFFFFFFF
 INVALID_ID = 0xFFFFFFFF
 _ZERO, _FORMAT_XFM = np.uint64(0), np.uint64(FORMAT_FLOAT3X4_COLUMN_MAJOR)
 
-# RTCRayHit16 as 32-bit words: 12 ray fields, then the hit's, each an array of 16 lanes.
+# RTCRayHit8 as 32-bit words: 12 ray fields, then the hit's, each an array of PACKET lanes.
 # The compiled kernels capture these at compile time: after changing one, delete the
 # numba cache (kctrack/association/__pycache__/*.nb[ic]).
-PACKET = 16
+PACKET = 8
 RAY_ORG = 0  # org_x, org_y, org_z
 RAY_TNEAR = 3 * PACKET
 RAY_DIR = 4 * PACKET  # dir_x, dir_y, dir_z
@@ -92,9 +94,9 @@ def _load_library() -> ctypes.CDLL:
         except OSError as exc:
             errors.append(f"{path}: {exc}")
             continue
-        if hasattr(lib, "rtcIntersect16") and hasattr(lib, "rtcSetGeometryInstancedScene"):
+        if hasattr(lib, "rtcIntersect8") and hasattr(lib, "rtcSetGeometryInstancedScene"):
             return lib
-        errors.append(f"{path}: not Embree 4 (no rtcIntersect16)")
+        errors.append(f"{path}: not Embree 4 (no rtcIntersect8)")
     raise KctrackError(
         "cannot load Embree 4's shared library (looked in the embreex package and the system"
         + (f"; {'; '.join(errors)}" if errors else ": nothing found")
@@ -132,7 +134,7 @@ rtcSetGeometryInstancedScene = _fn("rtcSetGeometryInstancedScene", None, _P, _P)
 rtcSetGeometryTransform = _fn("rtcSetGeometryTransform", None, _P, c_uint, c_int, _P)
 
 #: addresses of the C functions the compiled loops call
-INTERSECT16 = ctypes.cast(_LIB.rtcIntersect16, c_void_p).value
+INTERSECT = ctypes.cast(_LIB.rtcIntersect8, c_void_p).value  # packets of PACKET rays
 SET_TRANSFORM = ctypes.cast(_LIB.rtcSetGeometryTransform, c_void_p).value
 COMMIT_GEOMETRY = ctypes.cast(_LIB.rtcCommitGeometry, c_void_p).value
 

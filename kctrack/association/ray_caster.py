@@ -5,7 +5,7 @@ at a pose; the first hit over all parts wins, so occlusions between parts
 and self-occlusion fall out. Every part keeps a static Embree acceleration
 structure in its own joint frame ``i``; a pose only moves the parts'
 instances (``oMi``) in a top-level scene (see :mod:`kctrack.association.embree4`).
-Rays go to Embree 16 at a time, a camera's pixels in raster order so that
+Rays go to Embree 8 at a time, a camera's pixels in raster order so that
 each packet's rays are neighbours. Embree works in float32: the hit point is
 recomputed in float64 on the hit triangle's plane, in the part frame.
 """
@@ -67,7 +67,7 @@ class RayCaster:
         normals = np.cross(every[:, 1] - every[:, 0], every[:, 2] - every[:, 0])
         self._planes = np.c_[normals, np.einsum("ti,ti->t", normals, every[:, 0])]
         self._first = np.cumsum([0] + [len(m[1]) for m in meshes])[:-1].astype(np.int64)
-        self._packet = embree4.aligned_words(PACKET_WORDS)  # RTCRayHit16
+        self._packet = embree4.aligned_words(PACKET_WORDS)  # RTCRayHit8
         self._valid = embree4.aligned_words(PACKET).view(np.int32)
 
     def cast_pixels(
@@ -98,7 +98,7 @@ class RayCaster:
             bounds = np.searchsorted(camera[order], np.arange(len(rig) + 1))
         eyes = np.array([cam.center for cam in rig])
         _cast(
-            embree4.INTERSECT16,
+            embree4.INTERSECT,
             self._scene.top,
             self._scene.arguments,
             self._packet,
@@ -172,7 +172,7 @@ _I8_1 = numba.int64[::1]
     error_model="numpy",
 )  # compiled at import (cached)
 def _cast(
-    intersect16,
+    intersect,
     scene,
     arguments,
     packet,
@@ -190,7 +190,7 @@ def _cast(
     part,
     local,
 ):  # pragma: no cover - compiled
-    """Every camera's rays, 16 at a time; ray ``j`` is row ``rows[j]`` of the outputs.
+    """Every camera's rays, ``PACKET`` at a time; ray ``j`` is row ``rows[j]`` of the outputs.
 
     Camera ``c`` holds rays ``bounds[c]:bounds[c + 1]``, through the undistorted
     ``normalized`` image points: from ``eyes[c]`` along the unit world direction
@@ -228,7 +228,7 @@ def _cast(
                 words[HIT_GEOM_ID + j] = INVALID_ID
                 words[HIT_INST_ID + j] = INVALID_ID
             call4(
-                intersect16,
+                intersect,
                 numba.uint64(valid.ctypes.data),
                 scene,
                 numba.uint64(packet.ctypes.data),
