@@ -17,15 +17,43 @@ import tempfile
 from pathlib import Path
 
 import cv2
+import numpy as np
 
 from kctrack import Body, read_pose_csv
 from kctrack.association import RayCaster
 from kctrack.cli import main as kctrack
 from kctrack.data import bundled_urdf
 from kctrack.evaluation import pose_errors
+from kctrack.motion.point_velocity import placements_arrays, world_points
+from kctrack.observations import read_observations
 from kctrack.plots import plot_tracking
 from kctrack.simulate.render import render
 from kctrack.simulate.sequence import SimulationSettings, simulate, write_simulation
+
+
+def flow_errors(body: Body, caster: RayCaster, sim, obs) -> np.ndarray:
+    """|measured - true| displacement [px] of every flow vector whose pixel sees the body.
+
+    The true displacement: the pixel's ray cast onto the body at the true pose,
+    the surface point it hits projected at the next true pose.
+    """
+    out = []
+    for f in range(obs.last_frame + 1):
+        rows = obs.rows(f)
+        uv, camera = obs.uv[rows], obs.camera[rows]
+        hits = caster.cast_pixels(body.part_placements(sim.qs[f]), sim.rig, camera, uv)
+        on = np.flatnonzero(hits.hit)
+        X = world_points(
+            *placements_arrays(body.part_placements(sim.qs[f + 1])),
+            hits.part[on],
+            hits.local[on],
+        )
+        true = np.empty((len(on), 2))
+        for k, cam in enumerate(sim.rig):
+            sel = camera[on] == k
+            true[sel] = cam.project(X[sel]) - uv[on][sel]
+        out.append(np.linalg.norm(obs.duv[rows][on] - true, axis=1))
+    return np.concatenate(out)
 
 
 def main() -> None:
@@ -63,6 +91,12 @@ def main() -> None:
                 ]
             )
             == 0
+        )
+        errors = flow_errors(body, caster, sim, read_observations(flow, sim.rig))
+        print(
+            f"optical flow on the body against the true displacements: median error "
+            f"{np.median(errors):.3f} px, 90th percentile {np.percentile(errors, 90):.3f} px "
+            f"({len(errors)} vectors)"
         )
         poses = seq / "poses.csv"
         assert (

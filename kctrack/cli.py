@@ -21,6 +21,7 @@ from kctrack.body.pose_table import read_pose_csv, write_pose_csv
 from kctrack.camera.calibration import read_calibration
 from kctrack.data import body_urdf
 from kctrack.exceptions import KctrackError
+from kctrack.flow import FINEST_SCALE
 from kctrack.observations import read_observations
 from kctrack.tracking.sequence import TrackedSequence, track_sequence
 from kctrack.tracking.tracker import FrameResult, TrackerOptions
@@ -195,6 +196,8 @@ def cmd_flow(args: argparse.Namespace) -> int:
     from kctrack.flow import observations_from_images
     from kctrack.observations import write_observations
 
+    if args.finest_scale < 0:
+        raise KctrackError(f"--finest-scale must be >= 0, got {args.finest_scale}")
     rig = read_calibration(args.cameras)
     sources = {}
     for item in args.input:
@@ -209,7 +212,12 @@ def cmd_flow(args: argparse.Namespace) -> int:
         sys.stderr.write(f"\rflow: camera {name}, image {image}   ")
 
     obs = observations_from_images(
-        rig, sources, args.stride, args.max_fb_error, progress if show else None
+        rig,
+        sources,
+        args.stride,
+        args.max_fb_error,
+        progress if show else None,
+        finest_scale=args.finest_scale,
     )
     if show:
         sys.stderr.write("\n")
@@ -397,6 +405,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=1.0,
         help="drop flow whose forward-backward error exceeds this [px]",
+    )
+    p.add_argument(
+        "--finest-scale",
+        type=int,
+        default=FINEST_SCALE,
+        help="finest pyramid level of DIS flow: 0 = full resolution (default; "
+        "1 is 4x faster and less accurate)",
     )
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_flow)

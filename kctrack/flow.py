@@ -1,7 +1,8 @@
 r"""Observations from images: dense optical flow sampled on a grid (OpenCV DIS).
 
 For each camera and each pair of consecutive images, OpenCV's DIS optical
-flow is computed forwards and backwards; flow vectors are sampled on a pixel
+flow (its "medium" preset, refined down to the full image resolution by
+default: ``finest_scale`` 0) is computed forwards and backwards; flow vectors are sampled on a pixel
 grid, and each is weighted by its forward-backward consistency
 :math:`w = \exp(-(e_{fb} / \tau)^2)`, rows with :math:`e_{fb}` above
 ``max_fb_error`` being dropped (tau = ``fb_scale``, 0.5 px). The result is
@@ -22,6 +23,13 @@ from kctrack.exceptions import InputError
 from kctrack.observations import Observations
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff"}
+
+#: DIS's finest pyramid level by default: 0 is the full resolution. The "medium"
+#: preset stops at 1 (half resolution), 4x faster (16.5 against 68 ms per 640x480
+#: flow here), but on examples/video_pipeline.py the track then drifts twice as far
+#: (joint RMS 3.47 against 1.74 deg over 15 frames; 3.76 against 2.99 deg with
+#: image noise of 3 grey levels and a 0.7 px blur).
+FINEST_SCALE = 0
 
 
 def read_frames(source: str | Path) -> Iterator[np.ndarray]:
@@ -58,14 +66,19 @@ def grid_flow(
     stride: float,
     max_fb_error: float = 1.0,
     fb_scale: float = 0.5,
+    finest_scale: int = FINEST_SCALE,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Flow of ``first`` -> ``second`` on a pixel grid: positions, displacements, weights.
 
+    ``finest_scale`` is DIS's finest pyramid level (0: full resolution).
     Returns ``uv`` (N, 2), ``duv`` (N, 2) [px] and weights (N,) in (0, 1].
     """
     if first.shape != second.shape:
         raise ValueError(f"images differ in size: {first.shape} and {second.shape}")
+    if finest_scale < 0:
+        raise ValueError(f"finest_scale must be >= 0, got {finest_scale}")
     dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
+    dis.setFinestScale(int(finest_scale))
     forward = dis.calc(first, second, None)
     backward = dis.calc(second, first, None)
     h, w = first.shape
@@ -97,6 +110,7 @@ def observations_from_images(
     stride: float = 4.0,
     max_fb_error: float = 1.0,
     progress: Callable[[str, int], None] | None = None,
+    finest_scale: int = FINEST_SCALE,
 ) -> Observations:
     """The observation table of image sequences, one source per camera name of ``rig``."""
     columns: dict[str, list[np.ndarray]] = {k: [] for k in ("frame", "camera", "uv", "duv", "w")}
@@ -105,7 +119,9 @@ def observations_from_images(
         previous = None
         for f, image in enumerate(read_frames(source)):
             if previous is not None:
-                uv, duv, weight = grid_flow(previous, image, stride, max_fb_error)
+                uv, duv, weight = grid_flow(
+                    previous, image, stride, max_fb_error, finest_scale=finest_scale
+                )
                 columns["frame"].append(np.full(len(uv), f - 1))
                 columns["camera"].append(np.full(len(uv), k))
                 columns["uv"].append(uv)

@@ -34,6 +34,20 @@ def test_grid_flow_recovers_a_known_shift():
     assert np.all((weight > 0) & (weight <= 1)) and np.median(weight) > 0.9
 
 
+@pytest.mark.parametrize("seed", [0, 1])
+def test_full_resolution_flow_is_the_more_accurate(seed):
+    """The default finest_scale 0 errs less on a sub-pixel shift than DIS's preset level 1."""
+    first, second = textured_pair(seed)
+    errors = []
+    for finest_scale in (0, 1):
+        uv, duv, _ = grid_flow(first, second, stride=6, finest_scale=finest_scale)
+        inner = (uv[:, 0] > 15) & (uv[:, 0] < 305) & (uv[:, 1] > 15) & (uv[:, 1] < 225)
+        errors.append(np.median(np.linalg.norm(duv[inner] - SHIFT, axis=1)))
+    assert errors[0] < 0.8 * errors[1]
+    with pytest.raises(ValueError, match="finest_scale"):
+        grid_flow(first, second, stride=6, finest_scale=-1)
+
+
 def test_inconsistent_flow_is_dropped():
     first, _ = textured_pair(1)
     noise = np.random.default_rng(2).integers(0, 255, first.shape, dtype=np.uint8)
