@@ -21,15 +21,24 @@ def _cholesky(A: np.ndarray) -> np.ndarray | None:
     return L if info == 0 and np.isfinite(L[-1, -1]) else None
 
 
-def spd_inverse(A: np.ndarray) -> np.ndarray | None:
-    """``A^-1`` (symmetric) of a symmetric positive definite ``A`` (n, n); None if it is not."""
+def _on_cholesky_factor(A: np.ndarray, routine) -> np.ndarray | None:
+    """LAPACK ``routine`` (``dpotri``, ``dtrtri``) on the lower Cholesky factor of ``A``.
+
+    None if ``A`` is not positive definite; a 0 x 0 result for a 0 x 0 ``A``.
+    """
     if len(A) == 0:
         return np.zeros((0, 0))
     L = _cholesky(A)
     if L is None:
         return None
-    inverse, info = lapack.dpotri(L, lower=1)
-    if info != 0:
+    out, info = routine(L, lower=1)
+    return out if info == 0 else None
+
+
+def spd_inverse(A: np.ndarray) -> np.ndarray | None:
+    """``A^-1`` (symmetric) of a symmetric positive definite ``A`` (n, n); None if it is not."""
+    inverse = _on_cholesky_factor(A, lapack.dpotri)
+    if inverse is None:
         return None
     full = inverse + inverse.T  # dpotri fills the lower triangle; the upper one is zero
     np.fill_diagonal(full, inverse.diagonal())
@@ -41,12 +50,5 @@ def spd_inverse_diagonal(A: np.ndarray) -> np.ndarray | None:
 
     With ``A = L L^T``, ``(A^-1)_jj`` is the squared norm of column j of ``L^-1``.
     """
-    if len(A) == 0:
-        return np.zeros(0)
-    L = _cholesky(A)
-    if L is None:
-        return None
-    L_inv, info = lapack.dtrtri(L, lower=1)
-    if info != 0:
-        return None
-    return np.einsum("ij,ij->j", L_inv, L_inv)
+    L_inv = _on_cholesky_factor(A, lapack.dtrtri)
+    return None if L_inv is None else np.einsum("ij,ij->j", L_inv, L_inv)
