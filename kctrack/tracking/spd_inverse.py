@@ -7,6 +7,8 @@ positive definite.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from scipy.linalg import lapack
 
@@ -21,7 +23,9 @@ def _cholesky(A: np.ndarray) -> np.ndarray | None:
     return L if info == 0 and np.isfinite(L[-1, -1]) else None
 
 
-def _on_cholesky_factor(A: np.ndarray, routine) -> np.ndarray | None:
+def _on_cholesky_factor(
+    A: np.ndarray, routine: Callable[..., tuple[np.ndarray, int]]
+) -> np.ndarray | None:
     """LAPACK ``routine`` (``dpotri``, ``dtrtri``) on the lower Cholesky factor of ``A``.
 
     None if ``A`` is not positive definite; a 0 x 0 result for a 0 x 0 ``A``.
