@@ -21,7 +21,7 @@ from kctrack.body.pose_table import read_pose_csv, write_pose_csv
 from kctrack.camera.calibration import read_calibration
 from kctrack.data import body_urdf
 from kctrack.exceptions import KctrackError
-from kctrack.flow import FINEST_SCALE
+from kctrack.flow import FINEST_SCALE, SMOOTHNESS
 from kctrack.observations import read_observations
 from kctrack.tracking.sequence import TrackedSequence, track_sequence
 from kctrack.tracking.tracker import FrameResult, TrackerOptions
@@ -198,6 +198,8 @@ def cmd_flow(args: argparse.Namespace) -> int:
 
     if args.finest_scale < 0:
         raise KctrackError(f"--finest-scale must be >= 0, got {args.finest_scale}")
+    if not args.smoothness >= 0.0:
+        raise KctrackError(f"--smoothness must be >= 0, got {args.smoothness}")
     rig = read_calibration(args.cameras)
     sources = {}
     for item in args.input:
@@ -218,6 +220,7 @@ def cmd_flow(args: argparse.Namespace) -> int:
         args.max_fb_error,
         progress if show else None,
         finest_scale=args.finest_scale,
+        smoothness=args.smoothness,
     )
     if show:
         sys.stderr.write("\n")
@@ -412,6 +415,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=FINEST_SCALE,
         help="finest pyramid level of DIS flow: 0 = full resolution (default; "
         "1 is 4x faster and less accurate)",
+    )
+    p.add_argument(
+        "--smoothness",
+        type=float,
+        default=SMOOTHNESS,
+        help=f"weight of DIS's variational smoothing (default {SMOOTHNESS:g}; OpenCV's presets "
+        "use 20, which biases the track more)",
     )
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_flow)

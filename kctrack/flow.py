@@ -1,8 +1,9 @@
 r"""Observations from images: dense optical flow sampled on a grid (OpenCV DIS).
 
 For each camera and each pair of consecutive images, OpenCV's DIS optical
-flow (its "medium" preset, refined down to the full image resolution by
-default: ``finest_scale`` 0) is computed forwards and backwards; flow vectors are sampled on a pixel
+flow (its "medium" preset, refined down to the full image resolution and
+with a lighter variational smoothing by default: ``finest_scale`` 0,
+``smoothness`` 5) is computed forwards and backwards; flow vectors are sampled on a pixel
 grid, and each is weighted by its forward-backward consistency
 :math:`w = \exp(-(e_{fb} / \tau)^2)`, rows with :math:`e_{fb}` above
 ``max_fb_error`` being dropped (tau = ``fb_scale``, 0.5 px). The result is
@@ -30,6 +31,16 @@ IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff"}
 #: (joint RMS 3.47 against 1.74 deg over 15 frames; 3.76 against 2.99 deg with
 #: image noise of 3 grey levels and a 0.7 px blur).
 FINEST_SCALE = 0
+
+#: Weight of DIS's variational refinement smoothness term (OpenCV's alpha; the
+#: presets use 20). On examples/video_pipeline.py lighter smoothing gives noisier
+#: but, for the tracker, better flow: with 5 against 20 the flow's median error
+#: grows (0.072 against 0.057 px) while the track's joint RMS falls (1.31 against
+#: 1.74 deg); 2.28 against 2.99 deg with image noise of 3 grey levels and a 0.7 px
+#: blur, 3.81 against 4.16 deg with 8 grey levels and a 1 px blur. Our reading,
+#: not isolated: the robust least squares averages independent errors over
+#: thousands of vectors, but not the correlated errors that smoothing makes.
+SMOOTHNESS = 5.0
 
 
 def read_frames(source: str | Path) -> Iterator[np.ndarray]:
@@ -67,27 +78,33 @@ def grid_flow(
     max_fb_error: float = 1.0,
     fb_scale: float = 0.5,
     finest_scale: int = FINEST_SCALE,
+    smoothness: float = SMOOTHNESS,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Flow of ``first`` -> ``second`` on a pixel grid: positions, displacements, weights.
 
-    ``finest_scale`` is DIS's finest pyramid level (0: full resolution).
+    ``finest_scale`` is DIS's finest pyramid level (0: full resolution),
+    ``smoothness`` the weight of its variational refinement's smoothness term.
     Returns ``uv`` (N, 2), ``duv`` (N, 2) [px] and weights (N,) in (0, 1].
     """
     if first.shape != second.shape:
         raise ValueError(f"images differ in size: {first.shape} and {second.shape}")
     if finest_scale < 0:
         raise ValueError(f"finest_scale must be >= 0, got {finest_scale}")
+    if not smoothness >= 0.0:
+        raise ValueError(f"smoothness must be >= 0, got {smoothness}")
     dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
     dis.setFinestScale(int(finest_scale))
+    dis.setVariationalRefinementAlpha(float(smoothness))
     forward = dis.calc(first, second, None)
     backward = dis.calc(second, first, None)
     h, w = first.shape
     v, u = np.mgrid[0:h:stride, 0:w:stride]
+    grid = v.shape  # remap's maps keep this 2-D shape: OpenCV limits each side to 32767
     u, v = u.ravel().astype(np.float32), v.ravel().astype(np.float32)
     duv = forward[v.astype(int), u.astype(int)]
     # backward flow at the forward-displaced position, bilinear
-    map_x = (u + duv[:, 0]).reshape(1, -1)
-    map_y = (v + duv[:, 1]).reshape(1, -1)
+    map_x = (u + duv[:, 0]).reshape(grid)
+    map_y = (v + duv[:, 1]).reshape(grid)
     back = cv2.remap(
         backward,
         map_x,
@@ -111,6 +128,7 @@ def observations_from_images(
     max_fb_error: float = 1.0,
     progress: Callable[[str, int], None] | None = None,
     finest_scale: int = FINEST_SCALE,
+    smoothness: float = SMOOTHNESS,
 ) -> Observations:
     """The observation table of image sequences, one source per camera name of ``rig``."""
     columns: dict[str, list[np.ndarray]] = {k: [] for k in ("frame", "camera", "uv", "duv", "w")}
@@ -120,7 +138,12 @@ def observations_from_images(
         for f, image in enumerate(read_frames(source)):
             if previous is not None:
                 uv, duv, weight = grid_flow(
-                    previous, image, stride, max_fb_error, finest_scale=finest_scale
+                    previous,
+                    image,
+                    stride,
+                    max_fb_error,
+                    finest_scale=finest_scale,
+                    smoothness=smoothness,
                 )
                 columns["frame"].append(np.full(len(uv), f - 1))
                 columns["camera"].append(np.full(len(uv), k))

@@ -48,6 +48,22 @@ def test_full_resolution_flow_is_the_more_accurate(seed):
         grid_flow(first, second, stride=6, finest_scale=-1)
 
 
+def test_smoothness_reaches_dis_and_a_grid_wider_than_32767_points_works():
+    """A 640 x 240 image at stride 2 samples 38,400 points: more than OpenCV's remap
+    takes in one row (the forward-backward check once failed on such grids, as on HD
+    video at the default stride)."""
+    rng = np.random.default_rng(3)
+    texture = cv2.GaussianBlur((rng.random((240, 640)) * 255).astype(np.uint8), (0, 0), 2.0)
+    shifted = np.roll(texture, 2, axis=1)
+    flows = [grid_flow(texture, shifted, stride=2, smoothness=a) for a in (0.0, 50.0)]
+    for uv, duv, _ in flows:
+        assert len(uv) > 32767
+        np.testing.assert_allclose(np.median(duv, axis=0), [2.0, 0.0], atol=0.05)
+    assert not np.array_equal(flows[0][1], flows[1][1])
+    with pytest.raises(ValueError, match="smoothness"):
+        grid_flow(texture, shifted, stride=2, smoothness=-1.0)
+
+
 def test_inconsistent_flow_is_dropped():
     first, _ = textured_pair(1)
     noise = np.random.default_rng(2).integers(0, 255, first.shape, dtype=np.uint8)
