@@ -98,10 +98,14 @@ def grid_flow(
     forward = dis.calc(first, second, None)
     backward = dis.calc(second, first, None)
     h, w = first.shape
-    v, u = np.mgrid[0:h:stride, 0:w:stride]
+    # whole pixels every ``stride`` (rounded when the stride is fractional), where the
+    # flow field is sampled
+    rows = np.unique(np.clip(np.rint(np.arange(0, h, stride)), 0, h - 1).astype(int))
+    cols = np.unique(np.clip(np.rint(np.arange(0, w, stride)), 0, w - 1).astype(int))
+    v, u = np.meshgrid(rows, cols, indexing="ij")
     grid = v.shape  # remap's maps keep this 2-D shape: OpenCV limits each side to 32767
+    duv = forward[v.ravel(), u.ravel()]
     u, v = u.ravel().astype(np.float32), v.ravel().astype(np.float32)
-    duv = forward[v.astype(int), u.astype(int)]
     # backward flow at the forward-displaced position, bilinear
     map_x = (u + duv[:, 0]).reshape(grid)
     map_y = (v + duv[:, 1]).reshape(grid)

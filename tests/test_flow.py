@@ -64,6 +64,16 @@ def test_smoothness_reaches_dis_and_a_grid_wider_than_32767_points_works():
         grid_flow(texture, shifted, stride=2, smoothness=-1.0)
 
 
+def test_a_fractional_stride_samples_whole_pixels():
+    """The flow is read at whole pixels, so those are the positions reported."""
+    first, second = textured_pair()
+    uv, duv, _ = grid_flow(first, second, stride=2.5)
+    np.testing.assert_array_equal(uv, np.rint(uv))
+    assert len(np.unique(uv[:, 0])) > 100  # about 320 / 2.5 columns
+    inner = (uv[:, 0] > 15) & (uv[:, 0] < 305) & (uv[:, 1] > 15) & (uv[:, 1] < 225)
+    np.testing.assert_allclose(np.median(duv[inner], axis=0), SHIFT, atol=0.1)
+
+
 def test_inconsistent_flow_is_dropped():
     first, _ = textured_pair(1)
     noise = np.random.default_rng(2).integers(0, 255, first.shape, dtype=np.uint8)
