@@ -13,6 +13,7 @@ body are left in, since the tracker ignores pixels whose ray misses the body.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 
@@ -43,11 +44,21 @@ FINEST_SCALE = 0
 SMOOTHNESS = 5.0
 
 
+def _natural_key(path: Path) -> list[int | str]:
+    """Sort key of a file name with its runs of digits compared as numbers."""
+    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", path.name)]
+
+
 def read_frames(source: str | Path) -> Iterator[np.ndarray]:
-    """Grey 8-bit images from a folder of images (sorted by name) or a video file."""
+    """Grey 8-bit images from a folder of images or a video file.
+
+    A folder's images come in natural order of their names (``frame2`` before
+    ``frame10``), as image sequences are numbered with or without zero padding.
+    """
     source = Path(source)
     if source.is_dir():
-        files = sorted(p for p in source.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+        images = (p for p in source.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+        files = sorted(images, key=_natural_key)
         if not files:
             raise InputError("no image files (png, jpg, bmp, tif) in the folder", source)
         for path in files:

@@ -145,3 +145,13 @@ def test_video_files_are_read_frame_by_frame(tmp_path):
     frames = list(read_frames(path))
     assert len(frames) == 3 and frames[0].shape == (240, 320)
     assert np.abs(frames[0].astype(float) - first).mean() < 10  # MJPG is lossy
+
+
+def test_image_folders_are_read_in_natural_order(tmp_path):
+    """frame2 comes before frame10, with or without zero padding."""
+    from kctrack.flow import read_frames
+
+    for k in (10, 2, 1):
+        cv2.imwrite(str(tmp_path / f"frame{k}.png"), np.full((4, 5), 10 * k, np.uint8))
+    (tmp_path / "notes.txt").write_text("not an image")
+    assert [int(image[0, 0]) for image in read_frames(tmp_path)] == [10, 20, 100]
