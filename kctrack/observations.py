@@ -189,7 +189,7 @@ def _read_object_column(archive: zipfile.ZipFile, name: str, path: Path) -> np.n
 def _read_csv(path: Path) -> dict[str, np.ndarray | list[str]]:
     """Columns of an observation CSV: numpy's reader when the table is clean, else csv's."""
     try:
-        with path.open(newline="") as handle:
+        with path.open(newline="", encoding="utf-8-sig") as handle:
             header = [h.strip() for h in next(csv.reader(handle), [])]
             has_rows = bool(handle.readline().strip())
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
@@ -200,7 +200,13 @@ def _read_csv(path: Path) -> dict[str, np.ndarray | list[str]]:
             with warnings.catch_warnings():
                 warnings.simplefilter("error")  # a short or empty row is for the careful path
                 values = np.loadtxt(
-                    path, delimiter=",", skiprows=1, usecols=numeric, ndmin=2, quotechar='"'
+                    path,
+                    delimiter=",",
+                    skiprows=1,
+                    usecols=numeric,
+                    ndmin=2,
+                    quotechar='"',
+                    encoding="utf-8-sig",
                 )
                 cameras = np.loadtxt(
                     path,
@@ -210,6 +216,7 @@ def _read_csv(path: Path) -> dict[str, np.ndarray | list[str]]:
                     ndmin=1,
                     usecols=[header.index("camera")],
                     quotechar='"',
+                    encoding="utf-8-sig",
                 )
             columns: dict[str, np.ndarray | list[str]] = {
                 header[k]: values[:, j] for j, k in enumerate(numeric)
@@ -223,7 +230,7 @@ def _read_csv(path: Path) -> dict[str, np.ndarray | list[str]]:
 
 def _read_csv_rows(path: Path) -> dict[str, list[str]]:
     try:
-        with path.open(newline="") as handle:
+        with path.open(newline="", encoding="utf-8-sig") as handle:
             reader = csv.reader(handle)
             header = next(reader, None)
             if header is None:

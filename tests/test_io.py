@@ -348,3 +348,22 @@ def test_observation_npz_object_columns_are_read_without_running_pickles(tmp_pat
     np.savez(tmp_path / "odd.npz", **{**columns, "u": np.array([[1.0], "a"], dtype=object)})
     with pytest.raises(ObservationError, match="'u' holds Python objects"):
         read_observations(tmp_path / "odd.npz", rig)
+
+
+def test_files_saved_by_spreadsheets_read_the_same(tmp_path, toy_body):
+    """A UTF-8 byte-order mark (Excel's 'CSV UTF-8') and Windows line ends change nothing."""
+    rig = ring_rig(2)
+    write_calibration(tmp_path / "c.toml", rig)
+    bom = "\ufeff".encode()
+    (tmp_path / "bom.toml").write_bytes(bom + (tmp_path / "c.toml").read_bytes())
+    assert read_calibration(tmp_path / "bom.toml").names == rig.names
+    table = "frame,camera,u,v,du,dv\r\n0,cam1,1,2,3,4\r\n1,cam2,5,6,7,8\r\n"
+    (tmp_path / "o.csv").write_bytes(bom + table.encode())
+    obs = read_observations(tmp_path / "o.csv", rig)
+    np.testing.assert_allclose(obs.duv, [[3, 4], [7, 8]])
+    assert obs.camera.tolist() == [0, 1]
+    pose = "frame,base_x,base_y,base_z,base_qx,base_qy,base_qz,base_qw,spin,slide\r\n"
+    (tmp_path / "p.csv").write_bytes(bom + (pose + "3,0.5,0,0,0,0,0,1,0.2,0.1\r\n").encode())
+    poses = read_pose_csv(tmp_path / "p.csv", toy_body)
+    assert poses.frames.tolist() == [3]
+    np.testing.assert_allclose(poses.base[0], [0.5, 0, 0, 0, 0, 0, 1])

@@ -57,7 +57,7 @@ def read_pose_csv(path: str | Path, body: Body) -> PoseTable:
     if not path.is_file():
         raise PoseTableError("pose CSV not found", path)
     try:
-        with path.open(newline="") as handle:
+        with path.open(newline="", encoding="utf-8-sig") as handle:
             rows = list(csv.reader(handle))
     except (OSError, UnicodeDecodeError) as exc:
         raise PoseTableError(f"cannot read: {exc}", path) from exc

@@ -71,7 +71,7 @@ def read_calibration(path: str | Path) -> Rig:
     if not path.is_file():
         raise CalibrationError("calibration file not found", path)
     try:
-        doc = tomllib.loads(path.read_text())
+        doc = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise CalibrationError(f"malformed TOML: {exc}", path) from exc
     cameras = []
