@@ -55,11 +55,22 @@ def build_step_qp(
         damping: Levenberg-Marquardt factor lambda (dimensionless).
         pinned: mask (nv,) of coordinates held fixed.
     """
-    P, lower, upper = _damped_box(H, q_lower_gap, q_upper_gap, damping, pinned)
+    P, lower, upper = _damped_box(
+        np.asarray(H, dtype=float),
+        np.asarray(q_lower_gap, dtype=float),
+        np.asarray(q_upper_gap, dtype=float),
+        float(damping),
+        np.asarray(pinned, dtype=np.bool_),
+    )
     return BoxQP(P, g, lower, upper)
 
 
-@numba.njit(cache=True, nogil=True)
+_F8_1, _F8_2 = numba.float64[:], numba.float64[:, :]
+
+
+@numba.njit(
+    (_F8_2, _F8_1, _F8_1, numba.float64, numba.boolean[:]), cache=True, nogil=True
+)  # compiled at import (cached), not in the first frame's step
 def _damped_box(H, lower_gap, upper_gap, damping, pinned):  # pragma: no cover - compiled
     """Symmetrised ``H + lambda max(diag H, floor) + floor`` and the clipped, pinned box."""
     n = len(lower_gap)
@@ -78,7 +89,7 @@ def _damped_box(H, lower_gap, upper_gap, damping, pinned):  # pragma: no cover -
     return P, lower, upper
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit((_F8_2, _F8_1, _F8_1, _F8_1), cache=True, nogil=True)  # compiled at import (cached)
 def _jacobi_scaled(P, q, lower, upper):  # pragma: no cover - compiled
     """Whether P is usable, then ``D P D``, ``-D q``, the box over ``D``, ``D = diag(P)^-1/2``.
 
@@ -126,7 +137,10 @@ class StepSolver:
         """The minimiser of ``problem``; :class:`NoSolutionFound` if proxsuite fails."""
         qp = self._qp
         ok, P, g, lower, upper, D = _jacobi_scaled(
-            problem.P, problem.q, problem.lower, problem.upper
+            *(
+                np.asarray(a, dtype=float)
+                for a in (problem.P, problem.q, problem.lower, problem.upper)
+            )
         )
         if not ok:
             raise NoSolutionFound("step QP has a non-finite or non-positive diagonal cost")
