@@ -3,8 +3,8 @@ r"""Observations from images: dense optical flow sampled on a grid (OpenCV DIS).
 For each camera and each pair of consecutive images, OpenCV's DIS optical
 flow (its "medium" preset, refined down to the full image resolution and
 with a lighter variational smoothing by default: ``finest_scale`` 0,
-``smoothness`` 5) is computed forwards and backwards; flow vectors are sampled on a pixel
-grid, and each is weighted by its forward-backward consistency
+``smoothness`` 5) is computed forwards and backwards; flow vectors are
+sampled on a pixel grid, and each is weighted by its forward-backward consistency
 :math:`w = \exp(-(e_{fb} / \tau)^2)`, rows with :math:`e_{fb}` above
 ``max_fb_error`` being dropped (tau = ``fb_scale``, 0.5 px). The result is
 the contract's observation table, ready for ``kctrack track``; pixels off the
@@ -28,9 +28,9 @@ IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff"}
 
 #: DIS's finest pyramid level by default: 0 is the full resolution. The "medium"
 #: preset stops at 1 (half resolution), 4x faster (16.5 against 68 ms per 640x480
-#: flow here), but on examples/video_pipeline.py the track then drifts twice as far
-#: (joint RMS 3.47 against 1.74 deg over 15 frames; 3.76 against 2.99 deg with
-#: image noise of 3 grey levels and a 0.7 px blur).
+#: flow here), but on examples/video_pipeline.py (both with the preset's smoothness
+#: 20) the track then drifts twice as far (joint RMS 3.47 against 1.74 deg over 15
+#: frames; 3.76 against 2.99 deg with image noise of 3 grey levels and a 0.7 px blur).
 FINEST_SCALE = 0
 
 #: Weight of DIS's variational refinement smoothness term (OpenCV's alpha; the
