@@ -34,10 +34,12 @@ class PoseErrors:
 
 
 def pose_errors(truth: PoseTable, estimate: PoseTable) -> PoseErrors:
-    """Per-frame errors; continuous joints are compared modulo 2 pi."""
+    """Per-frame errors; continuous joints (either table's ``periodic``) modulo 2 pi."""
     common, it, ie = np.intersect1d(truth.frames, estimate.frames, return_indices=True)
     dj = estimate.joints[ie] - truth.joints[it]
-    dj = np.where(np.abs(dj) > np.pi, (dj + np.pi) % (2 * np.pi) - np.pi, dj)
+    periodic = truth.periodic if truth.periodic is not None else estimate.periodic
+    if periodic is not None:
+        dj[:, periodic] = (dj[:, periodic] + np.pi) % (2 * np.pi) - np.pi
     dp = np.linalg.norm(estimate.base[ie, :3] - truth.base[it, :3], axis=1)
     dr = np.array(
         [

@@ -7,9 +7,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
-from kctrack import Body, read_pose_csv
+from kctrack import Body, read_pose_csv, write_pose_csv
 from kctrack.cli import main
 from kctrack.data import body_urdf
 
@@ -184,6 +185,23 @@ def test_start_frame_is_honoured(tmp_path, sequence):
     out = tmp_path / "p.csv"
     assert main(track_args(sequence, out, **{"--initial": str(tmp_path / "start3.csv")})) == 0
     assert read_pose_csv(out, body).frames.tolist() == [3, 4, 5, 6]
+
+
+def test_output_starts_as_the_start_pose_was_written(tmp_path, sequence):
+    """A start quaternion with qw < 0 keeps its sign in the output, and the track stays exact."""
+    body = Body.from_urdf(body_urdf("paper_chain"))
+    start = read_pose_csv(sequence / "start.csv", body)
+    start.base[0, 3:] *= -1.0  # the same rotation
+    write_pose_csv(tmp_path / "start.csv", body, start)
+    out = tmp_path / "p.csv"
+    assert main(track_args(sequence, out, **{"--initial": str(tmp_path / "start.csv")})) == 0
+    poses, truth = read_pose_csv(out, body), read_pose_csv(sequence / "truth.csv", body)
+    np.testing.assert_array_equal(poses.base[0], start.base[0])
+    quat = poses.base[:, 3:]
+    assert np.all(np.einsum("ij,ij->i", quat[1:], quat[:-1]) > 0.0)
+    for r in range(len(poses.frames)):  # the same poses as the truth's, on the manifold
+        q, q_true = poses.configuration(body, r), truth.configuration(body, r)
+        assert np.abs(pin.difference(body.model, q, q_true)).max() < 1e-6
 
 
 def test_unforeseen_errors_are_one_line_too(tmp_path, sequence, capsys, monkeypatch):

@@ -114,7 +114,54 @@ def test_pose_csv_round_trip_with_continuous_and_mimic(tmp_path, toy_body):
     for r, q in enumerate(qs):  # equal on the manifold (a quaternion and its negative agree)
         diff = pin.difference(body.model, back.configuration(body, r), q)
         np.testing.assert_allclose(diff, 0.0, atol=1e-12)
-    assert np.all(np.abs(back.joints[:, 0]) <= np.pi)
+    spin = back.joints[:, body.joint_names.index("spin")]
+    assert abs(spin[0]) <= np.pi and np.all(np.abs(np.diff(spin)) <= np.pi)
+
+
+def test_pose_rows_are_continuous_and_start_as_written(toy_body):
+    """A continuous joint crossing pi and a base turning through 180 deg: no jumps.
+
+    A configuration fixes an angle only modulo 2 pi and a quaternion only up to
+    its sign; the rows follow the start row as it was written (here 2 pi above
+    the principal angle, and with qw < 0) and then move without jumps.
+    """
+    body = toy_body
+    k = body.joint_names.index("spin")
+    angles = np.linspace(2.8, 3.6, 9)  # crosses pi
+    turns = np.linspace(2.6, 3.8, 9)  # the base's yaw, through pi
+    qs = []
+    for a, yaw in zip(angles, turns, strict=True):
+        q = body.neutral()
+        body.set_base_pose(q, [0, 0, 0, 0, 0, np.sin(yaw / 2), np.cos(yaw / 2)])
+        values = np.zeros(len(body.joint_names))
+        values[k] = a
+        body.set_joint_values(q, values)
+        qs.append(q)
+    table = PoseTable.from_configurations(body, range(9), qs)
+    np.testing.assert_allclose(table.joints[:, k], angles, atol=1e-12)
+    quat = table.base[:, 3:]
+    assert np.all(np.einsum("ij,ij->i", quat[1:], quat[:-1]) > 0.9)
+    start = PoseTable.from_configurations(body, [0], qs[:1])
+    start.joints[0, k] += 2 * np.pi
+    start.base[0, 3:] *= -1.0
+    follows = PoseTable.from_configurations(body, range(9), qs, like=start)
+    np.testing.assert_allclose(follows.joints[:, k], angles + 2 * np.pi, atol=1e-12)
+    np.testing.assert_allclose(follows.base[:, 3:], -quat, atol=1e-12)
+
+
+def test_pose_errors_wrap_only_continuous_joints(tmp_path, toy_body):
+    """2 pi + 0.1 on the continuous joint is 0.1; 4 m on the prismatic one stays 4 m."""
+    from kctrack.evaluation import pose_errors
+
+    body = toy_body
+    truth = PoseTable.from_configurations(body, [0], [body.neutral()])
+    write_pose_csv(tmp_path / "t.csv", body, truth)
+    estimate = read_pose_csv(tmp_path / "t.csv", body)
+    estimate.joints[0, body.joint_names.index("spin")] += 2 * np.pi + 0.1
+    estimate.joints[0, body.joint_names.index("slide")] += 4.0
+    err = pose_errors(truth, estimate)
+    np.testing.assert_allclose(err.joints[0, body.joint_names.index("spin")], 0.1, atol=1e-12)
+    np.testing.assert_allclose(err.joints[0, body.joint_names.index("slide")], 4.0, atol=1e-12)
 
 
 def test_pose_csv_mimic_panda(tmp_path, body_cache):

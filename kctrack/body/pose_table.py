@@ -25,12 +25,15 @@ class PoseTable:
 
     ``joints`` columns follow ``Body.joint_names``. ``extra`` holds further
     columns to write (for example ``<name>_std``), each an (n,) array.
+    ``periodic`` (K,) marks the continuous joints' columns, angles that are
+    equal modulo 2 pi (None: none known).
     """
 
     frames: np.ndarray
     base: np.ndarray
     joints: np.ndarray
     extra: dict[str, np.ndarray] = field(default_factory=dict)
+    periodic: np.ndarray | None = None
 
     def configuration(self, body: Body, row: int) -> np.ndarray:
         """Pinocchio ``q`` of row ``row`` (for a fixed base, also places the base)."""
@@ -41,14 +44,47 @@ class PoseTable:
 
     @classmethod
     def from_configurations(
-        cls, body: Body, frames: Sequence[int], qs: Sequence[np.ndarray]
+        cls,
+        body: Body,
+        frames: Sequence[int],
+        qs: Sequence[np.ndarray],
+        like: PoseTable | None = None,
     ) -> PoseTable:
-        """Rows from Pinocchio configurations."""
+        """Rows from Pinocchio configurations.
+
+        A configuration fixes each row only up to the sign of its quaternion
+        and, for continuous joints, a multiple of 2 pi. The rows are made
+        continuous: each quaternion in the hemisphere of the row before, each
+        continuous angle within pi of the one before. With ``like`` (a table
+        whose first row is the same pose as the first configuration, as the
+        start pose a track began from), the first row takes its quaternion
+        sign and its continuous angles as they were written there.
+        """
+        base = np.array([body.base_pose(q) for q in qs]).reshape(-1, 7)
+        joints = np.array([body.joint_values(q) for q in qs]).reshape(len(qs), -1)
+        if len(qs):
+            quat = base[:, 3:]
+            reference = quat[:1] if like is None else like.base[:1, 3:]
+            previous = np.concatenate([reference, quat[:-1]])
+            # flips compound: each row's sign is relative to the row before as computed
+            flips = np.where(np.einsum("ij,ij->i", quat, previous) < 0.0, -1.0, 1.0)
+            quat *= np.cumprod(flips)[:, None]
+            for k, c in enumerate(body.coordinates):
+                if c.kind == "angle":
+                    if like is not None:
+                        joints[0, k] = like.joints[0, k]
+                    joints[:, k] = np.unwrap(joints[:, k])
         return cls(
             frames=np.asarray(frames, dtype=int),
-            base=np.array([body.base_pose(q) for q in qs]).reshape(-1, 7),
-            joints=np.array([body.joint_values(q) for q in qs]).reshape(len(qs), -1),
+            base=base,
+            joints=joints,
+            periodic=_periodic(body),
         )
+
+
+def _periodic(body: Body) -> np.ndarray:
+    """Mask of the pose-table columns that are continuous joints' angles."""
+    return np.array([c.kind == "angle" for c in body.coordinates], dtype=bool)
 
 
 def read_pose_csv(path: str | Path, body: Body) -> PoseTable:
@@ -83,7 +119,7 @@ def read_pose_csv(path: str | Path, body: Body) -> PoseTable:
         )
     base[:, 3:] /= norms[:, None]
     joints = np.stack([columns[c] for c in body.joint_names], axis=1).reshape(len(frames), -1)
-    return PoseTable(frames.astype(int), base, joints)
+    return PoseTable(frames.astype(int), base, joints, periodic=_periodic(body))
 
 
 def _numeric_columns(

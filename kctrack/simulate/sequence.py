@@ -114,7 +114,7 @@ def write_simulation(out: str | Path, body: Body, sim: Simulation, fmt: str = "n
     out.mkdir(parents=True, exist_ok=True)
     frames = np.arange(len(sim.qs))
     truth = PoseTable.from_configurations(body, frames, list(sim.qs))
-    start = PoseTable(truth.frames[:1], truth.base[:1], truth.joints[:1])
+    start = PoseTable(truth.frames[:1], truth.base[:1], truth.joints[:1], periodic=truth.periodic)
     paths = {
         "calibration": out / "calibration.toml",
         "observations": out / f"observations.{fmt}",

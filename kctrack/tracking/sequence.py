@@ -86,7 +86,7 @@ def track_sequence(
         if progress is not None:
             progress(done, total, result)
     seconds = time.perf_counter() - t0
-    table = PoseTable.from_configurations(body, frames, qs)
+    table = PoseTable.from_configurations(body, frames, qs, like=initial)
     if with_std:
         table.extra = {name: np.array([row[name] for row in std_rows]) for name in std_rows[0]}
     return TrackedSequence(table, results, seconds, tracker.solver.inexact_solves)
