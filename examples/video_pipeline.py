@@ -24,35 +24,22 @@ from kctrack.association import RayCaster
 from kctrack.cli import main as kctrack
 from kctrack.data import bundled_urdf
 from kctrack.evaluation import pose_errors
-from kctrack.motion.point_velocity import placements_arrays, world_points
 from kctrack.observations import read_observations
 from kctrack.plots import plot_tracking
+from kctrack.simulate.observe import displaced_pixels
 from kctrack.simulate.render import render
 from kctrack.simulate.sequence import SimulationSettings, simulate, write_simulation
 
 
-def flow_errors(body: Body, caster: RayCaster, sim, obs) -> np.ndarray:
-    """|measured - true| displacement [px] of every flow vector whose pixel sees the body.
-
-    The true displacement: the pixel's ray cast onto the body at the true pose,
-    the surface point it hits projected at the next true pose.
-    """
+def flow_errors(caster: RayCaster, sim, obs) -> np.ndarray:
+    """|measured - true| displacement [px] of every flow vector whose pixel sees the body."""
     out = []
     for f in range(obs.last_frame + 1):
-        rows = obs.rows(f)
-        uv, camera = obs.uv[rows], obs.camera[rows]
-        hits = caster.cast_pixels(body.part_placements(sim.qs[f]), sim.rig, camera, uv)
-        on = np.flatnonzero(hits.hit)
-        X = world_points(
-            *placements_arrays(body.part_placements(sim.qs[f + 1])),
-            hits.part[on],
-            hits.local[on],
+        r = obs.rows(f)
+        rows, uv1 = displaced_pixels(
+            caster, sim.rig, sim.qs[f], sim.qs[f + 1], obs.camera[r], obs.uv[r]
         )
-        true = np.empty((len(on), 2))
-        for k, cam in enumerate(sim.rig):
-            sel = camera[on] == k
-            true[sel] = cam.project(X[sel]) - uv[on][sel]
-        out.append(np.linalg.norm(obs.duv[rows][on] - true, axis=1))
+        out.append(np.linalg.norm(obs.duv[r][rows] - (uv1 - obs.uv[r][rows]), axis=1))
     return np.concatenate(out)
 
 
@@ -92,7 +79,7 @@ def main() -> None:
             )
             == 0
         )
-        errors = flow_errors(body, caster, sim, read_observations(flow, sim.rig))
+        errors = flow_errors(caster, sim, read_observations(flow, sim.rig))
         print(
             f"optical flow on the body against the true displacements: median error "
             f"{np.median(errors):.3f} px, 90th percentile {np.percentile(errors, 90):.3f} px "

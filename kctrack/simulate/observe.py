@@ -18,6 +18,39 @@ from kctrack.motion.point_velocity import placements_arrays, world_points
 from kctrack.observations import Observations
 
 
+def displaced_pixels(
+    caster: RayCaster,
+    rig: Rig,
+    q: np.ndarray,
+    q_next: np.ndarray,
+    camera: np.ndarray,
+    pixels: np.ndarray,
+    in_image: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the surface points that ``pixels`` see at ``q`` are in the images at ``q_next``.
+
+    Each pixel's ray (cameras ``camera``, indices into ``rig``) is cast onto
+    the body at ``q``; the point it hits is projected at ``q_next``. Returns
+    the rows of ``pixels`` that hit the body and whose point stays in front of
+    its camera (and, with ``in_image``, inside its image), and those points'
+    pixels at ``q_next`` (M, 2): the exact displacements are their difference.
+    """
+    body = caster.body
+    hits = caster.cast_pixels(body.part_placements(q), rig, camera, pixels)
+    rows = np.flatnonzero(hits.hit)
+    X1 = world_points(
+        *placements_arrays(body.part_placements(q_next)), hits.part[rows], hits.local[rows]
+    )
+    keep = np.zeros(len(rows), bool)
+    uv1 = np.zeros((len(rows), 2))
+    for k, cam in enumerate(rig):
+        sel = np.flatnonzero(camera[rows] == k)
+        sel = sel[cam.in_front(X1[sel])]
+        uv1[sel] = cam.project(X1[sel])
+        keep[sel] = cam.in_image(uv1[sel]) if in_image else True
+    return rows[keep], uv1[keep]
+
+
 def observe(
     body: Body,
     rig: Rig,
@@ -39,8 +72,6 @@ def observe(
     caster = RayCaster(body)
     columns: dict[str, list[np.ndarray]] = {k: [] for k in ("frame", "camera", "uv", "duv")}
     for f in range(len(qs) - 1):
-        now = [M.copy() for M in body.part_placements(qs[f])]
-        later = placements_arrays(body.part_placements(qs[f + 1]))  # copied into arrays
         grids = []
         for cam in rig:
             w, h = cam.size
@@ -51,20 +82,11 @@ def observe(
             grids.append(np.column_stack([u.ravel(), v.ravel()]))
         cam_idx = np.concatenate([np.full(len(g), k) for k, g in enumerate(grids)])
         pixels = np.concatenate(grids)
-        hits = caster.cast_pixels(now, rig, cam_idx, pixels)
-        X1 = world_points(*later, hits.part[hits.hit], hits.local[hits.hit])
-        uv, cam_idx = pixels[hits.hit], cam_idx[hits.hit]
-        for k, cam in enumerate(rig):
-            sel = cam_idx == k
-            uv_k, X1_k = uv[sel], X1[sel]
-            front = cam.in_front(X1_k)
-            uv_k, X1_k = uv_k[front], X1_k[front]
-            uv1 = cam.project(X1_k)
-            keep = cam.in_image(uv1)
-            columns["frame"].append(np.full(np.count_nonzero(keep), f))
-            columns["camera"].append(np.full(np.count_nonzero(keep), k))
-            columns["uv"].append(uv_k[keep])
-            columns["duv"].append(uv1[keep] - uv_k[keep])
+        rows, uv1 = displaced_pixels(caster, rig, qs[f], qs[f + 1], cam_idx, pixels, in_image=True)
+        columns["frame"].append(np.full(len(rows), f))
+        columns["camera"].append(cam_idx[rows])
+        columns["uv"].append(pixels[rows])
+        columns["duv"].append(uv1 - pixels[rows])
     frame = np.concatenate(columns["frame"]) if columns["frame"] else np.zeros(0, int)
     uv = np.concatenate(columns["uv"]) if columns["uv"] else np.zeros((0, 2))
     duv = np.concatenate(columns["duv"]) if columns["duv"] else np.zeros((0, 2))
