@@ -196,10 +196,6 @@ def cmd_flow(args: argparse.Namespace) -> int:
     from kctrack.flow import observations_from_images
     from kctrack.observations import write_observations
 
-    if args.finest_scale < 0:
-        raise KctrackError(f"--finest-scale must be >= 0, got {args.finest_scale}")
-    if not args.smoothness >= 0.0:
-        raise KctrackError(f"--smoothness must be >= 0, got {args.smoothness}")
     rig = read_calibration(args.cameras)
     sources = {}
     for item in args.input:

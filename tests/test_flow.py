@@ -131,6 +131,22 @@ def test_flow_bad_input(tmp_path, capsys, bad, needle):
     assert not (tmp_path / "o.npz").exists()
 
 
+@pytest.mark.parametrize(
+    "option, needle", [("--smoothness=-1", "smoothness"), ("--finest-scale=-1", "finest_scale")]
+)
+def test_flow_bad_settings_exit_2(tmp_path, capsys, option, needle):
+    write_calibration(tmp_path / "calib.toml", ring_rig(1))
+    first, second = textured_pair()
+    (tmp_path / "cam1").mkdir()
+    for k, image in enumerate((first, second)):
+        cv2.imwrite(str(tmp_path / "cam1" / f"{k}.png"), image)
+    args = ["flow", "--cameras", str(tmp_path / "calib.toml"), "--out", str(tmp_path / "o.npz")]
+    assert main([*args, "--input", f"cam1={tmp_path / 'cam1'}", option, "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+    assert not (tmp_path / "o.npz").exists()
+
+
 def test_video_files_are_read_frame_by_frame(tmp_path):
     from kctrack.flow import read_frames
 
