@@ -46,7 +46,7 @@ def test_step_filter_is_the_kalman_filter_of_a_random_walk():
     p = 1.0 / (1.0 / (1e4 + s**2) + np.diag(h) / sigma**2)  # the scalar recursion, per coordinate
     for _ in range(3):
         W = filt.prior(None, np.zeros(2)).W
-        np.testing.assert_allclose(W, np.diag(sigma**2 / (p + s**2)))
+        np.testing.assert_allclose(W, np.diag(1.0 / (p + s**2)))  # noise units
         filt.update(h, sigma, np.ones(2, bool))
         p = 1.0 / (1.0 / (p + s**2) + np.diag(h) / sigma**2)
         np.testing.assert_allclose(np.diag(filt.P), p)

@@ -106,6 +106,7 @@ class Body:
         self._scalar_v = np.array([c.idx_v for c in scalar], dtype=int)
         self.lower, self.upper = self._tangent_limits()
         self._jacobian_columns = self._supporting_columns()
+        self._joint_columns = self._supporting_columns(range(model.njoints))
 
     # ------------------------------------------------------------------ loading
     @classmethod
@@ -330,17 +331,19 @@ class Body:
         moves = self.part_support().any(axis=0)
         return [c.name for c in self.coordinates if not moves[c.idx_v]]
 
-    def _supporting_columns(self) -> np.ndarray | None:
-        """Mask ``(n_parts, nv)`` of the tangent columns of each part's joint support.
+    def _supporting_columns(self, joint_ids: Sequence[int] | None = None) -> np.ndarray | None:
+        """Mask ``(n, nv)`` of the tangent columns of each joint's support.
 
-        None when Pinocchio models mimic joints itself (its ``data.J`` then
-        spans the extended tangent, not ``nv`` columns).
+        ``joint_ids`` default to the parts' joints. None when Pinocchio models
+        mimic joints itself (its ``data.J`` then spans the extended tangent,
+        not ``nv`` columns).
         """
         if self.data.J.shape[1] != self.nv:
             return None
-        mask = np.zeros((len(self.parts), self.nv))
-        for k, part in enumerate(self.parts):
-            for j in self.model.supports[part.joint_id] if part.joint_id else ():
+        ids = [p.joint_id for p in self.parts] if joint_ids is None else list(joint_ids)
+        mask = np.zeros((len(ids), self.nv))
+        for k, joint_id in enumerate(ids):
+            for j in self.model.supports[joint_id] if joint_id else ():
                 joint = self.model.joints[j]
                 mask[k, joint.idx_v : joint.idx_v + joint.nv] = 1.0
         return mask
@@ -351,18 +354,41 @@ class Body:
         Row order is Pinocchio's: linear velocity of the point at the world
         origin, then angular velocity. Requires :meth:`forward` first.
         """
-        if self._jacobian_columns is not None:
+        return self._world_jacobians([p.joint_id for p in self.parts], self._jacobian_columns)
+
+    def joint_jacobians(self) -> np.ndarray:
+        """WORLD-frame Jacobians of every joint, ``(njoints, 6, nv)`` (joint 0: zeros).
+
+        As :meth:`part_jacobians`, for all of Pinocchio's joints (keypoints may
+        sit on joints that carry no geometry). Requires :meth:`forward` first.
+        """
+        return self._world_jacobians(range(self.model.njoints), self._joint_columns)
+
+    def _world_jacobians(self, joint_ids: Sequence[int], columns: np.ndarray | None) -> np.ndarray:
+        if columns is not None:
             # getJointJacobian(WORLD) of joint i is data.J on the columns that support i
-            out = self.data.J[None] * self._jacobian_columns[:, None, :]
+            out = self.data.J[None] * columns[:, None, :]
         else:  # Pinocchio's own mimic joints: data.J spans the extended tangent
-            out = np.zeros((len(self.parts), 6, self.nv))
-            for k, part in enumerate(self.parts):
-                if part.joint_id != 0:
-                    out[k] = pin.getJointJacobian(self.model, self.data, part.joint_id, pin.WORLD)
+            out = np.zeros((len(joint_ids), 6, self.nv))
+            for k, joint_id in enumerate(joint_ids):
+                if joint_id != 0:
+                    out[k] = pin.getJointJacobian(self.model, self.data, joint_id, pin.WORLD)
         for m in self.mimics:  # chain rule through q_m = multiplier q_p + offset
             out[:, :, m.parent_idx_v] += m.multiplier * out[:, :, m.idx_v]
             out[:, :, m.idx_v] = 0.0
         return out
+
+    def joint_placements(self) -> list[pin.SE3]:
+        """``oMi`` of every joint at :meth:`forward`'s q; joint 0 is the fixed base's placement."""
+        oMi = self.data.oMi.tolist()
+        oMi[0] = self.base_placement
+        return oMi
+
+    def joint_support(self) -> np.ndarray:
+        """Mask ``(njoints, nv)``: which tangent coordinates move each joint's frame."""
+        q = self.random_configuration(np.random.default_rng(0))
+        self.forward(q)
+        return np.any(self.joint_jacobians() != 0.0, axis=1)
 
     def sample_surface(self, per_part: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
         """Seeded points on every part's mesh: part indices (N,), part-frame points (N, 3)."""

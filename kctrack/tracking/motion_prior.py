@@ -10,18 +10,19 @@ tangent motion from image f to f + 1) as a random walk,
 :math:`\delta_f = \delta_{f-1} + a_f` with :math:`a_f \sim N(0, s^2 I)`
 (``s`` [rad or m per frame] the departure from constant velocity one frame
 allows). Before frame f the prediction is the last step, with covariance
-:math:`P^- = P_{f-1} + s^2 I`; the frame's robust objective (px^2) gets
+:math:`P^- = P_{f-1} + s^2 I`; the frame's objective (in noise units, as
+every term of :mod:`kctrack.tracking.terms`) gets
 
 .. math::
 
     \tfrac12\, d(q)^\top W d(q), \qquad d(q) = q \ominus q_{pred}, \qquad
-    W = \sigma^2 (P^-)^{-1}
+    W = (P^-)^{-1}
 
-with :math:`q_{pred}` the constant-velocity prediction and :math:`\sigma`
-the pixel noise the last frame ended with [px], not floored. Dividing the
-objective by :math:`\sigma^2` makes it the negative log posterior, so each
-frame is an iterated extended Kalman update, and the step's posterior
-covariance :math:`P_f = (H / \sigma^2 + (P^-)^{-1})^{-1}` carries over.
+with :math:`q_{pred}` the constant-velocity prediction. The pixel term is
+its negative log-likelihood, so each frame is an iterated extended Kalman
+update, and the step's posterior covariance
+:math:`P_f = (H / \sigma^2 + (P^-)^{-1})^{-1}` carries over (:math:`\sigma`
+the pixel noise the frame ended with [px], not floored).
 
 Against the pixels of a visible part the prior weighs next to nothing (on
 the erd human at 0.5 px noise, diag(W) / diag(H) is 8e-6 at the median
@@ -46,14 +47,14 @@ UNKNOWN = 1e4
 
 @dataclass(frozen=True)
 class MotionPrior:
-    """``1/2 d^T W d``, ``d = difference(q_pred, q)``; ``W`` (nv, nv) [px^2 / rad^2] or None."""
+    """``1/2 d^T W d``, ``d = difference(q_pred, q)``; ``W`` (nv, nv) [1 / rad^2] or None."""
 
     model: pin.Model
     q_pred: np.ndarray
     W: np.ndarray | None
 
     def cost(self, q: np.ndarray) -> float:
-        """The prior's share of the objective at ``q`` [px^2]."""
+        """The prior's share of the objective at ``q`` (noise units)."""
         if self.W is None:
             return 0.0
         d = pin.difference(self.model, self.q_pred, q)
@@ -96,10 +97,10 @@ class StepFilter:
         return self._predicted_inverse
 
     def prior(self, model: pin.Model, q_pred: np.ndarray) -> MotionPrior:
-        """The next frame's prior around ``q_pred``, weighted by the last noise ``sigma``."""
+        """The next frame's prior around ``q_pred`` (none after exact data)."""
         if self.std <= 0.0 or not self.sigma > self.exact:
             return MotionPrior(model, q_pred, None)
-        return MotionPrior(model, q_pred, self.sigma**2 * self._inverse_predicted())
+        return MotionPrior(model, q_pred, self._inverse_predicted())
 
     def update(self, H: np.ndarray, sigma: float, free: np.ndarray) -> None:
         """Fold in a frame's pixel information ``H / sigma^2`` on the ``free`` coordinates.

@@ -28,22 +28,18 @@ import pinocchio as pin
 from kctrack.association import RayCaster
 from kctrack.body.body import Body
 from kctrack.camera.calibration import Rig
-from kctrack.motion.fused_kernels import PackedRig, PointResiduals, residuals_and_blocks
+from kctrack.keypoints.keypoint_map import BodyKeypoints
+from kctrack.keypoints.selection import select_people
+from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 from kctrack.motion.pixel_jacobian import NormalEquations, normal_equations
 from kctrack.motion.point_velocity import placements_arrays
 from kctrack.tracking.covariance import motion_covariance
+from kctrack.tracking.gauss_newton import LoopSettings, Objective, minimize
 from kctrack.tracking.motion_prior import StepFilter
+from kctrack.tracking.pose_filter import PoseFilter
 from kctrack.tracking.qp import StepSolver, build_step_qp
-from kctrack.tracking.robust import (
-    DEFAULT_K,
-    Loss,
-    masked_median,
-    median_and_scale,
-    robust_cost,
-    robust_weights,
-    scale_from_median,
-)
-from kctrack.tracking.spd_inverse import spd_inverse_diagonal
+from kctrack.tracking.robust import DEFAULT_K, Loss, median_and_scale, scale_from_median
+from kctrack.tracking.terms import KeypointTerm, MotionPriorTerm, PixelTerm
 
 
 @dataclass
@@ -82,6 +78,11 @@ class TrackerOptions:
         motion_prior: standard deviation s [rad or m] of one frame's departure of
             a coordinate from constant velocity, for the filtered prior of
             :mod:`kctrack.tracking.motion_prior` (0 disables it).
+        drift: standard deviation [rad or m] of the random walk a pose may make
+            per frame beyond what the displacements measure, in the pose filter
+            that fuses keypoints (:mod:`kctrack.tracking.pose_filter`).
+        start_std: standard deviation [rad or m] of a given start pose, when
+            keypoints can correct it.
     """
 
     method: Literal["iterative", "linear"] = "iterative"
@@ -100,6 +101,8 @@ class TrackerOptions:
     unobserved: Literal["coast", "hold"] = "coast"
     coast_decay: float = 0.8
     motion_prior: float = 0.1
+    drift: float = 2e-3
+    start_std: float = 0.02
 
     def __post_init__(self) -> None:
         if self.method not in ("iterative", "linear"):
@@ -135,7 +138,9 @@ class FrameResult:
     ``n_used`` those associated with the body and in front of their camera;
     ``covariance`` (nv, nv) that of the tangent step (the paper's R_phi);
     ``costs`` the robust objective under the frame's final scale, before and
-    after each step taken with it; ``pinned`` the joints not estimated.
+    after each step taken with it; ``pinned`` the joints not estimated;
+    ``keypoint_residuals`` [px] and ``keypoint_camera`` the keypoints used
+    (rig indices), at the estimate.
     """
 
     frame: int
@@ -147,11 +152,21 @@ class FrameResult:
     n_pixels: int = 0
     costs: list[float] = field(default_factory=list)
     pinned: list[str] = field(default_factory=list)
+    keypoint_camera: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    keypoint_residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    keypoint_scale: float = float("nan")
     _covariance_inputs: _CovarianceInputs | None = field(default=None, repr=False)
+    _posterior: np.ndarray | None = field(default=None, repr=False)
 
     @cached_property
     def covariance(self) -> np.ndarray:
-        """The paper's error covariance R_phi of this frame's step (nv, nv), computed on demand."""
+        """Covariance (nv, nv) of the estimate, computed on demand.
+
+        With keypoints fused, the pose's posterior (:mod:`kctrack.tracking.pose_filter`);
+        otherwise the paper's error covariance R_phi of this frame's step.
+        """
+        if self._posterior is not None:
+            return self._posterior
         c = self._covariance_inputs
         if c is None:
             return np.zeros((0, 0))
@@ -170,20 +185,6 @@ class _Points:
     weight: np.ndarray
 
 
-@dataclass(frozen=True)
-class _Evaluation:
-    """The frame's points evaluated at a configuration ``q``; ``J`` the part Jacobians."""
-
-    q: np.ndarray
-    points: PointResiduals
-    J: np.ndarray
-
-    @cached_property
-    def median(self) -> float:
-        """Median residual norm of the valid points [px] (NaN if none); computed once."""
-        return masked_median(self.points.norm, self.points.valid)
-
-
 class Tracker:
     """Tracks a body frame after frame from pixel displacements.
 
@@ -192,7 +193,13 @@ class Tracker:
     """
 
     def __init__(
-        self, body: Body, rig: Rig, q0: np.ndarray, options: TrackerOptions | None = None
+        self,
+        body: Body,
+        rig: Rig,
+        q0: np.ndarray,
+        options: TrackerOptions | None = None,
+        keypoints: BodyKeypoints | None = None,
+        start_covariance: np.ndarray | None = None,
     ) -> None:
         self.body, self.rig = body, rig
         self.options = options or TrackerOptions()
@@ -210,6 +217,26 @@ class Tracker:
         self._filter = StepFilter(
             body.nv, self.options.motion_prior, exact=self.options.residual_tolerance
         )
+        o = self.options
+        self._loop = LoopSettings(
+            o.max_iterations,
+            o.step_tolerance,
+            o.cost_tolerance,
+            o.step_sigma_tolerance,
+            o.residual_tolerance,
+            o.scale_iterations,
+        )
+        #: the keypoint map on this body (None: displacements only)
+        self.keypoints = keypoints
+        self._pose_filter = None
+        if keypoints is not None:
+            P0 = (
+                o.start_std**2 * np.eye(body.nv)
+                if start_covariance is None
+                else np.asarray(start_covariance, float)
+            )
+            self._pose_filter = PoseFilter(P0, o.drift)
+            self._joint_support = body.joint_support()
 
     # ----------------------------------------------------------- structure
     def _root_first_stages(self) -> list[np.ndarray]:
@@ -241,22 +268,17 @@ class Tracker:
             return rows, hits.part, hits.local
         return rows, hits.part[rows], np.take(hits.local, rows, axis=0)
 
-    # ----------------------------------------------------------- evaluation
-    def _evaluate(self, q: np.ndarray, pts: _Points) -> _Evaluation:
-        """Residuals, B blocks and part Jacobians of the frame's points at ``q``."""
-        body = self.body
-        body.forward(q)
-        R, t = placements_arrays(body.part_placements())
-        points = residuals_and_blocks(
-            R, t, pts.part, pts.local, pts.camera, self._packed_rig, pts.target
-        )
-        return _Evaluation(q, points, body.part_jacobians())
-
-    def _pinned(self, pts: _Points) -> np.ndarray:
-        """Coordinates moved by fewer than ``min_pixels`` associated pixels."""
+    def _pinned(self, pts: _Points, keypoints: list[np.ndarray] | None) -> np.ndarray:
+        """Coordinates moved by fewer than ``min_pixels`` pixels and by no detected keypoint."""
         per_part = np.bincount(pts.part, minlength=len(self.body.parts))
-        per_coord = per_part @ self._support
-        return per_coord < self.options.min_pixels
+        pinned = per_part @ self._support < self.options.min_pixels
+        if keypoints is not None and self.keypoints is not None:
+            seen = np.zeros(len(self.keypoints), bool)
+            for people in keypoints:
+                if people.size:
+                    seen |= (self.keypoints.select(people)[:, :, 2] > 0).any(axis=0)
+            pinned &= ~self._joint_support[self.keypoints.joint[seen]].any(axis=0)
+        return pinned
 
     # ----------------------------------------------------------------- step
     def step(
@@ -266,6 +288,7 @@ class Tracker:
         duv: np.ndarray,
         camera: np.ndarray,
         weight: np.ndarray | None = None,
+        keypoints: list[np.ndarray] | None = None,
     ) -> FrameResult:
         """Estimate the pose at image ``frame + 1`` from image ``frame``'s pixels.
 
@@ -275,6 +298,9 @@ class Tracker:
             duv: their displacements to image ``frame + 1`` (N, 2) [px].
             camera: rig index of each pixel's camera (N,).
             weight: confidences in (0, 1] (N,), default 1.
+            keypoints: per rig camera, the people detected in image ``frame + 1``
+                as ``(P, N, 3)`` arrays (u, v, c) in the detector's order; needs
+                the tracker's keypoint map.
         """
         uv = np.asarray(uv, float).reshape(-1, 2)
         duv = np.asarray(duv, float).reshape(-1, 2)
@@ -296,11 +322,13 @@ class Tracker:
             camera, weight = camera[rows], weight[rows]
             uv, duv = np.take(uv, rows, axis=0), np.take(duv, rows, axis=0)  # fast 2-D gathers
         pts = _Points(camera, part, local, uv + duv, duv, weight)
-        pinned = self._pinned(pts)
+        pinned = self._pinned(pts, keypoints)
         if self.options.method == "linear":
+            if keypoints is not None:
+                raise ValueError("keypoints are fused by the iterative method only")
             result = self._linear(frame, pts, pinned)
         else:
-            result = self._iterative(frame, pts, pinned)
+            result = self._iterative(frame, pts, pinned, keypoints)
         result.n_pixels = n_pixels
         # coordinates that move no part (mimic-derived, or without geometry below) are
         # never estimated; only the ones that lack pixels this frame are news
@@ -314,9 +342,13 @@ class Tracker:
         return self.solver.solve(build_step_qp(H, g, lower, upper, self.options.damping, pinned))
 
     def _linear(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
-        q = self.q
-        at = self._evaluate(q, pts)
-        valid, B, J = at.points.valid, at.points.B, at.J
+        q, body = self.q, self.body
+        body.forward(q)
+        R, t = placements_arrays(body.part_placements())
+        points = residuals_and_blocks(
+            R, t, pts.part, pts.local, pts.camera, self._packed_rig, pts.target
+        )
+        valid, B, J = points.valid, points.B, body.part_jacobians()
         ne = normal_equations(B, pts.part, J, pts.displacement, pts.weight * valid, True)
         delta = self._solve(ne.H, ne.g, q, pinned)
         q_next = self.body.clip(self.body.integrate(q, delta))
@@ -334,91 +366,88 @@ class Tracker:
             _covariance_inputs=_CovarianceInputs(ne, sigma**2, ~pinned),
         )
 
-    def _iterative(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
+    def _iterative(
+        self, frame: int, pts: _Points, pinned: np.ndarray, keypoints: list[np.ndarray] | None
+    ) -> FrameResult:
         opt, body = self.options, self.body
         # start Gauss-Newton from a constant-velocity prediction (last frame's step);
         # pinned coordinates keep that prediction, their velocity decaying (coast) or zero
         decay = opt.coast_decay if opt.unobserved == "coast" else 0.0
         velocity = np.where(pinned, decay * self._velocity, self._velocity)
         q_pred = self.body.clip(self.body.integrate(self.q, velocity))
-        at = self._evaluate(q_pred, pts)
-        # the filtered constant-velocity prior, weighted by the pixel noise the last frame
-        # ended with: fixed over the frame, nothing on exact data
-        prior = self._filter.prior(body.model, q_pred)
-        stages = self._stages if opt.order == "root-first" else [np.ones(self.body.nv, bool)]
-        n = max(len(pts.part), 1)
-        iterations = 0
-        costs: list[float] = []
-        sigma = c = 0.0
-        for free in stages:
-            stage_pinned = pinned | ~free
-            for _ in range(opt.max_iterations):
-                p = at.points
-                base_w = pts.weight * p.valid
-                if iterations < opt.scale_iterations:
-                    # re-estimate the robust scale; the objective changes, so restart its record
-                    sigma = scale_from_median(at.median, opt.min_scale)
-                    c = opt.loss_k * sigma
-                    costs = [robust_cost(p.norm, c, opt.loss, base_w) + prior.cost(at.q)]
-                cost = costs[-1]
-                w = base_w * robust_weights(p.norm, c, opt.loss)
-                ne = normal_equations(p.B, pts.part, at.J, p.residual, w)
-                H, g = prior.add_to(ne.H, ne.g, at.q)
-                delta = self._solve(H, g, at.q, stage_pinned)
-                iterations += 1
-                if np.abs(delta).max() < opt.step_tolerance:
-                    break
-                # backtracking: accept the largest step that does not increase the cost
-                alpha = 1.0
-                for _ in range(8):
-                    trial = self._evaluate(body.integrate(at.q, alpha * delta), pts)
-                    tp = trial.points
-                    c_try = robust_cost(tp.norm, c, opt.loss, pts.weight * tp.valid)
-                    c_try += prior.cost(trial.q)
-                    if c_try <= cost * (1.0 + 1e-12) + 1e-20 * n:
-                        break
-                    alpha *= 0.5
-                else:
-                    break  # no decrease along the step: converged to numerical precision
-                at = trial
-                costs.append(c_try)
-                if np.abs(alpha * delta).max() < opt.step_tolerance:
-                    break
-                if cost - c_try < opt.cost_tolerance * cost:
-                    break
-                if 2.0 * c_try < opt.residual_tolerance**2 * n:
-                    break  # exact data: the residual is at numerical precision
-                noise = scale_from_median(at.median, 0.0)  # unfloored: exact data converge
-                if _within_sigma(alpha * delta, H, noise, ~stage_pinned, opt.step_sigma_tolerance):
-                    break
-        p = at.points
-        base_w = pts.weight * p.valid
-        if iterations == 0:  # nothing to fit (no pixels): a scale for the record only
-            sigma = scale_from_median(at.median, opt.min_scale)
-            c = opt.loss_k * sigma
-        w = base_w * robust_weights(p.norm, c, opt.loss)
-        ne = normal_equations(p.B, pts.part, at.J, p.residual, w, with_squared=True)
-        noise = scale_from_median(at.median, 1e-12)
-        self._filter.update(ne.H, scale_from_median(at.median, 0.0), ~pinned)
-        return FrameResult(
-            frame,
-            self.body.clip(at.q),
-            n_used=int(np.count_nonzero(p.valid)),
-            residual_median=at.median,
-            iterations=iterations,
-            scale=sigma,
-            costs=costs,
-            _covariance_inputs=_CovarianceInputs(ne, noise**2, ~pinned),
+        pixels = PixelTerm(
+            pts.part,
+            pts.local,
+            pts.camera,
+            pts.target,
+            pts.weight,
+            self._packed_rig,
+            opt.loss,
+            opt.loss_k,
+            opt.min_scale,
         )
+        terms: list = [pixels]
+        # the filtered constant-velocity prior: fixed over the frame, nothing on exact data
+        prior = self._filter.prior(body.model, q_pred)
+        if prior.W is not None:
+            terms.append(MotionPriorTerm(prior))
+        kp_term = self._keypoint_term(q_pred, keypoints) if keypoints is not None else None
+        if kp_term is not None:
+            terms.append(kp_term)
+        P_pred = self._pose_filter.predicted() if self._pose_filter is not None else None
+        objective = Objective(body, terms, P_pred)
+        stages = self._stages if opt.order == "root-first" else None
+        sol = minimize(objective, q_pred, self._solve, self._loop, pinned, stages)
+        state = sol.states[0]
+        ne = pixels.raw_normal_equations(state, with_squared=True)
+        median = state.median
+        self._filter.update(ne.H, scale_from_median(median, 0.0), ~pinned)
+        covariance_inputs = _CovarianceInputs(ne, scale_from_median(median, 1e-12) ** 2, ~pinned)
+        posterior = None
+        if self._pose_filter is not None and P_pred is not None:
+            H_total = objective.blocks(sol.states)[0]
+            self._pose_filter.update(H_total, ~pinned, P_pred)
+            posterior = self._pose_filter.P.copy()
+        result = FrameResult(
+            frame,
+            self.body.clip(sol.x.q),
+            n_used=int(np.count_nonzero(state.points.valid)),
+            residual_median=median,
+            iterations=sol.iterations,
+            scale=pixels.sigma,
+            costs=sol.costs,
+            _covariance_inputs=covariance_inputs,
+            _posterior=posterior,
+        )
+        if kp_term is not None:
+            kstate = sol.states[terms.index(kp_term)]
+            valid = kstate.points.valid
+            result.keypoint_camera = kp_term.camera[valid]
+            result.keypoint_residuals = kstate.points.norm[valid]
+            result.keypoint_scale = kp_term.sigma
+        return result
 
-
-def _within_sigma(
-    step: np.ndarray, H: np.ndarray, sigma: float, free: np.ndarray, tolerance: float
-) -> bool:
-    r"""Whether ``|step_j| < tolerance * sigma * sqrt((H^-1)_jj)`` for every free coordinate."""
-    if tolerance <= 0.0 or not free.any():
-        return False
-    cov_diag = spd_inverse_diagonal(H if free.all() else H[np.ix_(free, free)])
-    if cov_diag is None:
-        return False
-    return bool(np.all(np.abs(step[free]) < tolerance * sigma * np.sqrt(cov_diag)))
+    # ------------------------------------------------------------ keypoints
+    def _keypoint_term(
+        self, q_pred: np.ndarray, detections: list[np.ndarray]
+    ) -> KeypointTerm | None:
+        """The keypoint term of the people who agree with the body at ``q_pred``, per camera."""
+        if self.keypoints is None:
+            raise ValueError("keypoints given, but the tracker has no keypoint map")
+        opt = self.options
+        chosen = select_people(self.keypoints, self.body, self.rig, q_pred, detections)
+        if chosen is None:
+            return None
+        camera, index, target, weight = chosen
+        kp = self.keypoints
+        return KeypointTerm(
+            kp.joint[index],
+            kp.local[index],
+            camera,
+            target,
+            weight,
+            self._packed_rig,
+            opt.loss,
+            opt.loss_k,
+            opt.min_scale,
+        )

@@ -1,0 +1,1 @@
+"""File formats: keypoint detections (OpenPose JSON), keypoint maps (TOML), scaled URDFs."""

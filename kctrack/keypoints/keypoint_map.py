@@ -1,0 +1,125 @@
+"""Keypoint maps: which point of the body each detector keypoint is (contract section 5).
+
+A map lists, per keypoint, its position ``index`` in ``pose_keypoints_2d``,
+a Pinocchio ``frame`` (a URDF joint or link name) and an ``offset`` [m] in
+that frame. On a body it becomes :class:`BodyKeypoints`: each keypoint as a
+point fixed in a Pinocchio joint frame, ``p_j = jMf offset``, ready for the
+reprojection kernels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from kctrack.body.body import Body
+from kctrack.exceptions import InputError, UnknownName
+from kctrack.keypoints.landmarks import LANDMARKS
+from kctrack.keypoints.skeletons import ALIASES, SKELETONS
+
+
+@dataclass(frozen=True)
+class KeypointMap:
+    """Keypoints ``names`` (K,), detector ``indices`` (K,), ``frames`` (K,), ``offsets`` (K, 3)."""
+
+    names: tuple[str, ...]
+    indices: np.ndarray
+    frames: tuple[str, ...]
+    offsets: np.ndarray
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        dup = {i for i in self.indices.tolist() if list(self.indices).count(i) > 1}
+        if dup:
+            raise InputError(f"keypoint map lists index {sorted(dup)[0]} twice", self.source)
+        if np.any(self.indices < 0):
+            raise InputError("keypoint indices must be >= 0", self.source)
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def on_body(self, body: Body) -> BodyKeypoints:
+        """The keypoints as points of Pinocchio joints; unknown frame names are refused."""
+        model = body.model
+        joints, local = [], []
+        for name, frame, offset in zip(self.names, self.frames, self.offsets, strict=True):
+            if not model.existFrame(frame):
+                known = [f.name for f in model.frames if f.type in (pin.JOINT, pin.BODY)]
+                raise InputError(
+                    f"keypoint {name!r}: {UnknownName('frame', frame, known)}", self.source
+                )
+            f = model.frames[model.getFrameId(frame)]
+            joints.append(f.parentJoint)
+            local.append(f.placement.act(np.asarray(offset, dtype=float)))
+        return BodyKeypoints(self, np.array(joints, dtype=np.int64), np.array(local).reshape(-1, 3))
+
+
+@dataclass(frozen=True)
+class BodyKeypoints:
+    """A map on a body: ``joint`` (K,) Pinocchio joint ids, ``local`` (K, 3) points in them [m]."""
+
+    map: KeypointMap
+    joint: np.ndarray
+    local: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.joint)
+
+    def world_points(self, body: Body, q: np.ndarray) -> np.ndarray:
+        """The keypoints' world positions (K, 3) [m] at ``q``."""
+        pin.forwardKinematics(body.model, body.data, q)
+        placements = body.joint_placements()
+        return np.array(
+            [placements[j].act(p) for j, p in zip(self.joint, self.local, strict=True)]
+        ).reshape(-1, 3)
+
+    def select(self, people: np.ndarray) -> np.ndarray:
+        """The mapped keypoints of detections ``(P, N, 3)`` -> ``(P, K, 3)``; absent -> c = 0."""
+        out = np.zeros((people.shape[0], len(self), 3))
+        inside = self.map.indices < people.shape[1]
+        out[:, inside] = people[:, self.map.indices[inside]]
+        return out
+
+
+def body_kind(body: Body) -> str | None:
+    """The known body whose landmark frames all exist in ``body`` (a scaled one too), or None."""
+    for kind, landmarks in LANDMARKS.items():
+        if all(body.model.existFrame(frame) for frame, _ in landmarks.values()):
+            return kind
+    return None
+
+
+def skeleton_name(name: str) -> str | None:
+    """The canonical skeleton name of ``name`` (case-insensitive, Pose2Sim aliases), or None."""
+    upper = name.upper()
+    if upper in SKELETONS:
+        return upper
+    for canonical, aliases in ALIASES.items():
+        if upper in aliases:
+            return canonical
+    return None
+
+
+def named_map(skeleton: str, body: Body) -> KeypointMap:
+    """The bundled map of ``skeleton`` on ``body`` (the bundled human or example-robot-data's)."""
+    canonical = skeleton_name(skeleton)
+    if canonical is None:
+        raise UnknownName("skeleton", skeleton, SKELETONS)
+    kind = body_kind(body)
+    if kind is None:
+        raise InputError(
+            f"no bundled keypoint map fits this body (known: {', '.join(LANDMARKS)}); "
+            "give a keypoint map TOML (--keypoint-map)",
+            body.urdf_path,
+        )
+    landmarks = LANDMARKS[kind]
+    entries = [(i, n) for i, n in sorted(SKELETONS[canonical].items()) if n in landmarks]
+    return KeypointMap(
+        names=tuple(n for _, n in entries),
+        indices=np.array([i for i, _ in entries], dtype=np.int64),
+        frames=tuple(landmarks[n][0] for _, n in entries),
+        offsets=np.array([landmarks[n][1] for _, n in entries], dtype=float).reshape(-1, 3),
+        source=f"{kind}/{canonical}",
+    )

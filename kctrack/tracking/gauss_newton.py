@@ -1,0 +1,183 @@
+r"""The common loop: Gauss-Newton on the configuration manifold over a sum of terms.
+
+Each step minimises the terms' quadratic model as a box QP with the joint
+limits (:mod:`kctrack.tracking.qp`), then a backtracking line search accepts
+the largest fraction of it that does not raise the objective. The robust
+scales are re-estimated over the first ``scale_iterations`` steps, then
+frozen, so the frame minimises one fixed objective. The loop stops when the
+step vanishes, when it lowers the cost by less than ``cost_tolerance`` of
+it, when every term's residual is at numerical precision, or when every
+coordinate's step is below ``step_sigma_tolerance`` of its standard
+deviation.
+
+With a :class:`~kctrack.tracking.pose_filter.PoseFilter` and any absolute
+term, the relative terms are marginalised over the start pose's covariance
+before the absolute ones are added (:mod:`kctrack.tracking.pose_filter`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from kctrack.body.body import Body
+from kctrack.tracking.configuration import Configuration
+from kctrack.tracking.pose_filter import marginalize
+from kctrack.tracking.spd_inverse import spd_inverse_diagonal
+from kctrack.tracking.terms.base import Term
+
+#: ``solve(H, g, q, pinned) -> delta``: the step QP with the limits
+StepSolve = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass
+class LoopSettings:
+    """The stopping rule and the scale schedule (as in ``TrackerOptions``)."""
+
+    max_iterations: int = 15
+    step_tolerance: float = 1e-9
+    cost_tolerance: float = 1e-6
+    step_sigma_tolerance: float = 0.1
+    residual_tolerance: float = 1e-6
+    scale_iterations: int = 2
+
+
+@dataclass
+class Solution:
+    """Where the loop ended: the configuration, each term's state, the objective's blocks."""
+
+    x: Configuration
+    states: list
+    iterations: int
+    costs: list[float] = field(default_factory=list)
+    H: np.ndarray | None = None
+
+
+class Objective:
+    """The terms of one frame, evaluated together; optionally marginalising the start pose."""
+
+    def __init__(self, body: Body, terms: Sequence[Term], P: np.ndarray | None = None) -> None:
+        self.body, self.terms = body, list(terms)
+        self.with_joints = any(t.needs_joints for t in self.terms)
+        has_absolute = any(not t.relative for t in self.terms)
+        self.P = P if P is not None and has_absolute and np.any(P) else None
+
+    def evaluate(self, q: np.ndarray) -> tuple[Configuration, list]:
+        """The snapshot at ``q`` and every term's state on it."""
+        x = Configuration(self.body, q, self.with_joints)
+        return x, [t.evaluate(x) for t in self.terms]
+
+    def rescale(self, states: list) -> None:
+        """Re-estimate every term's robust scale."""
+        for t, s in zip(self.terms, states, strict=True):
+            t.rescale(s)
+
+    def _relative_blocks(self, states: list) -> tuple[np.ndarray, np.ndarray, float]:
+        nv = self.body.nv
+        H, g, c = np.zeros((nv, nv)), np.zeros(nv), 0.0
+        for t, s in zip(self.terms, states, strict=True):
+            if t.relative:
+                Ht, gt = t.normal_equations(s)
+                H, g, c = H + Ht, g + gt, c + t.cost(s)
+        return H, g, c
+
+    def cost(self, states: list) -> float:
+        """The objective's value."""
+        if self.P is None:
+            return sum(t.cost(s) for t, s in zip(self.terms, states, strict=True))
+        return self.blocks(states)[2]
+
+    def blocks(self, states: list) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(H, g, F)`` of the whole objective."""
+        if self.P is None:
+            H, g, c = self._relative_blocks(states)
+        else:
+            H, g, c = marginalize(*self._relative_blocks(states), self.P)
+        for t, s in zip(self.terms, states, strict=True):
+            if not t.relative:
+                Ht, gt = t.normal_equations(s)
+                H, g, c = H + Ht, g + gt, c + t.cost(s)
+        return H, g, c
+
+    def exact(self, states: list, tolerance: float) -> bool:
+        """Whether every term's residual is at numerical precision."""
+        return all(t.exact(s, tolerance) for t, s in zip(self.terms, states, strict=True))
+
+    def noise_ratio(self, states: list) -> float:
+        """The smallest unfloored-to-used scale ratio over the terms with data."""
+        ratios = [t.noise_ratio(s) for t, s in zip(self.terms, states, strict=True)]
+        finite = [r for r in ratios if np.isfinite(r)]
+        return min(finite) if finite else 0.0
+
+
+def minimize(
+    objective: Objective,
+    q0: np.ndarray,
+    solve: StepSolve,
+    settings: LoopSettings,
+    pinned: np.ndarray,
+    stages: Sequence[np.ndarray] | None = None,
+) -> Solution:
+    """Minimise ``objective`` from ``q0`` (module docstring); ``stages`` free masks in turn."""
+    body = objective.body
+    x, states = objective.evaluate(q0)
+    iterations = 0
+    costs: list[float] = []
+    H = None
+    n = max(sum(len(getattr(t, "index", ())) for t in objective.terms), 1)
+    for free in stages or [np.ones(body.nv, bool)]:
+        stage_pinned = pinned | ~free
+        for _ in range(settings.max_iterations):
+            if iterations < settings.scale_iterations:
+                # re-estimate the robust scales; the objective changes, so restart its record
+                objective.rescale(states)
+                costs = [objective.cost(states)]
+            cost = costs[-1]
+            H, g, _ = objective.blocks(states)
+            delta = solve(H, g, x.q, stage_pinned)
+            iterations += 1
+            if np.abs(delta).max(initial=0.0) < settings.step_tolerance:
+                break
+            # backtracking: accept the largest step that does not increase the cost
+            alpha = 1.0
+            for _ in range(8):
+                trial_x, trial_states = objective.evaluate(body.integrate(x.q, alpha * delta))
+                c_try = objective.cost(trial_states)
+                if c_try <= cost * (1.0 + 1e-12) + 1e-20 * n:
+                    break
+                alpha *= 0.5
+            else:
+                break  # no decrease along the step: converged to numerical precision
+            x, states = trial_x, trial_states
+            costs.append(c_try)
+            if np.abs(alpha * delta).max() < settings.step_tolerance:
+                break
+            if cost - c_try < settings.cost_tolerance * cost:
+                break
+            if objective.exact(states, settings.residual_tolerance):
+                break  # exact data: the residuals are at numerical precision
+            ratio = objective.noise_ratio(states)
+            if within_sigma(alpha * delta, H, ratio, ~stage_pinned, settings.step_sigma_tolerance):
+                break
+    if iterations == 0:  # nothing was fitted: scales for the record only
+        objective.rescale(states)
+    return Solution(x, states, iterations, costs, H)
+
+
+def within_sigma(
+    step: np.ndarray, H: np.ndarray, ratio: float, free: np.ndarray, tolerance: float
+) -> bool:
+    r"""Whether ``|step_j| < tolerance * ratio * sqrt((H^-1)_jj)`` for every free coordinate.
+
+    ``H`` is in noise units, so :math:`H^{-1}` is the covariance at the scales
+    in use; ``ratio`` rescales it to the unfloored noise (on exact data it
+    tends to 0 and the rule never fires).
+    """
+    if tolerance <= 0.0 or not free.any() or not ratio > 0.0:
+        return False
+    cov_diag = spd_inverse_diagonal(H if free.all() else H[np.ix_(free, free)])
+    if cov_diag is None:
+        return False
+    return bool(np.all(np.abs(step[free]) < tolerance * ratio * np.sqrt(cov_diag)))
