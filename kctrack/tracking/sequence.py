@@ -11,6 +11,8 @@ import numpy as np
 from kctrack.body.body import Body
 from kctrack.body.pose_table import PoseTable
 from kctrack.camera.calibration import Rig
+from kctrack.io.openpose import KeypointFolders
+from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.observations import Observations
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
 
@@ -48,36 +50,52 @@ def pose_std_columns(body: Body, q: np.ndarray, covariance: np.ndarray) -> dict[
 def track_sequence(
     body: Body,
     rig: Rig,
-    observations: Observations,
+    observations: Observations | None,
     initial: PoseTable,
     options: TrackerOptions | None = None,
     with_std: bool = False,
     progress: Callable[[int, int, FrameResult], None] | None = None,
+    keypoints: KeypointFolders | None = None,
+    keypoint_map: BodyKeypoints | None = None,
+    start_covariance: np.ndarray | None = None,
 ) -> TrackedSequence:
     """Track from the first row of ``initial`` through the last observed frame.
 
     Returns one pose per frame from the start frame to the last frame with
-    observations + 1. ``progress(done, total, result)`` is called per frame.
+    observations + 1 (or the last frame with keypoints). Step f uses the
+    displacements of image f and the keypoints of image f + 1, fused
+    (``keypoints`` with ``keypoint_map``). ``progress(done, total, result)``
+    is called per frame.
     """
+    if (keypoints is None) != (keypoint_map is None):
+        raise ValueError("keypoints and keypoint_map go together")
     start = int(initial.frames[0])
     q = initial.configuration(body, 0)
-    tracker = Tracker(body, rig, q, options)
+    tracker = Tracker(body, rig, q, options, keypoint_map, start_covariance)
     frames, qs = [start], [tracker.q.copy()]
-    last = observations.last_frame
+    last = observations.last_frame if observations is not None else -1
+    if keypoints is not None:
+        last = max(last, keypoints.last_frame - 1)
     total = max(last - start + 1, 0)
-    # the start pose is given: its standard deviations are zero
-    std_rows = [pose_std_columns(body, qs[0], np.zeros((body.nv, body.nv)))]
+    # the start pose is given: its standard deviations are those it came with
+    P0 = np.zeros((body.nv, body.nv)) if start_covariance is None else start_covariance
+    std_rows = [pose_std_columns(body, qs[0], P0)]
     results = []
+    empty2, empty = np.zeros((0, 2)), np.zeros(0)
     t0 = time.perf_counter()
     for done, f in enumerate(range(start, last + 1), start=1):
-        rows = observations.rows(f)
-        result = tracker.step(
-            f,
-            observations.uv[rows],
-            observations.duv[rows],
-            observations.camera[rows],
-            observations.weight[rows],
-        )
+        if observations is not None:
+            rows = observations.rows(f)
+            pixels = (
+                observations.uv[rows],
+                observations.duv[rows],
+                observations.camera[rows],
+                observations.weight[rows],
+            )
+        else:
+            pixels = (empty2, empty2, empty.astype(int), empty)
+        detections = keypoints.detections(f + 1) if keypoints is not None else None
+        result = tracker.step(f, *pixels, keypoints=detections)
         results.append(result)
         frames.append(f + 1)
         qs.append(result.q.copy())

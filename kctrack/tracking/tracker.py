@@ -101,7 +101,7 @@ class TrackerOptions:
     unobserved: Literal["coast", "hold"] = "coast"
     coast_decay: float = 0.8
     motion_prior: float = 0.1
-    drift: float = 2e-3
+    drift: float = 2e-4
     start_std: float = 0.02
 
     def __post_init__(self) -> None:

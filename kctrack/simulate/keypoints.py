@@ -1,0 +1,103 @@
+"""Synthetic 2D detections of a moving body, as a whole-body pose detector gives them.
+
+The body's keypoints (a :class:`~kctrack.keypoints.keypoint_map.KeypointMap`)
+are projected at the true poses with Gaussian noise; a share is missing
+(c = 0), a share is junk anywhere in the image, and a second person, the
+same body moving otherwise and standing apart, is listed too, in random
+order. Written as Pose2Sim lays detections out (contract section 5).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from kctrack.body.body import Body
+from kctrack.camera.calibration import Rig
+from kctrack.io.openpose import write_openpose_json
+from kctrack.keypoints.keypoint_map import KeypointMap
+from kctrack.simulate.motion import smooth_motion
+
+
+@dataclass
+class DetectorSettings:
+    """Detector errors: ``noise`` [px] per axis, shares ``missing`` and ``junk``, a distractor."""
+
+    noise: float = 3.0
+    missing: float = 0.1
+    junk: float = 0.02
+    distractor: bool = True
+    distractor_offset: tuple[float, float, float] = (0.0, 1.6, 0.0)
+
+
+def _detect(
+    kmap: KeypointMap,
+    body: Body,
+    rig: Rig,
+    q: np.ndarray,
+    count: int,
+    rng: np.random.Generator,
+    settings: DetectorSettings,
+) -> list[np.ndarray]:
+    """One person's detections ``(count, 3)`` per camera (all c = 0 if out of view)."""
+    world = kmap.on_body(body).world_points(body, q)
+    out = []
+    for cam in rig:
+        person = np.zeros((count, 3))
+        front = cam.in_front(world)
+        if front.any():
+            uv = np.full((len(world), 2), np.nan)
+            uv[front] = cam.project(world[front]) + rng.normal(0, settings.noise, (front.sum(), 2))
+            seen = front & cam.in_image(np.nan_to_num(uv, nan=-1e9))
+            seen &= rng.uniform(size=len(world)) >= settings.missing
+            junk = seen & (rng.uniform(size=len(world)) < settings.junk)
+            uv[junk] = rng.uniform((0, 0), cam.size, (junk.sum(), 2))
+            person[kmap.indices[seen], :2] = uv[seen]
+            person[kmap.indices[seen], 2] = rng.uniform(0.5, 1.0, seen.sum())
+        out.append(person)
+    return out
+
+
+def simulate_detections(
+    body: Body,
+    rig: Rig,
+    qs: np.ndarray,
+    kmap: KeypointMap,
+    rng: np.random.Generator,
+    settings: DetectorSettings | None = None,
+    fps: float = 30.0,
+) -> list[list[np.ndarray]]:
+    """Per image, per camera, the people detected ``(P, N, 3)`` (see module docstring)."""
+    settings = settings or DetectorSettings()
+    count = int(kmap.indices.max()) + 1
+    others = None
+    if settings.distractor:  # the same body, moving otherwise, standing apart
+        others = smooth_motion(
+            body, len(qs), fps, rng, amplitude=0.3, base_speed=0.2, q_start=qs[0]
+        )
+        others[:, :3] += np.asarray(settings.distractor_offset, float)
+    frames = []
+    for f, q in enumerate(qs):
+        people = [_detect(kmap, body, rig, q, count, rng, settings)]
+        if others is not None:
+            people.append(_detect(kmap, body, rig, others[f], count, rng, settings))
+        per_camera = []
+        for c in range(len(rig)):
+            seen = [p[c] for p in people if (p[c][:, 2] > 0).any()]
+            order = rng.permutation(len(seen))
+            per_camera.append(np.array([seen[k] for k in order]).reshape(-1, count, 3))
+        frames.append(per_camera)
+    return frames
+
+
+def write_detections(folder: str | Path, rig: Rig, frames: list[list[np.ndarray]]) -> Path:
+    """Write ``folder/<camera>_json/<camera>.<frame>.json`` as Pose2Sim names them."""
+    folder = Path(folder)
+    for c, cam in enumerate(rig):
+        sub = folder / f"{cam.name}_json"
+        sub.mkdir(parents=True, exist_ok=True)
+        for f, per_camera in enumerate(frames):
+            write_openpose_json(sub / f"{cam.name}.{f:05d}.json", list(per_camera[c]))
+    return folder
