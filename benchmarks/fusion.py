@@ -48,7 +48,9 @@ def upright(body: Body) -> np.ndarray:
 
 def centres(kp, body: Body, table: PoseTable) -> np.ndarray:
     """The map's points (F, K, 3) [m] at every row of ``table``."""
-    return np.array([kp.world_points(body, table.configuration(body, r)) for r in range(len(table.frames))])
+    return np.array(
+        [kp.world_points(body, table.configuration(body, r)) for r in range(len(table.frames))]
+    )
 
 
 def main() -> None:
@@ -62,18 +64,30 @@ def main() -> None:
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     body = Body.from_urdf(body_urdf("erd_human"))
-    qs = smooth_motion(body, args.frames + 1, 30.0, rng, amplitude=0.15, q_start=upright(body),
-                       base_speed=0.3, base_turn=0.5)
+    qs = smooth_motion(
+        body,
+        args.frames + 1,
+        30.0,
+        rng,
+        amplitude=0.15,
+        q_start=upright(body),
+        base_speed=0.3,
+        base_turn=0.5,
+    )
     rig = ring_rig(3, 3.5, np.mean([body_center(body, q) for q in qs], axis=0), height=0.5)
     obs = observe(body, rig, qs, rng, stride=3.0, noise=args.flow_noise)
     kmap = named_map("COCO_133", body)
     kp = kmap.on_body(body)
-    detections = simulate_detections(body, rig, qs, kmap, rng, DetectorSettings(noise=args.kp_noise))
+    detections = simulate_detections(
+        body, rig, qs, kmap, rng, DetectorSettings(noise=args.kp_noise)
+    )
     truth = PoseTable.from_configurations(body, range(len(qs)), list(qs))
     start = PoseTable(truth.frames[:1], truth.base[:1], truth.joints[:1], periodic=truth.periodic)
     true_c = centres(kp, body, truth)
     second = np.linalg.norm(np.diff(true_c, 2, axis=0), axis=2).mean() * 1e3
-    print(f"erd_human, {args.frames} frames, 3 cameras; truth's mean second difference {second:.2f} mm")
+    print(
+        f"erd_human, {args.frames} frames, 3 cameras; truth's mean second difference {second:.2f} mm"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         folders = KeypointFolders.open(write_detections(Path(tmp), rig, detections), rig)
         runs = {

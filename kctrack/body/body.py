@@ -356,13 +356,16 @@ class Body:
         """
         return self._world_jacobians([p.joint_id for p in self.parts], self._jacobian_columns)
 
-    def joint_jacobians(self) -> np.ndarray:
-        """WORLD-frame Jacobians of every joint, ``(njoints, 6, nv)`` (joint 0: zeros).
+    def joint_jacobians(self, joint_ids: np.ndarray | None = None) -> np.ndarray:
+        """WORLD-frame Jacobians of joints ``joint_ids`` (default all), ``(n, 6, nv)``.
 
-        As :meth:`part_jacobians`, for all of Pinocchio's joints (keypoints may
-        sit on joints that carry no geometry). Requires :meth:`forward` first.
+        As :meth:`part_jacobians`, for any of Pinocchio's joints (keypoints may
+        sit on joints that carry no geometry; joint 0 gives zeros). Requires
+        :meth:`forward` first.
         """
-        return self._world_jacobians(range(self.model.njoints), self._joint_columns)
+        ids = np.arange(self.model.njoints) if joint_ids is None else np.asarray(joint_ids)
+        columns = None if self._joint_columns is None else self._joint_columns[ids]
+        return self._world_jacobians(ids.tolist(), columns)
 
     def _world_jacobians(self, joint_ids: Sequence[int], columns: np.ndarray | None) -> np.ndarray:
         if columns is not None:
@@ -378,11 +381,14 @@ class Body:
             out[:, :, m.idx_v] = 0.0
         return out
 
-    def joint_placements(self) -> list[pin.SE3]:
-        """``oMi`` of every joint at :meth:`forward`'s q; joint 0 is the fixed base's placement."""
+    def joint_placements(self, joint_ids: np.ndarray | None = None) -> list[pin.SE3]:
+        """``oMi`` of joints ``joint_ids`` (default all) at :meth:`forward`'s q.
+
+        Joint 0 stands for the fixed base's placement.
+        """
         oMi = self.data.oMi.tolist()
         oMi[0] = self.base_placement
-        return oMi
+        return oMi if joint_ids is None else [oMi[j] for j in np.asarray(joint_ids).tolist()]
 
     def joint_support(self) -> np.ndarray:
         """Mask ``(njoints, nv)``: which tangent coordinates move each joint's frame."""

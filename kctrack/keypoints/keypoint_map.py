@@ -18,6 +18,7 @@ from kctrack.body.body import Body
 from kctrack.exceptions import InputError, UnknownName
 from kctrack.keypoints.landmarks import LANDMARKS
 from kctrack.keypoints.skeletons import ALIASES, SKELETONS
+from kctrack.motion.point_velocity import placements_arrays
 
 
 @dataclass(frozen=True)
@@ -70,10 +71,8 @@ class BodyKeypoints:
     def world_points(self, body: Body, q: np.ndarray) -> np.ndarray:
         """The keypoints' world positions (K, 3) [m] at ``q``."""
         pin.forwardKinematics(body.model, body.data, q)
-        placements = body.joint_placements()
-        return np.array(
-            [placements[j].act(p) for j, p in zip(self.joint, self.local, strict=True)]
-        ).reshape(-1, 3)
+        R, t = placements_arrays(body.joint_placements(self.joint))
+        return np.einsum("kij,kj->ki", R, self.local) + t
 
     def select(self, people: np.ndarray) -> np.ndarray:
         """The mapped keypoints of detections ``(P, N, 3)`` -> ``(P, K, 3)``; absent -> c = 0."""

@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from kctrack.body.body import Body
-from kctrack.camera.calibration import Rig
 from kctrack.keypoints.keypoint_map import BodyKeypoints
+from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 
 #: a person is the body when its median keypoint distance is below this share of
 #: the body's projected size (the diagonal of its keypoints' box), or below MIN_GATE px
@@ -23,37 +23,49 @@ MIN_KEYPOINTS = 3
 
 
 def projected_keypoints(
-    keypoints: BodyKeypoints, body: Body, rig: Rig, q: np.ndarray
-) -> list[np.ndarray | None]:
-    """The body's keypoints at ``q`` in every camera ``(K, 2)``; NaN rows behind the camera."""
+    keypoints: BodyKeypoints, body: Body, rig: PackedRig, q: np.ndarray
+) -> np.ndarray:
+    """The body's keypoints at ``q`` in every camera ``(C, K, 2)``; NaN behind a camera."""
     world = keypoints.world_points(body, q)
-    out: list[np.ndarray | None] = []
-    for cam in rig:
-        front = cam.in_front(world)
-        uv = np.full((len(world), 2), np.nan)
-        if front.any():
-            uv[front] = cam.project(world[front])
-        out.append(uv)
-    return out
+    n_cam, n_kp = len(rig.rotation), len(world)
+    # the reprojection kernel with zero targets returns minus the projections
+    points = residuals_and_blocks(
+        np.eye(3)[None],
+        np.zeros((1, 3)),
+        np.zeros(n_cam * n_kp, np.int64),
+        np.tile(world, (n_cam, 1)),
+        np.repeat(np.arange(n_cam), n_kp),
+        rig,
+        np.zeros((n_cam * n_kp, 2)),
+    )
+    uv = -points.residual
+    uv[~points.valid] = np.nan
+    return uv.reshape(n_cam, n_kp, 2)
 
 
 def best_person(people: np.ndarray, predicted: np.ndarray) -> tuple[int, float]:
-    """Index of the person ``(P, K, 3)`` nearest to ``predicted`` (K, 2) and its median [px]."""
-    best, best_d = -1, np.inf
-    for k, person in enumerate(people):
-        ok = (person[:, 2] > 0) & np.isfinite(predicted[:, 0])
-        if np.count_nonzero(ok) < MIN_KEYPOINTS:
-            continue
-        d = float(np.median(np.linalg.norm(person[ok, :2] - predicted[ok], axis=1)))
-        if d < best_d:
-            best, best_d = k, d
-    return best, best_d
+    """Index of the person ``(P, K, 3)`` nearest to ``predicted`` (K, 2) and its median [px].
+
+    ``(-1, inf)`` when no person has ``MIN_KEYPOINTS`` detected keypoints in view.
+    """
+    ok = (people[:, :, 2] > 0) & np.isfinite(predicted[:, 0])
+    d = np.where(ok, np.hypot(*(people[:, :, :2] - predicted).transpose(2, 0, 1)), np.inf)
+    count = ok.sum(axis=1)
+    d.sort(axis=1)
+    rows = np.arange(len(people))
+    lo, hi = (count - 1) // 2, count // 2
+    median = 0.5 * (d[rows, np.maximum(lo, 0)] + d[rows, np.maximum(hi, 0)])
+    median[count < MIN_KEYPOINTS] = np.inf
+    if not len(median) or not np.isfinite(median.min()):
+        return -1, np.inf
+    k = int(np.argmin(median))
+    return k, float(median[k])
 
 
 def select_people(
     keypoints: BodyKeypoints,
     body: Body,
-    rig: Rig,
+    rig: PackedRig,
     q_pred: np.ndarray,
     detections: list[np.ndarray],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:

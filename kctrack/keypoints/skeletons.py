@@ -97,10 +97,14 @@ SKELETONS: dict[str, dict[int, str]] = {
         129: "RPinky",
     },
 }
-SKELETONS["HALPE_136"] = SKELETONS["HALPE_26"] | {99: "LIndex", 111: "LPinky"} | {
-    120: "RIndex",
-    132: "RPinky",
-}
+SKELETONS["HALPE_136"] = (
+    SKELETONS["HALPE_26"]
+    | {99: "LIndex", 111: "LPinky"}
+    | {
+        120: "RIndex",
+        132: "RPinky",
+    }
+)
 SKELETONS["COCO"] = SKELETONS["COCO_17"]
 
 #: Pose2Sim's other spellings of the same skeletons.

@@ -16,18 +16,28 @@ from kctrack.motion.point_velocity import placements_arrays
 class Configuration:
     r"""Kinematics of ``body`` at ``q`` (read-only).
 
-    ``part_R, part_t`` (P, 3, 3), (P, 3): :math:`{}^oM_i` of every part;
-    ``part_J`` (P, 6, nv) their WORLD joint Jacobians. With ``with_joints``
-    the same for every Pinocchio joint (``joint_R``, ``joint_t``,
-    ``joint_J``; index 0 is the universe, or the fixed base's placement).
+    With ``parts``: ``part_R, part_t`` (P, 3, 3), (P, 3), :math:`{}^oM_i` of
+    every part, and ``part_J`` (P, 6, nv) their WORLD joint Jacobians. With
+    ``joints`` (sorted Pinocchio joint ids) the same for those joints
+    (``joint_R``, ``joint_t``, ``joint_J``; joint 0 is the universe, or the
+    fixed base's placement); :meth:`joint_rows` maps ids to their rows.
     """
 
-    def __init__(self, body: Body, q: np.ndarray, with_joints: bool = False) -> None:
+    def __init__(
+        self, body: Body, q: np.ndarray, parts: bool = True, joints: np.ndarray | None = None
+    ) -> None:
         self.q = np.array(q, dtype=float)
         self.q.flags.writeable = False
         body.forward(self.q)
-        self.part_R, self.part_t = placements_arrays(body.part_placements())
-        self.part_J = body.part_jacobians()
-        if with_joints:
-            self.joint_R, self.joint_t = placements_arrays(body.joint_placements())
-            self.joint_J = body.joint_jacobians()
+        if parts:
+            self.part_R, self.part_t = placements_arrays(body.part_placements())
+            self.part_J = body.part_jacobians()
+        self.joints = joints
+        if joints is not None:
+            self.joint_R, self.joint_t = placements_arrays(body.joint_placements(joints))
+            self.joint_J = body.joint_jacobians(joints)
+
+    def joint_rows(self, joint_ids: np.ndarray) -> np.ndarray:
+        """Rows of ``joint_R``, ``joint_t``, ``joint_J`` holding joints ``joint_ids``."""
+        assert self.joints is not None
+        return np.searchsorted(self.joints, joint_ids)

@@ -9,10 +9,6 @@ step vanishes, when it lowers the cost by less than ``cost_tolerance`` of
 it, when every term's residual is at numerical precision, or when every
 coordinate's step is below ``step_sigma_tolerance`` of its standard
 deviation.
-
-With a :class:`~kctrack.tracking.pose_filter.PoseFilter` and any absolute
-term, the relative terms are marginalised over the start pose's covariance
-before the absolute ones are added (:mod:`kctrack.tracking.pose_filter`).
 """
 
 from __future__ import annotations
@@ -24,7 +20,6 @@ import numpy as np
 
 from kctrack.body.body import Body
 from kctrack.tracking.configuration import Configuration
-from kctrack.tracking.pose_filter import marginalize
 from kctrack.tracking.spd_inverse import spd_inverse_diagonal
 from kctrack.tracking.terms.base import Term
 
@@ -56,17 +51,17 @@ class Solution:
 
 
 class Objective:
-    """The terms of one frame, evaluated together; optionally marginalising the start pose."""
+    """The terms of one frame, evaluated together on one snapshot per configuration."""
 
-    def __init__(self, body: Body, terms: Sequence[Term], P: np.ndarray | None = None) -> None:
+    def __init__(self, body: Body, terms: Sequence[Term]) -> None:
         self.body, self.terms = body, list(terms)
-        self.with_joints = any(t.needs_joints for t in self.terms)
-        has_absolute = any(not t.relative for t in self.terms)
-        self.P = P if P is not None and has_absolute and np.any(P) else None
+        self.parts = any(t.needs_parts for t in self.terms)
+        joints = [t.joints for t in self.terms if t.joints is not None]
+        self.joints = np.unique(np.concatenate(joints)) if joints else None
 
     def evaluate(self, q: np.ndarray) -> tuple[Configuration, list]:
         """The snapshot at ``q`` and every term's state on it."""
-        x = Configuration(self.body, q, self.with_joints)
+        x = Configuration(self.body, q, self.parts, self.joints)
         return x, [t.evaluate(x) for t in self.terms]
 
     def rescale(self, states: list) -> None:
@@ -74,32 +69,18 @@ class Objective:
         for t, s in zip(self.terms, states, strict=True):
             t.rescale(s)
 
-    def _relative_blocks(self, states: list) -> tuple[np.ndarray, np.ndarray, float]:
-        nv = self.body.nv
-        H, g, c = np.zeros((nv, nv)), np.zeros(nv), 0.0
-        for t, s in zip(self.terms, states, strict=True):
-            if t.relative:
-                Ht, gt = t.normal_equations(s)
-                H, g, c = H + Ht, g + gt, c + t.cost(s)
-        return H, g, c
-
     def cost(self, states: list) -> float:
         """The objective's value."""
-        if self.P is None:
-            return sum(t.cost(s) for t, s in zip(self.terms, states, strict=True))
-        return self.blocks(states)[2]
+        return sum(t.cost(s) for t, s in zip(self.terms, states, strict=True))
 
-    def blocks(self, states: list) -> tuple[np.ndarray, np.ndarray, float]:
-        """``(H, g, F)`` of the whole objective."""
-        if self.P is None:
-            H, g, c = self._relative_blocks(states)
-        else:
-            H, g, c = marginalize(*self._relative_blocks(states), self.P)
+    def blocks(self, states: list) -> tuple[np.ndarray, np.ndarray]:
+        """``(H, g)`` of the whole objective."""
+        nv = self.body.nv
+        H, g = np.zeros((nv, nv)), np.zeros(nv)
         for t, s in zip(self.terms, states, strict=True):
-            if not t.relative:
-                Ht, gt = t.normal_equations(s)
-                H, g, c = H + Ht, g + gt, c + t.cost(s)
-        return H, g, c
+            Ht, gt = t.normal_equations(s)
+            H, g = H + Ht, g + gt
+        return H, g
 
     def exact(self, states: list, tolerance: float) -> bool:
         """Whether every term's residual is at numerical precision."""
@@ -135,7 +116,7 @@ def minimize(
                 objective.rescale(states)
                 costs = [objective.cost(states)]
             cost = costs[-1]
-            H, g, _ = objective.blocks(states)
+            H, g = objective.blocks(states)
             delta = solve(H, g, x.q, stage_pinned)
             iterations += 1
             if np.abs(delta).max(initial=0.0) < settings.step_tolerance:

@@ -18,6 +18,7 @@ Frame f -> f + 1. Pixels ``x`` of image f are associated with surface points
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Literal
@@ -35,11 +36,11 @@ from kctrack.motion.pixel_jacobian import NormalEquations, normal_equations
 from kctrack.motion.point_velocity import placements_arrays
 from kctrack.tracking.covariance import motion_covariance
 from kctrack.tracking.gauss_newton import LoopSettings, Objective, minimize
-from kctrack.tracking.motion_prior import StepFilter
-from kctrack.tracking.pose_filter import PoseFilter
+from kctrack.tracking.motion_prior import MotionPrior, StepFilter
+from kctrack.tracking.pose_filter import PoseFilter, marginalize
 from kctrack.tracking.qp import StepSolver, build_step_qp
 from kctrack.tracking.robust import DEFAULT_K, Loss, median_and_scale, scale_from_median
-from kctrack.tracking.terms import KeypointTerm, MotionPriorTerm, PixelTerm
+from kctrack.tracking.terms import GaussianTerm, KeypointTerm, PixelTerm
 
 
 @dataclass
@@ -226,6 +227,8 @@ class Tracker:
             o.residual_tolerance,
             o.scale_iterations,
         )
+        # the keypoint stage starts next to its optimum: one scale estimate is enough
+        self._keypoint_loop = dataclasses.replace(self._loop, scale_iterations=1)
         #: the keypoint map on this body (None: displacements only)
         self.keypoints = keypoints
         self._pose_filter = None
@@ -338,8 +341,15 @@ class Tracker:
         return result
 
     def _solve(self, H: np.ndarray, g: np.ndarray, q: np.ndarray, pinned: np.ndarray) -> np.ndarray:
+        """The step QP; coordinates the objective does not see at all (diag H ~ 0) stay put."""
+        diag = np.diag(H)
+        if not np.any(diag > 0.0):
+            return np.zeros(len(g))
+        unseen = diag <= 1e-12 * diag.max()
         lower, upper = self.body.limit_gaps(q)
-        return self.solver.solve(build_step_qp(H, g, lower, upper, self.options.damping, pinned))
+        return self.solver.solve(
+            build_step_qp(H, g, lower, upper, self.options.damping, pinned | unseen)
+        )
 
     def _linear(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
         q, body = self.q, self.body
@@ -390,24 +400,14 @@ class Tracker:
         # the filtered constant-velocity prior: fixed over the frame, nothing on exact data
         prior = self._filter.prior(body.model, q_pred)
         if prior.W is not None:
-            terms.append(MotionPriorTerm(prior))
-        kp_term = self._keypoint_term(q_pred, keypoints) if keypoints is not None else None
-        if kp_term is not None:
-            terms.append(kp_term)
-        P_pred = self._pose_filter.predicted() if self._pose_filter is not None else None
-        objective = Objective(body, terms, P_pred)
+            terms.append(GaussianTerm(prior))
+        objective = Objective(body, terms)
         stages = self._stages if opt.order == "root-first" else None
         sol = minimize(objective, q_pred, self._solve, self._loop, pinned, stages)
         state = sol.states[0]
         ne = pixels.raw_normal_equations(state, with_squared=True)
         median = state.median
         self._filter.update(ne.H, scale_from_median(median, 0.0), ~pinned)
-        covariance_inputs = _CovarianceInputs(ne, scale_from_median(median, 1e-12) ** 2, ~pinned)
-        posterior = None
-        if self._pose_filter is not None and P_pred is not None:
-            H_total = objective.blocks(sol.states)[0]
-            self._pose_filter.update(H_total, ~pinned, P_pred)
-            posterior = self._pose_filter.P.copy()
         result = FrameResult(
             frame,
             self.body.clip(sol.x.q),
@@ -416,16 +416,39 @@ class Tracker:
             iterations=sol.iterations,
             scale=pixels.sigma,
             costs=sol.costs,
-            _covariance_inputs=covariance_inputs,
-            _posterior=posterior,
+            _covariance_inputs=_CovarianceInputs(
+                ne, scale_from_median(median, 1e-12) ** 2, ~pinned
+            ),
         )
+        if keypoints is not None:
+            self._fuse_keypoints(result, objective.blocks(sol.states)[0], pinned, keypoints)
+        return result
+
+    def _fuse_keypoints(
+        self, result: FrameResult, H: np.ndarray, pinned: np.ndarray, keypoints: list[np.ndarray]
+    ) -> None:
+        """Correct ``result`` with the keypoints (:mod:`kctrack.tracking.pose_filter`)."""
+        assert self._pose_filter is not None
+        body = self.body
+        P_pred = self._pose_filter.predicted()
+        q_r = result.q
+        kp_term = self._keypoint_term(q_r, keypoints)
+        H_rel = marginalize(H, P_pred)
+        terms: list = [GaussianTerm(MotionPrior(body.model, q_r, H_rel), "displacements")]
         if kp_term is not None:
-            kstate = sol.states[terms.index(kp_term)]
+            terms.append(kp_term)
+        objective = Objective(body, terms)
+        sol = minimize(objective, q_r, self._solve, self._keypoint_loop, pinned)
+        self._pose_filter.update(objective.blocks(sol.states)[0], ~pinned, P_pred)
+        result.q = body.clip(sol.x.q)
+        result.iterations += sol.iterations
+        result._posterior = self._pose_filter.P.copy()
+        if kp_term is not None:
+            kstate = sol.states[1]
             valid = kstate.points.valid
             result.keypoint_camera = kp_term.camera[valid]
             result.keypoint_residuals = kstate.points.norm[valid]
             result.keypoint_scale = kp_term.sigma
-        return result
 
     # ------------------------------------------------------------ keypoints
     def _keypoint_term(
@@ -435,7 +458,7 @@ class Tracker:
         if self.keypoints is None:
             raise ValueError("keypoints given, but the tracker has no keypoint map")
         opt = self.options
-        chosen = select_people(self.keypoints, self.body, self.rig, q_pred, detections)
+        chosen = select_people(self.keypoints, self.body, self._packed_rig, q_pred, detections)
         if chosen is None:
             return None
         camera, index, target, weight = chosen

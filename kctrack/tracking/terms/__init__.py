@@ -8,8 +8,8 @@ the line search and the stopping rule. A new cue is a new file here.
 """
 
 from kctrack.tracking.terms.base import Term
+from kctrack.tracking.terms.gaussian import GaussianTerm
 from kctrack.tracking.terms.keypoints import KeypointTerm
-from kctrack.tracking.terms.motion_prior import MotionPriorTerm
 from kctrack.tracking.terms.pixels import PixelTerm
 
-__all__ = ["KeypointTerm", "MotionPriorTerm", "PixelTerm", "Term"]
+__all__ = ["GaussianTerm", "KeypointTerm", "PixelTerm", "Term"]

@@ -27,8 +27,10 @@ class Term(Protocol):
 
     name: str
     relative: bool
-    #: whether the term reads every joint's kinematics (``Configuration(with_joints=True)``)
-    needs_joints: bool
+    #: whether the term reads the parts' kinematics
+    needs_parts: bool
+    #: the Pinocchio joints whose kinematics it reads (None: none)
+    joints: np.ndarray | None
 
     def evaluate(self, x: Configuration) -> object:
         """The term's state at ``x`` (residuals, blocks): what the other methods take."""

@@ -37,11 +37,16 @@ from kctrack.tracking.robust import (
 
 @dataclass
 class ReprojectionState:
-    """The points evaluated at ``x``: residuals, norms, validity and B blocks; ``J`` per index."""
+    """The points evaluated at ``x``: residuals, norms, validity and B blocks.
+
+    ``J`` holds the Jacobians of the frames the points sit on, ``rows`` each
+    point's row in it.
+    """
 
     x: Configuration
     points: PointResiduals
     J: np.ndarray
+    rows: np.ndarray
     _normal: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -90,9 +95,14 @@ class ReprojectionTerm:
         self.threshold = k * min_scale
 
     @property
-    def needs_joints(self) -> bool:
-        """Whether the points sit on joints (every joint's kinematics is needed)."""
-        return self.on_joints
+    def needs_parts(self) -> bool:
+        """Whether the points sit on parts."""
+        return not self.on_joints
+
+    @property
+    def joints(self) -> np.ndarray | None:
+        """The joints the points sit on (None for parts)."""
+        return np.unique(self.index) if self.on_joints else None
 
     def __len__(self) -> int:
         return len(self.index)
@@ -101,12 +111,12 @@ class ReprojectionTerm:
         """Residuals and B blocks at ``x``."""
         if self.on_joints:
             R, t, J = x.joint_R, x.joint_t, x.joint_J
+            index = x.joint_rows(self.index)
         else:
             R, t, J = x.part_R, x.part_t, x.part_J
-        points = residuals_and_blocks(
-            R, t, self.index, self.local, self.camera, self.rig, self.target
-        )
-        return ReprojectionState(x, points, J)
+            index = self.index
+        points = residuals_and_blocks(R, t, index, self.local, self.camera, self.rig, self.target)
+        return ReprojectionState(x, points, J, index)
 
     def rescale(self, state: ReprojectionState) -> None:
         """The scale from the median residual norm, floored at ``min_scale``."""
@@ -131,11 +141,13 @@ class ReprojectionTerm:
     ) -> NormalEquations:
         """IRLS normal equations in [px^2] (not divided by the scale)."""
         key = ("raw", self.threshold, with_squared)
+        if not with_squared and ("raw", self.threshold, True) in state._normal:
+            return state._normal[("raw", self.threshold, True)]  # H and g are the same
         if key not in state._normal:
             p = state.points
             w = self.base_weights(state) * robust_weights(p.norm, self.threshold, self.loss)
             state._normal[key] = normal_equations(
-                p.B, self.index, state.J, p.residual, w, with_squared
+                p.B, state.rows, state.J, p.residual, w, with_squared
             )
         return state._normal[key]
 
