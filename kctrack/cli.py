@@ -18,7 +18,9 @@ import numpy as np
 
 from kctrack.body.body import Body
 from kctrack.body.pose_table import read_pose_csv, write_pose_csv
-from kctrack.camera.calibration import read_calibration
+from kctrack.camera.calibration import Rig, read_calibration
+from kctrack.commands import init_pose, scale_body
+from kctrack.commands.keypoint_inputs import add_keypoint_args
 from kctrack.data import body_urdf
 from kctrack.exceptions import KctrackError
 from kctrack.flow import FINEST_SCALE, SMOOTHNESS
@@ -58,7 +60,8 @@ def _non_negative(text: str) -> float:
     return value
 
 
-def _load_body(args: argparse.Namespace) -> Body:
+def load_body(args: argparse.Namespace) -> Body:
+    """The ``--urdf`` body (a path or a bundled name)."""
     return Body.from_urdf(body_urdf(args.urdf), args.package_dir, fixed_base=args.fixed_base)
 
 
@@ -90,15 +93,36 @@ def _summary(seq: TrackedSequence, out: Path) -> str:
 
 
 def cmd_track(args: argparse.Namespace) -> int:
-    """``kctrack track``: the contract's command."""
-    body = _load_body(args)
+    """``kctrack track``: the contract's command, with keypoints fused (contract section 6)."""
+    if args.observations is None and args.keypoints is None:
+        raise KctrackError("give --observations, --keypoints or both")
+    if args.initial is None and args.keypoints is None:
+        raise KctrackError("without --initial, --keypoints is needed to fit the start pose")
+    body = load_body(args)
     rig = read_calibration(args.cameras)
-    observations = read_observations(args.observations, rig)
-    initial = read_pose_csv(args.initial, body)
+    observations = read_observations(args.observations, rig) if args.observations else None
+    folders = kp = start_covariance = None
+    if args.keypoints is not None:
+        if args.method == "linear":
+            raise KctrackError("keypoints are fused by --method iterative only")
+        from kctrack.commands.keypoint_inputs import first_frame_with_two_cameras, open_keypoints
+
+        folders, kp = open_keypoints(args, body, rig)
+    if args.initial is not None:
+        initial = read_pose_csv(args.initial, body)
+    else:
+        from kctrack.body.pose_table import PoseTable
+        from kctrack.fitting.start_pose import fit_start_pose
+
+        frame = first_frame_with_two_cameras(folders)
+        fit = fit_start_pose(body, rig, kp, folders.detections(frame))
+        initial = PoseTable.from_configurations(body, [frame], [fit.q])
+        start_covariance = fit.covariance
+        print(f"kctrack: start pose fitted to the keypoints of image {frame}", file=sys.stderr)
     options = _options(args)
     q0 = initial.configuration(body, 0)
     clipped = body.clip(q0)
-    if np.abs(clipped - q0).max() > 1e-9:
+    if args.initial is not None and np.abs(clipped - q0).max() > 1e-9:
         names = [c.name for c in body.coordinates if abs(clipped[c.idx_q] - q0[c.idx_q]) > 1e-9]
         print(
             f"kctrack: warning: {args.initial}: start pose outside the joint limits of "
@@ -121,6 +145,9 @@ def cmd_track(args: argparse.Namespace) -> int:
         options,
         with_std=args.std,
         progress=_Progress(not args.quiet),
+        keypoints=folders,
+        keypoint_map=kp,
+        start_covariance=start_covariance,
     )
     pinned = sorted({name for r in seq.results for name in r.pinned})
     if pinned:
@@ -140,6 +167,8 @@ def cmd_track(args: argparse.Namespace) -> int:
         )
     write_pose_csv(args.out, body, seq.table)
     print(_summary(seq, Path(args.out)))
+    if kp is not None:
+        print(_keypoint_summary(seq, rig))
     if args.plot:
         from kctrack.plots import plot_track_report
 
@@ -149,17 +178,43 @@ def cmd_track(args: argparse.Namespace) -> int:
             seq.table,
             [r.n_used for r in seq.results],
             [r.residual_median for r in seq.results],
-            title=f"kctrack track: {args.observations}",
+            title=f"kctrack track: {args.observations or args.keypoints}",
+            keypoint_residuals=_keypoint_series(seq, rig) if kp is not None else None,
         )
         print(f"kctrack: wrote {figure}")
     return 0
+
+
+def _keypoint_series(seq: TrackedSequence, rig: Rig) -> dict[str, list[float]]:
+    """Per camera, the median keypoint residual [px] of every step (NaN without keypoints)."""
+    out = {}
+    for k, cam in enumerate(rig):
+        values = []
+        for r in seq.results:
+            mine = r.keypoint_residuals[r.keypoint_camera == k]
+            values.append(float(np.median(mine)) if len(mine) else float("nan"))
+        out[cam.name] = values
+    return out
+
+
+def _keypoint_summary(seq: TrackedSequence, rig: Rig) -> str:
+    from kctrack.commands.keypoint_inputs import residual_summary
+
+    camera = np.concatenate([r.keypoint_camera for r in seq.results] or [np.zeros(0, int)])
+    res = np.concatenate([r.keypoint_residuals for r in seq.results] or [np.zeros(0)])
+    without = sum(len(r.keypoint_residuals) == 0 for r in seq.results)
+    return (
+        "kctrack: keypoint residuals, median/90th percentile per camera [px]: "
+        + residual_summary(camera, res, rig)
+        + (f"; {without} frame(s) had no keypoints of the tracked person" if without else "")
+    )
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``kctrack simulate``: a synthetic sequence as the contract's files."""
     from kctrack.simulate.sequence import SimulationSettings, simulate, write_simulation
 
-    body = _load_body(args)
+    body = load_body(args)
     rig = read_calibration(args.calibration) if args.calibration else None
     settings = SimulationSettings(
         frames=args.frames,
@@ -233,7 +288,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     """``kctrack evaluate``: errors of tracked poses against the truth."""
     from kctrack.evaluation import pose_errors
 
-    body = _load_body(args)
+    body = load_body(args)
     truth = read_pose_csv(args.truth, body)
     est = read_pose_csv(args.poses, body)
     err = pose_errors(truth, est)
@@ -321,8 +376,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("track", help="track a body from pixel displacements (the contract)")
     body_args(p)
     p.add_argument("--cameras", required=True, help="calibration TOML")
-    p.add_argument("--observations", required=True, help="observation table (.npz or .csv)")
-    p.add_argument("--initial", required=True, help="pose CSV; its first row is the start")
+    p.add_argument("--observations", help="observation table (.npz or .csv)")
+    p.add_argument(
+        "--initial",
+        help="pose CSV; its first row is the start (default: fitted to the keypoints)",
+    )
+    add_keypoint_args(p, required=False)
     p.add_argument("--out", required=True, help="output pose CSV")
     p.add_argument("--method", choices=["iterative", "linear"], default="iterative")
     p.add_argument("--order", choices=["simultaneous", "root-first"], default="simultaneous")
@@ -350,6 +409,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="also write a PNG: joint angles, pixels used, residuals")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_track)
+
+    init_pose.add_parser(sub, body_args)
+    scale_body.add_parser(sub, body_args)
 
     p = sub.add_parser("simulate", help="synthetic sequence from any URDF (contract files)")
     body_args(p)

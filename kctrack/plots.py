@@ -64,11 +64,21 @@ def plot_track_report(
     pixels_used: Sequence[int],
     residuals: Sequence[float],
     title: str = "",
+    keypoint_residuals: dict[str, Sequence[float]] | None = None,
 ) -> Path:
-    """What a run did, without a truth: joint angles, pixels used and residual per frame."""
+    """What a run did, without a truth: joint angles, pixels used and residuals per frame.
+
+    ``keypoint_residuals`` maps a camera name to its median keypoint residual
+    [px] per step (NaN where it had none): drawn in a fourth panel.
+    """
     path = Path(path)
+    rows = 4 if keypoint_residuals else 3
     fig, axes = plt.subplots(
-        3, 1, figsize=(9, 8), sharex=True, gridspec_kw={"height_ratios": [3, 1, 1]}
+        rows,
+        1,
+        figsize=(9, 2 + 2 * rows),
+        sharex=True,
+        gridspec_kw={"height_ratios": [3] + [1] * (rows - 1)},
     )
     ax = axes[0]
     for k, name in enumerate(joint_names):
@@ -87,9 +97,15 @@ def plot_track_report(
     axes[1].set_ylabel("pixels used")
     axes[1].grid(alpha=0.3)
     axes[2].semilogy(steps, np.maximum(np.asarray(residuals, float), 1e-9), "k.-", lw=1)
-    axes[2].set_ylabel("median residual\n[px]")
-    axes[2].set_xlabel("frame")
+    axes[2].set_ylabel("median pixel\nresidual [px]")
     axes[2].grid(alpha=0.3, which="both")
+    if keypoint_residuals:
+        for name, values in keypoint_residuals.items():
+            axes[3].plot(steps, values, ".-", lw=1, label=name)
+        axes[3].set_ylabel("median keypoint\nresidual [px]")
+        axes[3].legend(fontsize=7, ncol=4)
+        axes[3].grid(alpha=0.3)
+    axes[-1].set_xlabel("frame")
     if title:
         fig.suptitle(title, fontsize=10)
     return save_figure(fig, path.parent, path.name)

@@ -22,6 +22,7 @@ import numba
 import numpy as np
 import proxsuite
 
+from kctrack.body.body import Body
 from kctrack.exceptions import NoSolutionFound
 
 #: proxsuite's stand-in for an infinite bound.
@@ -168,3 +169,26 @@ class StepSolver:
                 )
             self.inexact_solves += 1
         return np.clip(x, problem.lower, problem.upper)
+
+
+class LimitedStep:
+    """``solve(H, g, q, pinned) -> delta``: the step QP of ``body`` with its joint limits at ``q``.
+
+    Coordinates the objective does not see at all (``diag H`` below 1e-12 of
+    its largest entry) are pinned too: nothing measures them, so they stay.
+    """
+
+    def __init__(self, body: Body, damping: float) -> None:
+        self.body, self.damping = body, damping
+        self.solver = StepSolver(body.nv)
+
+    def __call__(
+        self, H: np.ndarray, g: np.ndarray, q: np.ndarray, pinned: np.ndarray
+    ) -> np.ndarray:
+        """The limited step ``delta`` (nv,) for normal equations ``H, g`` at ``q``."""
+        diag = np.diag(H)
+        if not np.any(diag > 0.0):
+            return np.zeros(len(g))
+        unseen = diag <= 1e-12 * diag.max()
+        lower, upper = self.body.limit_gaps(q)
+        return self.solver.solve(build_step_qp(H, g, lower, upper, self.damping, pinned | unseen))

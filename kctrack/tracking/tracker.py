@@ -38,9 +38,10 @@ from kctrack.tracking.covariance import motion_covariance
 from kctrack.tracking.gauss_newton import LoopSettings, Objective, minimize
 from kctrack.tracking.motion_prior import MotionPrior, StepFilter
 from kctrack.tracking.pose_filter import PoseFilter, marginalize
-from kctrack.tracking.qp import StepSolver, build_step_qp
+from kctrack.tracking.qp import LimitedStep
 from kctrack.tracking.robust import DEFAULT_K, Loss, median_and_scale, scale_from_median
 from kctrack.tracking.terms import GaussianTerm, KeypointTerm, PixelTerm
+from kctrack.tracking.terms.keypoints import MIN_SCALE as KEYPOINT_MIN_SCALE
 
 
 @dataclass
@@ -210,7 +211,8 @@ class Tracker:
         self.q = body.clip(q0)
         self.caster = RayCaster(body)
         self._packed_rig = PackedRig.from_rig(rig)
-        self.solver = StepSolver(body.nv)
+        self._solve = LimitedStep(body, self.options.damping)
+        self.solver = self._solve.solver
         self._support = body.part_support()
         self._stages = self._root_first_stages()
         self._names = body.tangent_names()
@@ -340,17 +342,6 @@ class Tracker:
         self.q = result.q
         return result
 
-    def _solve(self, H: np.ndarray, g: np.ndarray, q: np.ndarray, pinned: np.ndarray) -> np.ndarray:
-        """The step QP; coordinates the objective does not see at all (diag H ~ 0) stay put."""
-        diag = np.diag(H)
-        if not np.any(diag > 0.0):
-            return np.zeros(len(g))
-        unseen = diag <= 1e-12 * diag.max()
-        lower, upper = self.body.limit_gaps(q)
-        return self.solver.solve(
-            build_step_qp(H, g, lower, upper, self.options.damping, pinned | unseen)
-        )
-
     def _linear(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
         q, body = self.q, self.body
         body.forward(q)
@@ -394,7 +385,7 @@ class Tracker:
             self._packed_rig,
             opt.loss,
             opt.loss_k,
-            opt.min_scale,
+            KEYPOINT_MIN_SCALE,
         )
         terms: list = [pixels]
         # the filtered constant-velocity prior: fixed over the frame, nothing on exact data

@@ -7,13 +7,19 @@ the residual :math:`x_{kc} - \pi_c({}^oM_{j_k}(q)\, p_k)` with the distorted
 projection, weighted by the confidence. Its Jacobian is the camera's
 :math:`C^c` (eq. 7 with distortion) times :math:`W(X)` times Pinocchio's
 WORLD joint Jacobian, the same chain as the pixels'. The loss is Cauchy with
-its own scale (keypoints are pixels off, flow a fraction of one), so a
-left/right swap or a keypoint on the background loses its pull.
+its own scale (keypoints are pixels off, flow a fraction of one), floored at
+:data:`MIN_SCALE`, so a left/right swap or a keypoint on the background
+loses its pull.
 """
 
 from __future__ import annotations
 
 from kctrack.tracking.terms.reprojection import ReprojectionTerm
+
+
+#: floor of the keypoint scale [px]: no detector places a keypoint better than a pixel, and
+#: a smaller floor lets a redescending loss fit half the keypoints exactly and drop the rest
+MIN_SCALE = 1.0
 
 
 class KeypointTerm(ReprojectionTerm):

@@ -1,0 +1,1 @@
+"""One module per ``kctrack`` command that uses keypoints; :mod:`kctrack.cli` registers them."""

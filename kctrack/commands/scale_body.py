@@ -1,0 +1,71 @@
+"""``kctrack scale``: the subject's segment lengths fitted to a trial's keypoints."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import pinocchio as pin
+
+from kctrack.camera.calibration import read_calibration
+from kctrack.commands.keypoint_inputs import add_keypoint_args, open_keypoints
+from kctrack.exceptions import InputError
+from kctrack.fitting.scale import fit_scale
+from kctrack.io.scaled_urdf import write_scaled_urdf
+
+
+def add_parser(sub: argparse._SubParsersAction, body_args) -> None:  # noqa: ANN001
+    """Register ``scale``."""
+    p = sub.add_parser("scale", help="fit the subject's segment lengths, write a scaled URDF")
+    body_args(p)
+    p.add_argument("--cameras", required=True, help="calibration TOML")
+    add_keypoint_args(p, required=True)
+    p.add_argument("--images", type=int, default=10, help="images of the trial to fit (spread)")
+    p.add_argument("--out", required=True, help="the scaled URDF")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Fit, report and write."""
+    from kctrack.cli import load_body
+
+    body = load_body(args)
+    source = Path(body.urdf_path)
+    out = Path(args.out)
+    if out.resolve() == source.resolve():
+        raise InputError("--out would overwrite the input URDF", out)
+    rig = read_calibration(args.cameras)
+    folders, kp = open_keypoints(args, body, rig)
+    usable = [f for f in folders.frames if folders.cameras_with_detections(f) >= 2]
+    if not usable:
+        raise InputError("no image has keypoints in two cameras", args.keypoints)
+    step = max(1, len(usable) // max(args.images, 1))
+    chosen = usable[::step][: args.images]
+    fit = fit_scale(body, rig, kp, {f: folders.detections(f) for f in chosen})
+    model = body.model
+    factors = fit.factors
+    link_f = fit.scaling.link_factors(factors)
+    joint_factor = {
+        model.names[int(j)]: float(factors[g])
+        for j, g in zip(fit.scaling.joints, fit.scaling.group, strict=True)
+    }
+    link_factor = {}
+    for frame in model.frames:
+        if frame.type == pin.BODY:
+            link_factor[frame.name] = float(link_f[frame.parentJoint])
+        elif frame.type == pin.FIXED_JOINT:
+            joint_factor[frame.name] = float(link_f[frame.parentJoint])
+    write_scaled_urdf(source, out, joint_factor, link_factor)
+    print(
+        f"kctrack: segment lengths fitted to {len(chosen)} image(s), median keypoint residual "
+        f"{fit.residual_median:.1f} px:",
+        file=sys.stderr,
+    )
+    for name, before, after in fit.lengths():
+        print(
+            f"  {name:<24} {before * 1e3:7.1f} -> {after * 1e3:7.1f} mm (x{after / before:.3f})",
+            file=sys.stderr,
+        )
+    print(f"kctrack: wrote {out}")
+    return 0

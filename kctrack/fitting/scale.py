@@ -1,0 +1,245 @@
+r"""The subject's segment lengths from keypoints (``kctrack scale``).
+
+Each URDF joint whose origin is offset from its parent's (a hip, a knee, a
+shoulder...) starts a segment of length :math:`\|t_j\|`; left and right
+joints of the same name (``_l``/``_r``, ``left_``/``right_``) share one
+factor, so a segment group ``g`` scales as :math:`t_j \leftarrow s_g t_j`.
+A keypoint offset on a part scales with the segment the part spans (its
+child segments' mean factor; a leaf such as a foot, a hand or the head
+takes the factor of the segment it hangs from).
+
+The factors are fitted to several images of a trial (a static one is
+typical), alternating (a) every image's pose with the keypoint term at the
+current size (:mod:`kctrack.fitting.start_pose`) and (b) the log-factors by
+Gauss-Newton on the same robust reprojection residuals, with the poses
+held, under a weak prior :math:`\log s_g \sim N(\overline{\log s}, 0.15^2)`
+that keeps segments no keypoint delimits (a lumbar split) with the rest.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from kctrack.body.body import Body
+from kctrack.camera.calibration import Rig
+from kctrack.exceptions import KctrackError
+from kctrack.fitting.start_pose import fit_keypoints, fit_start_pose, keypoint_term
+from kctrack.keypoints.keypoint_map import BodyKeypoints
+from kctrack.keypoints.selection import projected_keypoints
+from kctrack.motion.fused_kernels import PackedRig
+from kctrack.tracking.robust import robust_weights
+from kctrack.tracking.terms.keypoints import MIN_SCALE
+
+#: a fitted factor outside this range is refused
+PLAUSIBLE = (0.6, 1.6)
+#: spread of the log-factors around their mean (the prior)
+PRIOR_STD = 0.15
+
+
+class ScaleError(KctrackError):
+    """The fitted segment lengths are implausible, or there is too little to fit."""
+
+
+def segment_group(name: str) -> str:
+    """A joint name without its side: ``knee_angle_r`` and ``left_knee_Z`` -> ``knee_angle``..."""
+    out = re.sub(r"^(left|right|l|r)_", "", name, flags=re.IGNORECASE)
+    return re.sub(r"_(l|r|left|right)(?=_|$)", "", out, flags=re.IGNORECASE)
+
+
+@dataclass
+class BodyScaling:
+    """Segment groups of a body and what each factor moves.
+
+    ``joints`` the Pinocchio joints with an offset origin, ``group`` each
+    one's group index, ``t0`` their original translations (n, 3);
+    ``link_group`` per Pinocchio joint the groups whose mean factor scales
+    the geometry and keypoint offsets of its part.
+    """
+
+    names: list[str]
+    joints: np.ndarray
+    group: np.ndarray
+    t0: np.ndarray
+    link_groups: list[list[int]]
+
+    @classmethod
+    def of(cls, body: Body) -> BodyScaling:
+        """The groups of ``body``'s model."""
+        model = body.model
+        first = 1 if body.fixed_base else 2
+        joints, groups, t0 = [], [], []
+        names: list[str] = []
+        for j in range(first, model.njoints):
+            t = np.array(model.jointPlacements[j].translation)
+            if body.fixed_base and model.parents[j] == 0:
+                continue  # where the base is mounted, not a segment
+            if np.linalg.norm(t) < 1e-6:
+                continue
+            g = segment_group(model.names[j])
+            if g not in names:
+                names.append(g)
+            joints.append(j)
+            groups.append(names.index(g))
+            t0.append(t)
+        if not joints:
+            raise ScaleError("the body has no segment to scale (no offset joint)")
+        parents = list(model.parents)
+        link_groups: list[list[int]] = []
+        for j in range(model.njoints):
+            children = [g for jj, g in zip(joints, groups, strict=True) if parents[jj] == j]
+            if not children:  # a leaf: the segment it hangs from
+                k = j
+                while k > 0 and k not in joints:
+                    k = parents[k]
+                children = [groups[joints.index(k)]] if k > 0 else []
+            link_groups.append(children)
+        return cls(names, np.array(joints), np.array(groups), np.array(t0), link_groups)
+
+    def link_factors(self, s: np.ndarray) -> np.ndarray:
+        """Per Pinocchio joint, the factor of its part's geometry and offsets."""
+        overall = float(np.exp(np.mean(np.log(s))))
+        return np.array([float(np.mean(s[g])) if g else overall for g in self.link_groups])
+
+    def apply(self, body: Body, s: np.ndarray) -> None:
+        """Set ``body``'s joint placements to the factors ``s`` (in place)."""
+        for j, g, t in zip(self.joints, self.group, self.t0, strict=True):
+            body.model.jointPlacements[int(j)].translation = s[g] * t
+
+    def keypoints(self, kp: BodyKeypoints, s: np.ndarray) -> BodyKeypoints:
+        """``kp`` with each offset scaled by its part's factor."""
+        f = self.link_factors(s)[kp.joint]
+        return BodyKeypoints(kp.map, kp.joint, kp.local * f[:, None])
+
+
+@dataclass
+class ScaleFit:
+    """Fitted factors per group, the original and fitted lengths [m], the images used."""
+
+    scaling: BodyScaling
+    factors: np.ndarray
+    frames: list[int]
+    residual_median: float
+
+    def lengths(self) -> list[tuple[str, float, float]]:
+        """``(group, original, fitted)`` segment lengths [m] (the mean over the group's joints)."""
+        out = []
+        for g, name in enumerate(self.scaling.names):
+            L = float(np.mean(np.linalg.norm(self.scaling.t0[self.scaling.group == g], axis=1)))
+            out.append((name, L, L * float(self.factors[g])))
+        return out
+
+
+@dataclass
+class _Image:
+    """One image's chosen detections: keypoint ``rows``, ``camera``, ``target`` pixels, weights."""
+
+    rows: np.ndarray
+    camera: np.ndarray
+    target: np.ndarray
+    weight: np.ndarray
+
+    @classmethod
+    def of(cls, views: list[np.ndarray | None]) -> _Image:
+        rows, cams = [], []
+        for c, view in enumerate(views):
+            if view is not None:
+                k = np.flatnonzero(view[:, 2] > 0)
+                rows.append(k)
+                cams.append(np.full(len(k), c))
+        r, c = np.concatenate(rows), np.concatenate(cams)
+        target = np.array([views[ci][ri, :2] for ri, ci in zip(r, c, strict=True)])
+        weight = np.array([views[ci][ri, 2] for ri, ci in zip(r, c, strict=True)])
+        return cls(r, c, target.reshape(-1, 2), weight)
+
+
+def _residuals(
+    body: Body,
+    scaling: BodyScaling,
+    kp: BodyKeypoints,
+    rig: PackedRig,
+    log_s: np.ndarray,
+    poses: list[np.ndarray],
+    images: list[_Image],
+) -> np.ndarray:
+    """All images' keypoint residuals ``(M, 2)`` [px] at factors ``exp(log_s)`` (0 if behind)."""
+    s = np.exp(log_s)
+    scaling.apply(body, s)
+    kps = scaling.keypoints(kp, s)
+    out = []
+    for q, im in zip(poses, images, strict=True):
+        pred = projected_keypoints(kps, body, rig, q)[im.camera, im.rows]
+        out.append(np.nan_to_num(im.target - pred, nan=0.0))
+    return np.concatenate(out)
+
+
+def fit_scale(
+    body: Body,
+    rig: Rig,
+    kp: BodyKeypoints,
+    detections: dict[int, list[np.ndarray]],
+    rounds: int = 10,
+) -> ScaleFit:
+    """Fit the segment factors of ``body`` to images ``detections`` (frame -> per camera people).
+
+    ``body`` is left with the fitted placements applied.
+    """
+    scaling = BodyScaling.of(body)
+    frames = sorted(detections)
+    if not frames:
+        raise ScaleError("no image with keypoints in two cameras to fit the size to")
+    packed = PackedRig.from_rig(rig)
+    fits = [fit_start_pose(body, rig, kp, detections[f]) for f in frames]
+    poses = [f.q for f in fits]
+    images = [_Image.of(f.views) for f in fits]
+    n = len(scaling.names)
+    log_s = np.zeros(n)
+    for _ in range(rounds):
+        # (b) the factors, poses held: Gauss-Newton with central differences
+        for _ in range(3):
+            r2 = _residuals(body, scaling, kp, packed, log_s, poses, images)
+            norms = np.linalg.norm(r2, axis=1)
+            sigma = max(np.median(norms) / 1.1774, MIN_SCALE)
+            conf = np.concatenate([im.weight for im in images])
+            w = np.repeat(conf * robust_weights(norms, 4.0 * sigma, "cauchy"), 2) / sigma**2
+            r = r2.ravel()
+            J = np.empty((len(r), n))
+            h = 1e-4
+            for g in range(n):
+                e = np.zeros(n)
+                e[g] = h
+                plus = _residuals(body, scaling, kp, packed, log_s + e, poses, images)
+                minus = _residuals(body, scaling, kp, packed, log_s - e, poses, images)
+                J[:, g] = (plus - minus).ravel() / (2 * h)
+            C = np.eye(n) - 1.0 / n  # log s minus its mean
+            A = J.T @ (w[:, None] * J) + C.T @ C / PRIOR_STD**2
+            b = -J.T @ (w * r) - C.T @ (C @ log_s) / PRIOR_STD**2
+            step = np.linalg.solve(A + 1e-9 * np.eye(n), b)
+            log_s = np.clip(log_s + step, np.log(0.5), np.log(2.0))
+            if np.abs(step).max() < 1e-5:
+                break
+        # (a) the poses at the new size
+        s = np.exp(log_s)
+        scaling.apply(body, s)
+        kps = scaling.keypoints(kp, s)
+        for i, fit in enumerate(fits):
+            term = keypoint_term(kps, rig, fit.views, packed)
+            poses[i] = fit_keypoints(body, term, poses[i], rounds=2)[0]
+    s = np.exp(log_s)
+    scaling.apply(body, s)
+    r2 = _residuals(body, scaling, kp, packed, log_s, poses, images)
+    result = ScaleFit(scaling, s, frames, float(np.median(np.linalg.norm(r2, axis=1))))
+    bad = [
+        (name, float(f))
+        for name, f in zip(scaling.names, s, strict=True)
+        if not PLAUSIBLE[0] <= f <= PLAUSIBLE[1]
+    ]
+    if bad:
+        shown = ", ".join(f"{name} x{f:.2f}" for name, f in bad)
+        raise ScaleError(
+            f"implausible segment lengths ({shown}; accepted x{PLAUSIBLE[0]}..x{PLAUSIBLE[1]} of "
+            "the model's): check the calibration's units, the keypoint map and the person chosen"
+        )
+    return result

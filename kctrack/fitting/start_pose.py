@@ -1,0 +1,244 @@
+r"""The start pose from one image's keypoints in every camera, with no guess from the user.
+
+1. **The person.** Detectors list everybody in view. Every pair of cameras
+   and every pair of their people is triangulated; a pair whose keypoints
+   reproject within a gate is a candidate skeleton, and each other camera
+   lends it the person whose keypoints lie nearest its projection. The
+   candidate that the most detections agree with is the person (ties: the
+   one nearest the point the cameras look at).
+2. **A global start.** The person's keypoints are triangulated from all
+   their views (:mod:`kctrack.keypoints.triangulation`), and the body's torso
+   keypoints (hips, shoulders, neck) at its neutral pose are rigidly aligned
+   to theirs (Kabsch, ``scipy.spatial.transform.Rotation.align_vectors``):
+   any place, any heading, lying down too.
+3. **Refinement.** The keypoint term of :mod:`kctrack.tracking.terms`
+   minimised with the joint limits by the tracker's own loop, from the
+   neutral pose and from seeded random poses, each aligned as in 2; the fit
+   with the lowest robust cost under a common scale wins.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from scipy.spatial.transform import Rotation
+
+from kctrack.body.body import Body
+from kctrack.camera.calibration import Rig
+from kctrack.exceptions import KctrackError
+from kctrack.keypoints.keypoint_map import BodyKeypoints
+from kctrack.keypoints.selection import MIN_KEYPOINTS, best_person
+from kctrack.keypoints.triangulation import reprojection_errors, triangulate
+from kctrack.motion.fused_kernels import PackedRig
+from kctrack.tracking.gauss_newton import LoopSettings, Objective, minimize
+from kctrack.tracking.pose_filter import UNKNOWN
+from kctrack.tracking.qp import LimitedStep
+from kctrack.tracking.robust import robust_cost
+from kctrack.tracking.spd_inverse import spd_inverse
+from kctrack.tracking.terms import KeypointTerm
+from kctrack.tracking.terms.keypoints import MIN_SCALE
+
+#: names of the keypoints that fix the torso's placement, when the map has them
+TORSO = ("LHip", "RHip", "Hip", "LShoulder", "RShoulder", "Neck")
+
+
+class StartPoseError(KctrackError):
+    """The keypoints do not allow a start pose (too few cameras or keypoints)."""
+
+
+@dataclass
+class StartFit:
+    """A fitted pose ``q``, its covariance (nv, nv) and what it was fitted to.
+
+    ``views`` per rig camera the chosen person's mapped keypoints ``(K, 3)``
+    (None: nobody chosen there); ``residuals`` per camera the distances [px]
+    of its detected keypoints to the fitted body's.
+    """
+
+    q: np.ndarray
+    covariance: np.ndarray
+    views: list[np.ndarray | None]
+    residuals: list[np.ndarray]
+    scale: float
+
+
+def _gate(rig: Rig) -> float:
+    """Inlier distance [px]: 3 % of the largest image diagonal, at least 15 px."""
+    return max(15.0, 0.03 * max(float(np.hypot(*c.size)) for c in rig))
+
+
+def choose_person(rig: Rig, mapped: list[np.ndarray]) -> list[np.ndarray | None]:
+    """Per camera, the detections ``(K, 3)`` of the person consistent across cameras."""
+    gate = _gate(rig)
+    cams = [c for c, people in enumerate(mapped) if people.shape[0]]
+    best: tuple[tuple[int, float], list[np.ndarray | None]] | None = None
+    centre = _look_at_centre(rig)
+    for a, b in itertools.combinations(cams, 2):
+        for i, j in itertools.product(range(len(mapped[a])), range(len(mapped[b]))):
+            views: list[np.ndarray | None] = [None] * len(rig)
+            views[a], views[b] = mapped[a][i], mapped[b][j]
+            X, count = triangulate(rig, views)
+            err = reprojection_errors(rig, X, views)
+            ok = np.isfinite(err[a]) & np.isfinite(err[b])
+            if ok.sum() < MIN_KEYPOINTS or np.median(np.maximum(err[a], err[b])[ok]) > gate:
+                continue
+            support, chosen = 0, [None] * len(rig)
+            for c in cams:
+                pred = np.full((len(X), 2), np.nan)
+                front = np.isfinite(X[:, 0])
+                front[front] = rig.cameras[c].in_front(X[front])
+                if front.any():
+                    pred[front] = rig.cameras[c].project(X[front])
+                k, d = best_person(mapped[c], pred)
+                if k < 0 or d > gate:
+                    continue
+                chosen[c] = mapped[c][k]
+                dist = np.linalg.norm(mapped[c][k, :, :2] - pred, axis=1)
+                support += int(np.count_nonzero((mapped[c][k, :, 2] > 0) & (dist < gate)))
+            mid = np.nanmean(X, axis=0)
+            score = (support, -float(np.linalg.norm(mid - centre)))
+            if best is None or score > best[0]:
+                best = (score, chosen)
+    if best is None:
+        raise StartPoseError(
+            "no person's keypoints agree between two cameras: check the calibration and the "
+            "keypoint map"
+        )
+    return best[1]
+
+
+def _look_at_centre(rig: Rig) -> np.ndarray:
+    """The point nearest every camera's optical axis (least squares) [m]."""
+    A, b = np.zeros((3, 3)), np.zeros(3)
+    for cam in rig:
+        d = cam.R[2]
+        Pd = np.eye(3) - np.outer(d, d)
+        A += Pd
+        b += Pd @ cam.center
+    return np.linalg.lstsq(A, b, rcond=None)[0]
+
+
+def _torso_rows(kp: BodyKeypoints) -> np.ndarray:
+    rows = [k for k, n in enumerate(kp.map.names) if n in TORSO]
+    return np.array(rows if len(rows) >= 3 else range(len(kp)), dtype=int)
+
+
+def align_base(body: Body, kp: BodyKeypoints, q: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``q`` with its free-flyer base moved so the torso keypoints best match ``points``."""
+    if body.fixed_base:
+        return q.copy()
+    rows = _torso_rows(kp)
+    rows = rows[np.isfinite(points[rows, 0])]
+    if len(rows) < 3:
+        rows = np.flatnonzero(np.isfinite(points[:, 0]))
+    if len(rows) < 3:
+        raise StartPoseError("fewer than 3 keypoints triangulate: the base cannot be placed")
+    model_pts = kp.world_points(body, q)[rows]
+    target = points[rows]
+    mc, tc = model_pts.mean(axis=0), target.mean(axis=0)
+    rot, _ = Rotation.align_vectors(target - tc, model_pts - mc)
+    R = rot.as_matrix()
+    M = pin.SE3(R, tc - R @ mc) * pin.XYZQUATToSE3(q[:7])
+    out = q.copy()
+    out[:7] = pin.SE3ToXYZQUAT(M)
+    return out
+
+
+def keypoint_term(
+    kp: BodyKeypoints, rig: Rig, views: list[np.ndarray | None], packed: PackedRig | None = None
+) -> KeypointTerm:
+    """The Cauchy keypoint term of the chosen views."""
+    cams, idx, uv, conf = [], [], [], []
+    for c, view in enumerate(views):
+        if view is None:
+            continue
+        rows = np.flatnonzero(view[:, 2] > 0)
+        cams.append(np.full(len(rows), c))
+        idx.append(rows)
+        uv.append(view[rows, :2])
+        conf.append(view[rows, 2])
+    index = np.concatenate(idx)
+    return KeypointTerm(
+        kp.joint[index],
+        kp.local[index],
+        np.concatenate(cams).astype(np.int64),
+        np.concatenate(uv),
+        np.concatenate(conf),
+        packed or PackedRig.from_rig(rig),
+        "cauchy",
+        4.0,
+        MIN_SCALE,
+    )
+
+
+def fit_keypoints(
+    body: Body,
+    term: KeypointTerm,
+    q0: np.ndarray,
+    rounds: int = 4,
+    iterations: int = 40,
+) -> tuple[np.ndarray, Objective, list]:
+    """Minimise the keypoint term alone from ``q0`` (robust scale re-estimated each round)."""
+    objective = Objective(body, [term])
+    solve = LimitedStep(body, 1e-6)
+    settings = LoopSettings(max_iterations=iterations, scale_iterations=2, step_sigma_tolerance=0.0)
+    q = body.clip(q0)
+    pinned = np.zeros(body.nv, bool)
+    for _ in range(rounds):
+        sol = minimize(objective, q, solve, settings, pinned)
+        q = body.clip(sol.x.q)
+    _, states = objective.evaluate(q)
+    objective.rescale(states)
+    return q, objective, states
+
+
+def fit_start_pose(
+    body: Body,
+    rig: Rig,
+    kp: BodyKeypoints,
+    detections: list[np.ndarray],
+    starts: int = 6,
+    seed: int = 0,
+) -> StartFit:
+    """Fit ``body`` to one image's ``detections`` (per camera ``(P, N, 3)``), see module doc."""
+    mapped = [kp.select(p) if p.size else np.zeros((0, len(kp), 3)) for p in detections]
+    if sum(1 for m in mapped if (m[:, :, 2] > 0).any()) < 2:
+        raise StartPoseError("keypoints in fewer than two cameras: a start pose needs two")
+    views = choose_person(rig, mapped)
+    points, count = triangulate(rig, views)
+    # drop detections far from the triangulation, then triangulate again
+    err = reprojection_errors(rig, points, views)
+    gate = _gate(rig)
+    for c, view in enumerate(views):
+        if view is not None:
+            bad = np.isfinite(err[c]) & (err[c] > gate)
+            views[c] = view.copy()
+            views[c][bad, 2] = 0.0
+    points, count = triangulate(rig, views)
+    rng = np.random.default_rng(seed)
+    candidates = [body.neutral()] + [
+        body.random_configuration(rng, 0.25) for _ in range(max(starts - 1, 0))
+    ]
+    term = keypoint_term(kp, rig, views)
+    fits = []
+    for q0 in candidates:
+        q0 = align_base(body, kp, q0, points)
+        fits.append(fit_keypoints(body, term, q0))
+    sigma = min(t.sigma for _, obj, _ in fits for t in obj.terms)
+    c = 4.0 * sigma
+
+    def common_cost(fit: tuple[np.ndarray, Objective, list]) -> float:
+        p = fit[2][0].points
+        return robust_cost(p.norm, c, "cauchy", term.weight * p.valid)
+
+    q, objective, states = min(fits, key=common_cost)
+    H = objective.blocks(states)[0]
+    cov = spd_inverse(0.5 * (H + H.T) + np.eye(body.nv) / UNKNOWN)
+    if cov is None:
+        cov = np.eye(body.nv) * UNKNOWN
+    norms = states[0].points.norm
+    residuals = [norms[term.camera == k] for k in range(len(rig))]
+    return StartFit(q, cov, views, residuals, term.sigma)
