@@ -385,7 +385,7 @@ class Tracker:
             self._packed_rig,
             opt.loss,
             opt.loss_k,
-            KEYPOINT_MIN_SCALE,
+            opt.min_scale,
         )
         terms: list = [pixels]
         # the filtered constant-velocity prior: fixed over the frame, nothing on exact data
@@ -463,5 +463,5 @@ class Tracker:
             self._packed_rig,
             opt.loss,
             opt.loss_k,
-            opt.min_scale,
+            KEYPOINT_MIN_SCALE,
         )
