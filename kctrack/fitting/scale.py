@@ -9,10 +9,11 @@ child segments' mean factor; a leaf such as a foot, a hand or the head
 takes the factor of the segment it hangs from).
 
 The factors are fitted to several images of a trial (a static one is
-typical), alternating (a) every image's pose with the keypoint term at the
-current size (:mod:`kctrack.fitting.start_pose`) and (b) the log-factors by
-Gauss-Newton on the same robust reprojection residuals, with the poses
-held, under a weak prior :math:`\log s_g \sim N(\overline{\log s}, 0.15^2)`
+typical): each image's pose starts from :mod:`kctrack.fitting.start_pose`,
+then the log-factors and every image's pose are refined together by
+Gauss-Newton (Levenberg-Marquardt) on the robust (Cauchy) reprojection
+residuals, the Jacobian by central differences on the manifold, under a
+weak prior :math:`\log s_g \sim N(\overline{\log s}, 0.15^2)`
 that keeps segments no keypoint delimits (a lumbar split) with the rest.
 """
 
@@ -26,7 +27,7 @@ import numpy as np
 from kctrack.body.body import Body
 from kctrack.camera.calibration import Rig
 from kctrack.exceptions import KctrackError
-from kctrack.fitting.start_pose import fit_keypoints, fit_start_pose, keypoint_term
+from kctrack.fitting.start_pose import fit_start_pose
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import projected_keypoints
 from kctrack.motion.fused_kernels import PackedRig
@@ -180,7 +181,7 @@ def fit_scale(
     rig: Rig,
     kp: BodyKeypoints,
     detections: dict[int, list[np.ndarray]],
-    rounds: int = 10,
+    iterations: int = 15,
 ) -> ScaleFit:
     """Fit the segment factors of ``body`` to images ``detections`` (frame -> per camera people).
 
@@ -194,39 +195,48 @@ def fit_scale(
     fits = [fit_start_pose(body, rig, kp, detections[f]) for f in frames]
     poses = [f.q for f in fits]
     images = [_Image.of(f.views) for f in fits]
-    n = len(scaling.names)
+    n, nv = len(scaling.names), body.nv
     log_s = np.zeros(n)
-    for _ in range(rounds):
-        # (b) the factors, poses held: Gauss-Newton with central differences
-        for _ in range(3):
-            r2 = _residuals(body, scaling, kp, packed, log_s, poses, images)
-            norms = np.linalg.norm(r2, axis=1)
-            sigma = max(np.median(norms) / 1.1774, MIN_SCALE)
-            conf = np.concatenate([im.weight for im in images])
-            w = np.repeat(conf * robust_weights(norms, 4.0 * sigma, "cauchy"), 2) / sigma**2
-            r = r2.ravel()
-            J = np.empty((len(r), n))
-            h = 1e-4
-            for g in range(n):
-                e = np.zeros(n)
-                e[g] = h
-                plus = _residuals(body, scaling, kp, packed, log_s + e, poses, images)
-                minus = _residuals(body, scaling, kp, packed, log_s - e, poses, images)
-                J[:, g] = (plus - minus).ravel() / (2 * h)
-            C = np.eye(n) - 1.0 / n  # log s minus its mean
-            A = J.T @ (w[:, None] * J) + C.T @ C / PRIOR_STD**2
-            b = -J.T @ (w * r) - C.T @ (C @ log_s) / PRIOR_STD**2
-            step = np.linalg.solve(A + 1e-9 * np.eye(n), b)
-            log_s = np.clip(log_s + step, np.log(0.5), np.log(2.0))
-            if np.abs(step).max() < 1e-5:
-                break
-        # (a) the poses at the new size
-        s = np.exp(log_s)
-        scaling.apply(body, s)
-        kps = scaling.keypoints(kp, s)
-        for i, fit in enumerate(fits):
-            term = keypoint_term(kps, rig, fit.views, packed)
-            poses[i] = fit_keypoints(body, term, poses[i], rounds=2)[0]
+    C = np.eye(n) - 1.0 / n  # log s minus its mean, for the prior
+    conf = np.concatenate([im.weight for im in images])
+    h = 1e-5
+    for _ in range(iterations):
+        r2 = _residuals(body, scaling, kp, packed, log_s, poses, images)
+        norms = np.linalg.norm(r2, axis=1)
+        sigma = max(np.median(norms) / 1.1774, MIN_SCALE)
+        w = np.repeat(conf * robust_weights(norms, 4.0 * sigma, "cauchy"), 2) / sigma**2
+        r = r2.ravel()
+        # Jacobian by central differences: the factors, then each image's pose (manifold)
+        J = np.zeros((len(r), n + nv * len(poses)))
+        for g in range(n):
+            e = np.zeros(n)
+            e[g] = h
+            plus = _residuals(body, scaling, kp, packed, log_s + e, poses, images)
+            minus = _residuals(body, scaling, kp, packed, log_s - e, poses, images)
+            J[:, g] = (plus - minus).ravel() / (2 * h)
+        start = 0
+        for i, (q, im) in enumerate(zip(poses, images, strict=True)):
+            rows = slice(2 * start, 2 * (start + len(im.rows)))
+            for v in range(nv):
+                e = np.zeros(nv)
+                e[v] = h
+                plus = _residuals(body, scaling, kp, packed, log_s, [body.integrate(q, e)], [im])
+                minus = _residuals(body, scaling, kp, packed, log_s, [body.integrate(q, -e)], [im])
+                J[rows, n + i * nv + v] = (plus - minus).ravel() / (2 * h)
+            start += len(im.rows)
+        A = J.T @ (w[:, None] * J)
+        b = -J.T @ (w * r)
+        A[:n, :n] += C.T @ C / PRIOR_STD**2
+        b[:n] -= C.T @ (C @ log_s) / PRIOR_STD**2
+        A += 1e-6 * np.diag(np.diag(A)) + 1e-9 * np.eye(len(A))  # Levenberg-Marquardt
+        step = np.linalg.solve(A, b)
+        log_s = np.clip(log_s + step[:n], np.log(0.5), np.log(2.0))
+        poses = [
+            body.clip(body.integrate(q, step[n + i * nv : n + (i + 1) * nv]))
+            for i, q in enumerate(poses)
+        ]
+        if np.abs(step).max() < 1e-7:
+            break
     s = np.exp(log_s)
     scaling.apply(body, s)
     r2 = _residuals(body, scaling, kp, packed, log_s, poses, images)
