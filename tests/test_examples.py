@@ -17,6 +17,7 @@ CASES = {
     "root_first.py": (["--frames", "3"], None),
     "track_files.py": (["--frames", "3", "--urdf", "paper_chain"], None),
     "video_pipeline.py": (["--frames", "3"], "video_pipeline.png"),
+    "static_trial_fit.py": ([], "static_trial_fit.png"),
 }
 
 
