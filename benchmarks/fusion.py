@@ -1,20 +1,23 @@
-"""Displacements alone, keypoints alone and both fused, on one synthetic sequence.
+"""Keypoints fused with displacements: accuracy, drift, jitter, start pose, subject size, speed.
 
 example-robot-data's human standing upright, 3 cameras on a 3.5 m ring
-(640x480, f = 800 px), 300 frames at 30 fps, 0.5 px noise on the
-displacements; detections of a whole-body detector (COCO-WholeBody: joint
-centres, face, feet and two knuckles per hand) with 3 px noise, 10 % missing,
-2 % junk anywhere in the image and a second person in view. Each run
-starts from the true pose and goes through ``track_sequence``:
+(640x480, f = 800 px), 30 fps, 0.5 px noise on the displacements;
+detections of a whole-body detector (COCO-WholeBody: joint centres, face,
+feet and two knuckles per hand) with 3 px noise, 10 % missing, 2 % junk
+anywhere in the image and a second person in view. "Joint-centre error" is
+the mean 3D distance between the map's points on the true and on the
+estimated body [mm].
 
-* flow only: the paper's estimator with the motion prior (drifts);
-* keypoints only: each frame fitted to its detections alone (jitters);
-* fused: both in one objective with the pose filter.
-
-Printed per run: joint-centre error (mean 3D distance of the map's points
-to the truth) over all frames and over the first and last 100, its ratio
-(drift), joint-angle RMS, the mean second difference of the joint centres
-(jitter; the truth's own is printed too) and the time per frame.
+1. From the true start pose: flow only (the paper's estimator with the
+   motion prior), keypoints only (each frame fitted to its detections,
+   no prior) and fused; error over all frames and the first and last 100
+   (their ratio: drift), joint-angle RMS, the mean second difference of
+   the joint centres (jitter; the truth's own is printed), and the median
+   time of a tracker step, fused against flow only in the same run.
+2. ``init`` at random headings and places: the single-image fit's error,
+   then fused tracking from the first image's fit.
+3. ``scale``: a subject whose segments differ from the model by up to
+   +-10 %; tracking from ``init`` with the unscaled and the fitted model.
 
     python benchmarks/fusion.py [--frames 300] [--seed 0]
 """
@@ -31,87 +34,165 @@ import pinocchio as pin
 from kctrack import Body, PoseTable, TrackerOptions, track_sequence
 from kctrack.data import body_urdf
 from kctrack.evaluation import pose_errors
+from kctrack.fitting.scale import BodyScaling, fit_scale
+from kctrack.fitting.start_pose import fit_start_pose
 from kctrack.io.openpose import KeypointFolders
-from kctrack.keypoints.keypoint_map import named_map
+from kctrack.io.scaled_urdf import write_scaled_urdf
+from kctrack.keypoints.keypoint_map import BodyKeypoints, named_map
 from kctrack.simulate.keypoints import DetectorSettings, simulate_detections, write_detections
 from kctrack.simulate.motion import smooth_motion
 from kctrack.simulate.observe import observe
-from kctrack.simulate.rig import body_center, ring_rig
+from kctrack.simulate.rig import ring_rig
 
 
-def upright(body: Body) -> np.ndarray:
-    """example-robot-data's human is y-up: stand it on the world's z."""
+def upright(body: Body, rng: np.random.Generator | None = None) -> np.ndarray:
+    """example-robot-data's human stood on the world's z, at a random heading and place."""
     q = body.neutral()
-    q[:7] = pin.SE3ToXYZQUAT(pin.SE3(pin.rpy.rpyToMatrix(np.pi / 2, 0, 0), np.array([0, 0, 1.0])))
+    yaw = rng.uniform(-np.pi, np.pi) if rng is not None else 0.0
+    xy = rng.uniform(-0.5, 0.5, 2) if rng is not None else np.zeros(2)
+    M = pin.SE3(pin.rpy.rpyToMatrix(np.pi / 2, 0, yaw), np.array([*xy, 1.0]))
+    q[:7] = pin.SE3ToXYZQUAT(M)
     return q
 
 
-def centres(kp, body: Body, table: PoseTable) -> np.ndarray:
+def centres(kp: BodyKeypoints, body: Body, table: PoseTable) -> np.ndarray:
     """The map's points (F, K, 3) [m] at every row of ``table``."""
     return np.array(
         [kp.world_points(body, table.configuration(body, r)) for r in range(len(table.frames))]
     )
 
 
+class Scene:
+    """A subject's motion, the rig, its displacements and its detections (written to ``folder``)."""
+
+    def __init__(
+        self, body: Body, kp: BodyKeypoints, q0: np.ndarray, frames: int, rng, folder: Path
+    ):
+        self.body, self.kp = body, kp
+        self.qs = smooth_motion(body, frames + 1, 30.0, rng, amplitude=0.15, q_start=q0)
+        self.rig = ring_rig(3, 3.5, np.array([0.0, 0.0, 0.9]), height=0.5)
+        self.obs = observe(body, self.rig, self.qs, rng, stride=3.0, noise=0.5)
+        det = simulate_detections(body, self.rig, self.qs, kp.map, rng, DetectorSettings())
+        self.folders = KeypointFolders.open(write_detections(folder, self.rig, det), self.rig)
+        self.truth = PoseTable.from_configurations(body, range(len(self.qs)), list(self.qs))
+        self.true_centres = centres(kp, body, self.truth)
+
+    def error(self, body: Body, kp: BodyKeypoints, table: PoseTable) -> np.ndarray:
+        """Joint-centre error per frame [mm] of ``table`` (on ``body``) against the truth."""
+        c = centres(kp, body, table)
+        n = min(len(c), len(self.true_centres))
+        return np.linalg.norm(c[:n] - self.true_centres[:n], axis=2).mean(axis=1) * 1e3
+
+    def start(self) -> PoseTable:
+        """The true first pose as a start table."""
+        t = self.truth
+        return PoseTable(t.frames[:1], t.base[:1], t.joints[:1], periodic=t.periodic)
+
+
+def fusion_runs(scene: Scene, args: argparse.Namespace) -> None:
+    body, kp = scene.body, scene.kp
+    jitter = np.linalg.norm(np.diff(scene.true_centres, 2, axis=0), axis=2).mean() * 1e3
+    print(
+        f"1. from the true start, {args.frames} frames (truth's second difference {jitter:.2f} mm)"
+    )
+    runs = {
+        "flow only": (scene.obs, None, None, TrackerOptions()),
+        "keypoints only": (None, scene.folders, kp, TrackerOptions(motion_prior=0.0)),
+        "fused": (scene.obs, scene.folders, kp, TrackerOptions()),
+    }
+    steps = {}
+    for name, (obs, folders, kmap, opts) in runs.items():
+        seq = track_sequence(
+            body, scene.rig, obs, scene.start(), opts, keypoints=folders, keypoint_map=kmap
+        )
+        err = scene.error(body, kp, seq.table)
+        c = centres(kp, body, seq.table)
+        jit = np.linalg.norm(np.diff(c, 2, axis=0), axis=2).mean() * 1e3
+        e = pose_errors(scene.truth, seq.table)
+        k = min(100, len(err) // 3)
+        steps[name] = np.median(seq.step_seconds) * 1e3
+        print(
+            f"  {name:>14}: joint centres {err.mean():6.2f} mm (first {k} {err[:k].mean():6.2f}, "
+            f"last {k} {err[-k:].mean():6.2f}, ratio {err[-k:].mean() / err[:k].mean():4.2f}), "
+            f"angles RMS {np.degrees(e.joint_rms):5.2f} deg, second difference {jit:5.2f} mm, "
+            f"step {steps[name]:5.2f} ms"
+        )
+    print(f"  fused step / flow-only step: {steps['fused'] / steps['flow only']:.2f}")
+
+
+def track_from_init(scene: Scene, body: Body, kp: BodyKeypoints) -> tuple[float, np.ndarray]:
+    """Fit the first image, track fused; the fit's error and the track's error per frame [mm]."""
+    fit = fit_start_pose(body, scene.rig, kp, scene.folders.detections(0))
+    start = PoseTable.from_configurations(body, [0], [fit.q])
+    seq = track_sequence(
+        body,
+        scene.rig,
+        scene.obs,
+        start,
+        TrackerOptions(),
+        keypoints=scene.folders,
+        keypoint_map=kp,
+        start_covariance=fit.covariance,
+    )
+    return float(scene.error(body, kp, start)[0]), scene.error(body, kp, seq.table)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--drift", type=float, default=TrackerOptions.drift)
-    parser.add_argument("--kp-noise", type=float, default=3.0)
-    parser.add_argument("--flow-noise", type=float, default=0.5)
-    parser.add_argument("--start-std", type=float, default=TrackerOptions.start_std)
+    parser.add_argument("--inits", type=int, default=10, help="random starts for init")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     body = Body.from_urdf(body_urdf("erd_human"))
-    qs = smooth_motion(
-        body,
-        args.frames + 1,
-        30.0,
-        rng,
-        amplitude=0.15,
-        q_start=upright(body),
-        base_speed=0.3,
-        base_turn=0.5,
-    )
-    rig = ring_rig(3, 3.5, np.mean([body_center(body, q) for q in qs], axis=0), height=0.5)
-    obs = observe(body, rig, qs, rng, stride=3.0, noise=args.flow_noise)
-    kmap = named_map("COCO_133", body)
-    kp = kmap.on_body(body)
-    detections = simulate_detections(
-        body, rig, qs, kmap, rng, DetectorSettings(noise=args.kp_noise)
-    )
-    truth = PoseTable.from_configurations(body, range(len(qs)), list(qs))
-    start = PoseTable(truth.frames[:1], truth.base[:1], truth.joints[:1], periodic=truth.periodic)
-    true_c = centres(kp, body, truth)
-    second = np.linalg.norm(np.diff(true_c, 2, axis=0), axis=2).mean() * 1e3
-    print(
-        f"erd_human, {args.frames} frames, 3 cameras; truth's mean second difference {second:.2f} mm"
-    )
+    kp = named_map("COCO_133", body).on_body(body)
     with tempfile.TemporaryDirectory() as tmp:
-        folders = KeypointFolders.open(write_detections(Path(tmp), rig, detections), rig)
-        runs = {
-            "flow only": dict(observations=obs),
-            "keypoints only": dict(observations=None, keypoints=folders, keypoint_map=kp),
-            "fused": dict(observations=obs, keypoints=folders, keypoint_map=kp),
-        }
-        for name, kwargs in runs.items():
-            opts = TrackerOptions(drift=args.drift, start_std=args.start_std)
-            if name == "keypoints only":
-                opts = TrackerOptions(motion_prior=0.0)
-            seq = track_sequence(body, rig, kwargs.pop("observations"), start, opts, **kwargs)
-            c = centres(kp, body, seq.table)
-            n = min(len(c), len(true_c))
-            err = np.linalg.norm(c[:n] - true_c[:n], axis=2).mean(axis=1) * 1e3
-            jit = np.linalg.norm(np.diff(c, 2, axis=0), axis=2).mean() * 1e3
-            e = pose_errors(truth, seq.table)
-            k = min(100, n // 3)
-            print(
-                f"{name:>15}: joint centres {err.mean():6.2f} mm (first {k} {err[:k].mean():6.2f}, "
-                f"last {k} {err[-k:].mean():6.2f}, ratio {err[-k:].mean() / err[:k].mean():5.2f}), "
-                f"angles RMS {np.degrees(e.joint_rms):5.2f} deg, second difference {jit:5.2f} mm, "
-                f"{1e3 * seq.seconds / len(seq.results):5.1f} ms/frame"
-            )
+        tmp = Path(tmp)
+        scene = Scene(body, kp, upright(body), args.frames, rng, tmp / "fusion")
+        fusion_runs(scene, args)
+
+        print(f"2. init at {args.inits} random headings and places (one image, 3 px noise)")
+        errors = []
+        for _ in range(args.inits):
+            q = upright(body, rng)
+            det = simulate_detections(body, scene.rig, q[None], kp.map, rng, DetectorSettings())[0]
+            fit = fit_start_pose(body, scene.rig, kp, det)
+            gap = kp.world_points(body, fit.q) - kp.world_points(body, q)
+            errors.append(np.linalg.norm(gap, axis=1).mean() * 1e3)
+        print(
+            f"  joint centres: mean {np.mean(errors):.2f} mm, median {np.median(errors):.2f}, "
+            f"worst {np.max(errors):.2f}"
+        )
+        fit_err, track_err = track_from_init(scene, body, kp)
+        print(
+            f"  tracking from init (first image fitted: {fit_err:.2f} mm): "
+            f"joint centres {track_err.mean():.2f} mm"
+        )
+
+        print("3. scale: a subject with segments up to +-10 % off the model")
+        scaling = BodyScaling.of(body)
+        s = rng.uniform(0.9, 1.1, len(scaling.names))
+        write_scaled_urdf(body.urdf_path, tmp / "subject.urdf", *scaling.urdf_factors(body, s))
+        subject = Body.from_urdf(tmp / "subject.urdf")
+        kp_subject = named_map("COCO_133", subject).on_body(subject)
+        scene2 = Scene(
+            subject, kp_subject, upright(subject), min(args.frames, 150), rng, tmp / "scaled"
+        )
+        fitted_body = Body.from_urdf(body_urdf("erd_human"))
+        images = {f: scene2.folders.detections(f) for f in range(0, 60, 6)}
+        fit = fit_scale(
+            fitted_body, scene2.rig, named_map("COCO_133", fitted_body).on_body(fitted_body), images
+        )
+        print("  factors true   " + " ".join(f"{v:.3f}" for v in s))
+        print("  factors fitted " + " ".join(f"{v:.3f}" for v in fit.factors))
+        write_scaled_urdf(
+            body.urdf_path, tmp / "fitted.urdf", *fit.scaling.urdf_factors(body, fit.factors)
+        )
+        fitted = Body.from_urdf(tmp / "fitted.urdf")
+        for label, model in (("unscaled model", body), ("fitted model", fitted)):
+            mkp = named_map("COCO_133", model).on_body(model)
+            fit_e, err = track_from_init(scene2, model, mkp)
+            print(f"  {label:>14}: init {fit_e:6.2f} mm, tracking {err.mean():6.2f} mm")
 
 
 if __name__ == "__main__":

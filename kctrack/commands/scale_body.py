@@ -6,8 +6,6 @@ import argparse
 import sys
 from pathlib import Path
 
-import pinocchio as pin
-
 from kctrack.camera.calibration import read_calibration
 from kctrack.commands.keypoint_inputs import add_keypoint_args, open_keypoints
 from kctrack.exceptions import InputError
@@ -43,20 +41,7 @@ def run(args: argparse.Namespace) -> int:
     step = max(1, len(usable) // max(args.images, 1))
     chosen = usable[::step][: args.images]
     fit = fit_scale(body, rig, kp, {f: folders.detections(f) for f in chosen})
-    model = body.model
-    factors = fit.factors
-    link_f = fit.scaling.link_factors(factors)
-    joint_factor = {
-        model.names[int(j)]: float(factors[g])
-        for j, g in zip(fit.scaling.joints, fit.scaling.group, strict=True)
-    }
-    link_factor = {}
-    for frame in model.frames:
-        if frame.type == pin.BODY:
-            link_factor[frame.name] = float(link_f[frame.parentJoint])
-        elif frame.type == pin.FIXED_JOINT:
-            joint_factor[frame.name] = float(link_f[frame.parentJoint])
-    write_scaled_urdf(source, out, joint_factor, link_factor)
+    write_scaled_urdf(source, out, *fit.scaling.urdf_factors(body, fit.factors))
     print(
         f"kctrack: segment lengths fitted to {len(chosen)} image(s), median keypoint residual "
         f"{fit.residual_median:.1f} px:",

@@ -23,6 +23,7 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from kctrack.body.body import Body
 from kctrack.camera.calibration import Rig
@@ -109,6 +110,21 @@ class BodyScaling:
         for j, g, t in zip(self.joints, self.group, self.t0, strict=True):
             body.model.jointPlacements[int(j)].translation = s[g] * t
 
+    def urdf_factors(self, body: Body, s: np.ndarray) -> tuple[dict[str, float], dict[str, float]]:
+        """The factors by URDF name: joint origins (fixed joints too) and link geometry."""
+        model = body.model
+        link_f = self.link_factors(s)
+        joint = {
+            model.names[int(j)]: float(s[g]) for j, g in zip(self.joints, self.group, strict=True)
+        }
+        link = {}
+        for frame in model.frames:
+            if frame.type == pin.BODY:
+                link[frame.name] = float(link_f[frame.parentJoint])
+            elif frame.type == pin.FIXED_JOINT:
+                joint[frame.name] = float(link_f[frame.parentJoint])
+        return joint, link
+
     def keypoints(self, kp: BodyKeypoints, s: np.ndarray) -> BodyKeypoints:
         """``kp`` with each offset scaled by its part's factor."""
         f = self.link_factors(s)[kp.joint]
@@ -176,6 +192,17 @@ def _residuals(
     return np.concatenate(out)
 
 
+def _cost(
+    norms: np.ndarray, conf: np.ndarray, sigma: float, log_s: np.ndarray, C: np.ndarray
+) -> float:
+    """The robust objective the factors minimise: Cauchy reprojection plus the prior."""
+    c = 4.0 * sigma
+    d = C @ log_s
+    return float(np.dot(conf, 0.5 * c**2 * np.log1p((norms / c) ** 2)) / sigma**2) + float(
+        0.5 * d @ d / PRIOR_STD**2
+    )
+
+
 def fit_scale(
     body: Body,
     rig: Rig,
@@ -200,6 +227,7 @@ def fit_scale(
     C = np.eye(n) - 1.0 / n  # log s minus its mean, for the prior
     conf = np.concatenate([im.weight for im in images])
     h = 1e-5
+    damping = 1e-6
     for _ in range(iterations):
         r2 = _residuals(body, scaling, kp, packed, log_s, poses, images)
         norms = np.linalg.norm(r2, axis=1)
@@ -228,14 +256,24 @@ def fit_scale(
         b = -J.T @ (w * r)
         A[:n, :n] += C.T @ C / PRIOR_STD**2
         b[:n] -= C.T @ (C @ log_s) / PRIOR_STD**2
-        A += 1e-6 * np.diag(np.diag(A)) + 1e-9 * np.eye(len(A))  # Levenberg-Marquardt
-        step = np.linalg.solve(A, b)
-        log_s = np.clip(log_s + step[:n], np.log(0.5), np.log(2.0))
-        poses = [
-            body.clip(body.integrate(q, step[n + i * nv : n + (i + 1) * nv]))
-            for i, q in enumerate(poses)
-        ]
-        if np.abs(step).max() < 1e-7:
+        cost = _cost(norms, conf, sigma, log_s, C)
+        # Levenberg-Marquardt: raise the damping until the robust cost goes down
+        for _ in range(12):
+            step = np.linalg.solve(A + damping * np.diag(np.diag(A)) + 1e-9 * np.eye(len(A)), b)
+            trial_s = np.clip(log_s + step[:n], np.log(0.5), np.log(2.0))
+            trial_poses = [
+                body.clip(body.integrate(q, step[n + i * nv : n + (i + 1) * nv]))
+                for i, q in enumerate(poses)
+            ]
+            trial = _residuals(body, scaling, kp, packed, trial_s, trial_poses, images)
+            trial_cost = _cost(np.linalg.norm(trial, axis=1), conf, sigma, trial_s, C)
+            if trial_cost <= cost:
+                break
+            damping *= 10.0
+        else:
+            break  # no step lowers the cost: converged
+        log_s, poses, damping = trial_s, trial_poses, max(damping / 10.0, 1e-9)
+        if np.abs(step).max() < 1e-7 or cost - trial_cost < 1e-10 * cost:
             break
     s = np.exp(log_s)
     scaling.apply(body, s)

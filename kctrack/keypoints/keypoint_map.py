@@ -9,6 +9,7 @@ reprojection kernels.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -101,8 +102,35 @@ def skeleton_name(name: str) -> str | None:
     return None
 
 
+@functools.lru_cache(maxsize=4)
+def _reference_sizes(kind: str) -> dict[str, float]:
+    """Bounding-box diagonal [m] of each part of the known body ``kind``, by joint name."""
+    from kctrack.data import body_urdf
+
+    ref = Body.from_urdf(body_urdf(kind))
+    return {p.name: float(np.linalg.norm(np.ptp(p.mesh.vertices, axis=0))) for p in ref.parts}
+
+
+def _size_factors(body: Body, kind: str) -> dict[int, float]:
+    """Per Pinocchio joint of ``body``, its part's size over the known body's (1 if unknown).
+
+    A body written by ``kctrack scale`` has its meshes scaled with its
+    segments, so a landmark's offset scales by its part's factor.
+    """
+    sizes = _reference_sizes(kind)
+    out = {}
+    for p in body.parts:
+        if p.name in sizes and sizes[p.name] > 0:
+            out[p.joint_id] = float(np.linalg.norm(np.ptp(p.mesh.vertices, axis=0))) / sizes[p.name]
+    return out
+
+
 def named_map(skeleton: str, body: Body) -> KeypointMap:
-    """The bundled map of ``skeleton`` on ``body`` (the bundled human or example-robot-data's)."""
+    """The bundled map of ``skeleton`` on ``body`` (the bundled human or example-robot-data's).
+
+    On a scaled body (``kctrack scale``) each landmark offset is scaled with
+    the mesh of the part it sits on.
+    """
     canonical = skeleton_name(skeleton)
     if canonical is None:
         raise UnknownName("skeleton", skeleton, SKELETONS)
@@ -115,10 +143,15 @@ def named_map(skeleton: str, body: Body) -> KeypointMap:
         )
     landmarks = LANDMARKS[kind]
     entries = [(i, n) for i, n in sorted(SKELETONS[canonical].items()) if n in landmarks]
+    factors = _size_factors(body, kind)
+    model = body.model
+    frames = tuple(landmarks[n][0] for _, n in entries)
+    scale = [factors.get(model.frames[model.getFrameId(f)].parentJoint, 1.0) for f in frames]
+    offsets = np.array([landmarks[n][1] for _, n in entries], dtype=float).reshape(-1, 3)
     return KeypointMap(
         names=tuple(n for _, n in entries),
         indices=np.array([i for i, _ in entries], dtype=np.int64),
-        frames=tuple(landmarks[n][0] for _, n in entries),
-        offsets=np.array([landmarks[n][1] for _, n in entries], dtype=float).reshape(-1, 3),
+        frames=frames,
+        offsets=offsets * np.array(scale)[:, None],
         source=f"{kind}/{canonical}",
     )
