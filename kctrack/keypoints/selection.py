@@ -43,19 +43,30 @@ def projected_keypoints(
     return uv.reshape(n_cam, n_kp, 2)
 
 
+def _medians(people: np.ndarray, predicted: np.ndarray) -> np.ndarray:
+    """Median distance [px] of each person ``(P, K, 3)`` to ``predicted`` (P, K, 2) or (K, 2).
+
+    Over the keypoints detected and in front of the camera; inf for a person
+    with fewer than ``MIN_KEYPOINTS`` of them.
+    """
+    ok = (people[:, :, 2] > 0) & np.isfinite(predicted[..., 0])
+    gap = people[:, :, :2] - predicted
+    d = np.where(ok, np.sqrt(gap[..., 0] ** 2 + gap[..., 1] ** 2), np.inf)
+    count = ok.sum(axis=1)
+    d.sort(axis=1)
+    rows = np.arange(len(people))
+    lo, hi = np.maximum((count - 1) // 2, 0), np.maximum(count // 2, 0)
+    median = 0.5 * (d[rows, lo] + d[rows, hi])
+    median[count < MIN_KEYPOINTS] = np.inf
+    return median
+
+
 def best_person(people: np.ndarray, predicted: np.ndarray) -> tuple[int, float]:
     """Index of the person ``(P, K, 3)`` nearest to ``predicted`` (K, 2) and its median [px].
 
     ``(-1, inf)`` when no person has ``MIN_KEYPOINTS`` detected keypoints in view.
     """
-    ok = (people[:, :, 2] > 0) & np.isfinite(predicted[:, 0])
-    d = np.where(ok, np.hypot(*(people[:, :, :2] - predicted).transpose(2, 0, 1)), np.inf)
-    count = ok.sum(axis=1)
-    d.sort(axis=1)
-    rows = np.arange(len(people))
-    lo, hi = (count - 1) // 2, count // 2
-    median = 0.5 * (d[rows, np.maximum(lo, 0)] + d[rows, np.maximum(hi, 0)])
-    median[count < MIN_KEYPOINTS] = np.inf
+    median = _medians(people, predicted)
     if not len(median) or not np.isfinite(median.min()):
         return -1, np.inf
     k = int(np.argmin(median))
@@ -73,23 +84,27 @@ def select_people(
 
     None when no camera has a person that agrees with the body at ``q_pred``.
     """
+    with_people = [(c, p) for c, p in enumerate(detections) if p.size]
+    if not with_people:
+        return None
     predicted = projected_keypoints(keypoints, body, rig, q_pred)
+    # every camera's people at once: one gather, one sort
+    mapped = keypoints.select(np.concatenate([p for _, p in with_people]))
+    owner = np.concatenate([np.full(len(p), c) for c, p in with_people])
+    median = _medians(mapped, predicted[owner])
     cams, idx, uv, conf = [], [], [], []
-    for c, people in enumerate(detections):
-        if not people.size:
+    for c, _ in with_people:
+        mine = np.flatnonzero(owner == c)
+        k = mine[np.argmin(median[mine])]
+        if not np.isfinite(median[k]):
             continue
-        mapped = keypoints.select(people)
         pred = predicted[c]
-        k, d = best_person(mapped, pred)
-        if k < 0:
-            continue
         finite = pred[np.isfinite(pred[:, 0])]
         size = float(np.linalg.norm(finite.max(axis=0) - finite.min(axis=0)))
-        if d > max(GATE * size, MIN_GATE):
+        if median[k] > max(GATE * size, MIN_GATE):
             continue
         person = mapped[k]
-        ok = (person[:, 2] > 0) & np.isfinite(pred[:, 0])
-        rows = np.flatnonzero(ok)
+        rows = np.flatnonzero((person[:, 2] > 0) & np.isfinite(pred[:, 0]))
         cams.append(np.full(len(rows), c))
         idx.append(rows)
         uv.append(person[rows, :2])

@@ -58,6 +58,11 @@ class PoseFilter:
 
     def update(self, H: np.ndarray, free: np.ndarray, P_pred: np.ndarray) -> None:
         r""":math:`P \leftarrow (H' + H_{kp})^{-1}` on ``free`` coordinates, others predicted."""
+        if free.all():  # the common case: one inverse
+            inv = spd_inverse(0.5 * (H + H.T) + np.eye(len(H)) / UNKNOWN)
+            if inv is not None and np.all(np.isfinite(inv)):
+                self.P = np.clip(inv, -UNKNOWN, UNKNOWN)
+                return
         P = P_pred.copy()
         if free.any():
             Hf = H[np.ix_(free, free)]

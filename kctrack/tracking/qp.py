@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 import proxsuite
+import scipy.linalg
 
 from kctrack.body.body import Body
 from kctrack.exceptions import NoSolutionFound
@@ -176,11 +177,17 @@ class LimitedStep:
 
     Coordinates the objective does not see at all (``diag H`` below 1e-12 of
     its largest entry) are pinned too: nothing measures them, so they stay.
+    When the unconstrained minimiser of the damped model (a Cholesky solve on
+    the free coordinates) lies inside the box it is the QP's solution (no
+    constraint is active, so the KKT conditions hold) and proxsuite is not
+    called; otherwise proxsuite solves the box QP.
     """
 
     def __init__(self, body: Body, damping: float) -> None:
         self.body, self.damping = body, damping
         self.solver = StepSolver(body.nv)
+        #: steps whose unconstrained minimiser was inside the limits (no QP needed)
+        self.unconstrained_solves = 0
 
     def __call__(
         self, H: np.ndarray, g: np.ndarray, q: np.ndarray, pinned: np.ndarray
@@ -191,4 +198,15 @@ class LimitedStep:
             return np.zeros(len(g))
         unseen = diag <= 1e-12 * diag.max()
         lower, upper = self.body.limit_gaps(q)
-        return self.solver.solve(build_step_qp(H, g, lower, upper, self.damping, pinned | unseen))
+        problem = build_step_qp(H, g, lower, upper, self.damping, pinned | unseen)
+        free = ~(pinned | unseen)
+        x = np.zeros(len(g))
+        try:
+            factor = scipy.linalg.cho_factor(problem.P[np.ix_(free, free)], check_finite=False)
+            x[free] = scipy.linalg.cho_solve(factor, problem.q[free], check_finite=False)
+        except (np.linalg.LinAlgError, ValueError):
+            return self.solver.solve(problem)
+        if np.all(np.isfinite(x)) and np.all(x >= problem.lower) and np.all(x <= problem.upper):
+            self.unconstrained_solves += 1
+            return x
+        return self.solver.solve(problem)

@@ -277,7 +277,7 @@ class Tracker:
         """Coordinates moved by fewer than ``min_pixels`` pixels and by no detected keypoint."""
         per_part = np.bincount(pts.part, minlength=len(self.body.parts))
         pinned = per_part @ self._support < self.options.min_pixels
-        if keypoints is not None and self.keypoints is not None:
+        if pinned.any() and keypoints is not None and self.keypoints is not None:
             seen = np.zeros(len(self.keypoints), bool)
             for people in keypoints:
                 if people.size:
