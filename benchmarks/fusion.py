@@ -11,12 +11,14 @@ estimated body [mm].
 1. From the true start pose: flow only (the paper's estimator with the
    motion prior), keypoints only (each frame fitted to its detections,
    no prior) and fused; error over all frames and the first and last 100
-   (their ratio: drift), joint-angle RMS, the mean second difference of
-   the joint centres (jitter; the truth's own is printed), and the median
-   time of a tracker step, fused against flow only in the same run.
-2. ``init`` at random headings and places: the single-image fit's error,
+   (their ratio: drift), joint-angle RMS and the mean second difference of
+   the joint centres (jitter; the truth's own is printed).
+2. Speed: a flow-only and a fused tracker stepped in turn on the same
+   frames, each step timed; the ratio of their median step times (the
+   machine's speed drifts, so both are timed side by side).
+3. ``init`` at random headings and places: the single-image fit's error,
    then fused tracking from the first image's fit.
-3. ``scale``: a subject whose segments differ from the model by up to
+4. ``scale``: a subject whose segments differ from the model by up to
    +-10 %; tracking from ``init`` with the unscaled and the fitted model.
 
     python benchmarks/fusion.py [--frames 300] [--seed 0]
@@ -25,7 +27,9 @@ estimated body [mm].
 from __future__ import annotations
 
 import argparse
+import platform
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +47,7 @@ from kctrack.simulate.keypoints import DetectorSettings, simulate_detections, wr
 from kctrack.simulate.motion import smooth_motion
 from kctrack.simulate.observe import observe
 from kctrack.simulate.rig import ring_rig
+from kctrack.tracking.tracker import Tracker
 
 
 def upright(body: Body, rng: np.random.Generator | None = None) -> np.ndarray:
@@ -100,7 +105,6 @@ def fusion_runs(scene: Scene, args: argparse.Namespace) -> None:
         "keypoints only": (None, scene.folders, kp, TrackerOptions(motion_prior=0.0)),
         "fused": (scene.obs, scene.folders, kp, TrackerOptions()),
     }
-    steps = {}
     for name, (obs, folders, kmap, opts) in runs.items():
         seq = track_sequence(
             body, scene.rig, obs, scene.start(), opts, keypoints=folders, keypoint_map=kmap
@@ -110,14 +114,43 @@ def fusion_runs(scene: Scene, args: argparse.Namespace) -> None:
         jit = np.linalg.norm(np.diff(c, 2, axis=0), axis=2).mean() * 1e3
         e = pose_errors(scene.truth, seq.table)
         k = min(100, len(err) // 3)
-        steps[name] = np.median(seq.step_seconds) * 1e3
         print(
             f"  {name:>14}: joint centres {err.mean():6.2f} mm (first {k} {err[:k].mean():6.2f}, "
             f"last {k} {err[-k:].mean():6.2f}, ratio {err[-k:].mean() / err[:k].mean():4.2f}), "
-            f"angles RMS {np.degrees(e.joint_rms):5.2f} deg, second difference {jit:5.2f} mm, "
-            f"step {steps[name]:5.2f} ms"
+            f"angles RMS {np.degrees(e.joint_rms):5.2f} deg, second difference {jit:5.2f} mm"
         )
-    print(f"  fused step / flow-only step: {steps['fused'] / steps['flow only']:.2f}")
+
+
+def cpu_name() -> str:
+    """The processor's model name (Linux), else what the platform module says."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def speed(scene: Scene, frames: int) -> None:
+    """Flow-only and fused steps in turn on the same frames; median times and their ratio."""
+    flow = Tracker(scene.body, scene.rig, scene.qs[0], TrackerOptions())
+    fused = Tracker(scene.body, scene.rig, scene.qs[0], TrackerOptions(), scene.kp)
+    times: dict[str, list[float]] = {"flow": [], "fused": []}
+    obs = scene.obs
+    for f in range(frames):
+        rows = obs.rows(f)
+        pixels = (f, obs.uv[rows], obs.duv[rows], obs.camera[rows], obs.weight[rows])
+        detections = scene.folders.detections(f + 1)
+        for name, tracker, kw in (("flow", flow, {}), ("fused", fused, {"keypoints": detections})):
+            t0 = time.perf_counter()
+            tracker.step(*pixels, **kw)
+            times[name].append(time.perf_counter() - t0)
+    a, b = (np.median(times[k]) * 1e3 for k in ("flow", "fused"))
+    print(
+        f"2. speed over {frames} frames, in turn: flow-only step {a:.2f} ms, fused step {b:.2f} ms "
+        f"(median), ratio {b / a:.2f}; CPU: {cpu_name()}"
+    )
 
 
 def track_from_init(scene: Scene, body: Body, kp: BodyKeypoints) -> tuple[float, np.ndarray]:
@@ -150,8 +183,9 @@ def main() -> None:
         tmp = Path(tmp)
         scene = Scene(body, kp, upright(body), args.frames, rng, tmp / "fusion")
         fusion_runs(scene, args)
+        speed(scene, min(args.frames, 150))
 
-        print(f"2. init at {args.inits} random headings and places (one image, 3 px noise)")
+        print(f"3. init at {args.inits} random headings and places (one image, 3 px noise)")
         errors = []
         for _ in range(args.inits):
             q = upright(body, rng)
@@ -169,7 +203,7 @@ def main() -> None:
             f"joint centres {track_err.mean():.2f} mm"
         )
 
-        print("3. scale: a subject with segments up to +-10 % off the model")
+        print("4. scale: a subject with segments up to +-10 % off the model")
         scaling = BodyScaling.of(body)
         s = rng.uniform(0.9, 1.1, len(scaling.names))
         write_scaled_urdf(body.urdf_path, tmp / "subject.urdf", *scaling.urdf_factors(body, s))

@@ -194,7 +194,7 @@ def test_the_person_who_agrees_with_the_body_is_chosen(body_cache):
         body, rig, q[None], kmap, rng, DetectorSettings(noise=0.0, missing=0, junk=0)
     )[0]
     assert all(len(d) == 2 for d in det)  # the distractor is in every view, in random order
-    camera, index, uv, _ = select_people(kp, body, PackedRig.from_rig(rig), q, det)
+    camera, index, uv, _ = select_people(kp, kp.world_points(body, q), PackedRig.from_rig(rig), det)
     truth = [
         rig.cameras[c].project(kp.world_points(body, q)[[i]])[0]
         for c, i in zip(camera, index, strict=True)

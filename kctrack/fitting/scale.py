@@ -187,7 +187,7 @@ def _residuals(
     kps = scaling.keypoints(kp, s)
     out = []
     for q, im in zip(poses, images, strict=True):
-        pred = projected_keypoints(kps, body, rig, q)[im.camera, im.rows]
+        pred = projected_keypoints(kps.world_points(body, q), rig)[im.camera, im.rows]
         out.append(np.nan_to_num(im.target - pred, nan=0.0))
     return np.concatenate(out)
 

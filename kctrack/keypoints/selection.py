@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from kctrack.body.body import Body
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 
@@ -22,11 +21,8 @@ MIN_GATE = 20.0
 MIN_KEYPOINTS = 3
 
 
-def projected_keypoints(
-    keypoints: BodyKeypoints, body: Body, rig: PackedRig, q: np.ndarray
-) -> np.ndarray:
-    """The body's keypoints at ``q`` in every camera ``(C, K, 2)``; NaN behind a camera."""
-    world = keypoints.world_points(body, q)
+def projected_keypoints(world: np.ndarray, rig: PackedRig) -> np.ndarray:
+    """World points ``(K, 3)`` in every camera ``(C, K, 2)`` [px]; NaN behind a camera."""
     n_cam, n_kp = len(rig.rotation), len(world)
     # the reprojection kernel with zero targets returns minus the projections
     points = residuals_and_blocks(
@@ -75,19 +71,19 @@ def best_person(people: np.ndarray, predicted: np.ndarray) -> tuple[int, float]:
 
 def select_people(
     keypoints: BodyKeypoints,
-    body: Body,
+    world: np.ndarray,
     rig: PackedRig,
-    q_pred: np.ndarray,
     detections: list[np.ndarray],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
     """The detections of the tracked body: ``camera, keypoint index, uv, confidence`` rows.
 
-    None when no camera has a person that agrees with the body at ``q_pred``.
+    ``world`` (K, 3) holds the map's points on the body at the predicted pose.
+    None when no camera has a person that agrees with it.
     """
     with_people = [(c, p) for c, p in enumerate(detections) if p.size]
     if not with_people:
         return None
-    predicted = projected_keypoints(keypoints, body, rig, q_pred)
+    predicted = projected_keypoints(world, rig)
     # every camera's people at once: one gather, one sort
     mapped = keypoints.select(np.concatenate([p for _, p in with_people]))
     owner = np.concatenate([np.full(len(p), c) for c, p in with_people])

@@ -59,9 +59,12 @@ class Objective:
         joints = [t.joints for t in self.terms if t.joints is not None]
         self.joints = np.unique(np.concatenate(joints)) if joints else None
 
-    def evaluate(self, q: np.ndarray) -> tuple[Configuration, list]:
-        """The snapshot at ``q`` and every term's state on it."""
-        x = Configuration(self.body, q, self.parts, self.joints)
+    def evaluate(
+        self, q: np.ndarray, x: Configuration | None = None
+    ) -> tuple[Configuration, list]:
+        """The snapshot at ``q`` (or ``x``, one the caller made there) and every term's state."""
+        if x is None:
+            x = Configuration(self.body, q, self.parts, self.joints)
         return x, [t.evaluate(x) for t in self.terms]
 
     def rescale(self, states: list) -> None:
@@ -100,10 +103,15 @@ def minimize(
     settings: LoopSettings,
     pinned: np.ndarray,
     stages: Sequence[np.ndarray] | None = None,
+    start: Configuration | None = None,
 ) -> Solution:
-    """Minimise ``objective`` from ``q0`` (module docstring); ``stages`` free masks in turn."""
+    """Minimise ``objective`` from ``q0`` (module docstring); ``stages`` free masks in turn.
+
+    ``start`` is a snapshot at ``q0`` the caller already has (it must hold the
+    kinematics the terms read).
+    """
     body = objective.body
-    x, states = objective.evaluate(q0)
+    x, states = objective.evaluate(q0, start)
     iterations = 0
     costs: list[float] = []
     H = None

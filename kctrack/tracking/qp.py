@@ -21,7 +21,6 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 import proxsuite
-import scipy.linalg
 
 from kctrack.body.body import Body
 from kctrack.exceptions import NoSolutionFound
@@ -177,7 +176,7 @@ class LimitedStep:
 
     Coordinates the objective does not see at all (``diag H`` below 1e-12 of
     its largest entry) are pinned too: nothing measures them, so they stay.
-    When the unconstrained minimiser of the damped model (a Cholesky solve on
+    When the unconstrained minimiser of the damped model (a linear solve on
     the free coordinates) lies inside the box it is the QP's solution (no
     constraint is active, so the KKT conditions hold) and proxsuite is not
     called; otherwise proxsuite solves the box QP.
@@ -201,10 +200,12 @@ class LimitedStep:
         problem = build_step_qp(H, g, lower, upper, self.damping, pinned | unseen)
         free = ~(pinned | unseen)
         x = np.zeros(len(g))
-        try:
-            factor = scipy.linalg.cho_factor(problem.P[np.ix_(free, free)], check_finite=False)
-            x[free] = scipy.linalg.cho_solve(factor, problem.q[free], check_finite=False)
-        except (np.linalg.LinAlgError, ValueError):
+        try:  # P is symmetric positive definite (H >= 0 plus the damping's floor)
+            if free.all():
+                x = np.linalg.solve(problem.P, problem.q)
+            elif free.any():
+                x[free] = np.linalg.solve(problem.P[np.ix_(free, free)], problem.q[free])
+        except np.linalg.LinAlgError:
             return self.solver.solve(problem)
         if np.all(np.isfinite(x)) and np.all(x >= problem.lower) and np.all(x <= problem.upper):
             self.unconstrained_solves += 1

@@ -34,6 +34,7 @@ from kctrack.keypoints.selection import select_people
 from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 from kctrack.motion.pixel_jacobian import NormalEquations, normal_equations
 from kctrack.motion.point_velocity import placements_arrays
+from kctrack.tracking.configuration import Configuration
 from kctrack.tracking.covariance import motion_covariance
 from kctrack.tracking.gauss_newton import LoopSettings, Objective, minimize
 from kctrack.tracking.motion_prior import MotionPrior, StepFilter
@@ -242,6 +243,7 @@ class Tracker:
             )
             self._pose_filter = PoseFilter(P0, o.drift)
             self._joint_support = body.joint_support()
+            self._keypoint_joints = np.unique(keypoints.joint)
 
     # ----------------------------------------------------------- structure
     def _root_first_stages(self) -> list[np.ndarray]:
@@ -423,14 +425,20 @@ class Tracker:
         body = self.body
         P_pred = self._pose_filter.predicted()
         q_r = result.q
-        kp_term = self._keypoint_term(q_r, keypoints)
+        x0 = Configuration(body, q_r, parts=False, joints=self._keypoint_joints)
+        kp_term = self._keypoint_term(x0, keypoints)
         H_rel = marginalize(H, P_pred)
         terms: list = [GaussianTerm(MotionPrior(body.model, q_r, H_rel), "displacements")]
         if kp_term is not None:
             terms.append(kp_term)
         objective = Objective(body, terms)
-        sol = minimize(objective, q_r, self._solve, self._keypoint_loop, pinned)
-        self._pose_filter.update(objective.blocks(sol.states)[0], ~pinned, P_pred)
+        sol = minimize(
+            objective, q_r, self._solve, self._keypoint_loop, pinned, start=x0
+        )
+        # the posterior's information: the last linearisation (within a tenth of a sigma of
+        # the estimate when the loop stopped there), else the blocks at the estimate
+        H_post = sol.H if sol.H is not None else objective.blocks(sol.states)[0]
+        self._pose_filter.update(H_post, ~pinned, P_pred)
         result.q = body.clip(sol.x.q)
         result.iterations += sol.iterations
         result._posterior = self._pose_filter.P.copy()
@@ -443,17 +451,18 @@ class Tracker:
 
     # ------------------------------------------------------------ keypoints
     def _keypoint_term(
-        self, q_pred: np.ndarray, detections: list[np.ndarray]
+        self, x: Configuration, detections: list[np.ndarray]
     ) -> KeypointTerm | None:
-        """The keypoint term of the people who agree with the body at ``q_pred``, per camera."""
+        """The keypoint term of the people who agree with the body at ``x``, per camera."""
         if self.keypoints is None:
             raise ValueError("keypoints given, but the tracker has no keypoint map")
-        opt = self.options
-        chosen = select_people(self.keypoints, self.body, self._packed_rig, q_pred, detections)
+        opt, kp = self.options, self.keypoints
+        rows = x.joint_rows(kp.joint)
+        world = np.einsum("kij,kj->ki", x.joint_R[rows], kp.local) + x.joint_t[rows]
+        chosen = select_people(kp, world, self._packed_rig, detections)
         if chosen is None:
             return None
         camera, index, target, weight = chosen
-        kp = self.keypoints
         return KeypointTerm(
             kp.joint[index],
             kp.local[index],
