@@ -21,7 +21,7 @@ estimated body [mm].
 4. ``scale``: a subject whose segments differ from the model by up to
    +-10 %; tracking from ``init`` with the unscaled and the fitted model.
 
-    python benchmarks/fusion.py [--frames 300] [--seed 0]
+    python benchmarks/fusion.py [--frames 300] [--seed 0] [--plot docs/fusion.png]
 """
 
 from __future__ import annotations
@@ -105,6 +105,7 @@ def fusion_runs(scene: Scene, args: argparse.Namespace) -> None:
         "keypoints only": (None, scene.folders, kp, TrackerOptions(motion_prior=0.0)),
         "fused": (scene.obs, scene.folders, kp, TrackerOptions()),
     }
+    curves = {}
     for name, (obs, folders, kmap, opts) in runs.items():
         seq = track_sequence(
             body, scene.rig, obs, scene.start(), opts, keypoints=folders, keypoint_map=kmap
@@ -114,11 +115,26 @@ def fusion_runs(scene: Scene, args: argparse.Namespace) -> None:
         jit = np.linalg.norm(np.diff(c, 2, axis=0), axis=2).mean() * 1e3
         e = pose_errors(scene.truth, seq.table)
         k = min(100, len(err) // 3)
+        curves[name] = err
         print(
             f"  {name:>14}: joint centres {err.mean():6.2f} mm (first {k} {err[:k].mean():6.2f}, "
             f"last {k} {err[-k:].mean():6.2f}, ratio {err[-k:].mean() / err[:k].mean():4.2f}), "
             f"angles RMS {np.degrees(e.joint_rms):5.2f} deg, second difference {jit:5.2f} mm"
         )
+    if args.plot:
+        from kctrack.plots import plt, save_figure
+
+        fig, ax = plt.subplots(figsize=(8, 3.2))
+        for name, err in curves.items():
+            ax.plot(err, lw=1.2, label=name)
+        ax.set_yscale("log")
+        ax.set_xlabel("frame (30 fps)")
+        ax.set_ylabel("joint-centre error [mm]")
+        ax.set_title("erd_human, 3 cameras: 0.5 px flow noise, 3 px keypoint noise, a distractor")
+        ax.legend()
+        ax.grid(alpha=0.3, which="both")
+        path = Path(args.plot)
+        print(f"  wrote {save_figure(fig, path.parent, path.name, dpi=110)}")
 
 
 def cpu_name() -> str:
@@ -175,6 +191,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--inits", type=int, default=10, help="random starts for init")
+    parser.add_argument("--plot", help="write the joint-centre error per frame as a PNG")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     body = Body.from_urdf(body_urdf("erd_human"))
