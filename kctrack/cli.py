@@ -165,6 +165,10 @@ def cmd_track(args: argparse.Namespace) -> int:
             "limit; their steps were line-searched and used",
             file=sys.stderr,
         )
+    if args.fit:
+        from kctrack.tracking.sequence import fit_columns
+
+        seq.table.extra |= fit_columns(seq, rig.names)
     write_pose_csv(args.out, body, seq.table)
     print(_summary(seq, Path(args.out)))
     if kp is not None:
@@ -405,6 +409,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--std",
         action="store_true",
         help="add <name>_std columns (the paper's covariance, per frame step)",
+    )
+    p.add_argument(
+        "--fit",
+        action="store_true",
+        help="add per-frame columns of the fit: pixels and keypoints used, their median "
+        "residuals [px], and each camera's keypoint residual",
     )
     p.add_argument("--plot", help="also write a PNG: joint angles, pixels used, residuals")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

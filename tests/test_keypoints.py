@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 
 import numpy as np
@@ -288,12 +289,21 @@ def test_fused_tracking_of_exact_data_stays_exact(tmp_path, keypoint_sequence, c
         "--out",
         str(out),
         "--quiet",
+        "--fit",
     ]
     assert main(args) == 0
     assert "keypoint residuals" in capsys.readouterr().out
     body = Body.from_urdf(body_urdf("human"))
     err = pose_errors(read_pose_csv(paths["truth"], body), read_pose_csv(out, body))
     assert np.degrees(err.joint_worst) < 1e-5 and err.base_position.max() < 1e-7
+    # the fit's columns: nothing on the start row, residuals at numerical precision after it
+    with open(out) as handle:
+        rows = list(csv.DictReader(handle))
+    assert rows[0]["keypoints_used"] == "nan"
+    used = [float(r["keypoints_used"]) for r in rows[1:]]
+    assert min(used) > 40  # 27 keypoints x 3 cameras, 10 % missing
+    assert max(float(r["keypoint_residual_cam2_px"]) for r in rows[1:]) < 1e-6
+    assert max(float(r["pixel_residual_px"]) for r in rows[1:]) < 1e-6
 
 
 def test_track_without_a_start_pose_fits_one_to_the_keypoints(tmp_path, keypoint_sequence):

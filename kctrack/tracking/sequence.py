@@ -49,6 +49,29 @@ def pose_std_columns(body: Body, q: np.ndarray, covariance: np.ndarray) -> dict[
     return out
 
 
+def fit_columns(seq: TrackedSequence, camera_names: list[str]) -> dict[str, np.ndarray]:
+    """Per-frame columns of the fit, for the pose CSV (NaN on the start row and where unused).
+
+    ``pixels_used``, ``pixel_residual_px`` (median), ``keypoints_used``,
+    ``keypoint_residual_px`` (median) and ``keypoint_residual_<camera>_px``.
+    """
+    n = len(seq.results) + 1
+    out = {name: np.full(n, np.nan) for name in ("pixels_used", "pixel_residual_px")}
+    out |= {name: np.full(n, np.nan) for name in ("keypoints_used", "keypoint_residual_px")}
+    per_camera = {c: np.full(n, np.nan) for c in camera_names}
+    for row, r in enumerate(seq.results, start=1):
+        out["pixels_used"][row] = r.n_used
+        out["pixel_residual_px"][row] = r.residual_median
+        out["keypoints_used"][row] = len(r.keypoint_residuals)
+        if len(r.keypoint_residuals):
+            out["keypoint_residual_px"][row] = np.median(r.keypoint_residuals)
+        for k, name in enumerate(camera_names):
+            mine = r.keypoint_residuals[r.keypoint_camera == k]
+            if len(mine):
+                per_camera[name][row] = np.median(mine)
+    return out | {f"keypoint_residual_{c}_px": v for c, v in per_camera.items()}
+
+
 def track_sequence(
     body: Body,
     rig: Rig,
