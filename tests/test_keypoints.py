@@ -269,29 +269,28 @@ def keypoint_sequence(tmp_path_factory):
     return out, paths
 
 
-def test_fused_tracking_of_exact_data_stays_exact(tmp_path, keypoint_sequence, capsys):
-    seq, paths = keypoint_sequence
-    out = tmp_path / "poses.csv"
-    args = [
+def keypoint_track_args(seq, paths, out, *extra: str) -> list[str]:
+    """``kctrack track`` on the keypoint sequence with the COCO_133 map, and ``extra``."""
+    cams = ["--cameras", str(paths["calibration"]), "--keypoints", str(seq / "pose")]
+    return [
         "track",
         "--urdf",
         "human",
-        "--cameras",
-        str(paths["calibration"]),
-        "--observations",
-        str(paths["observations"]),
-        "--keypoints",
-        str(seq / "pose"),
+        *cams,
         "--keypoint-map",
         "COCO_133",
-        "--initial",
-        str(paths["start"]),
         "--out",
         str(out),
         "--quiet",
-        "--fit",
+        *extra,
     ]
-    assert main(args) == 0
+
+
+def test_fused_tracking_of_exact_data_stays_exact(tmp_path, keypoint_sequence, capsys):
+    seq, paths = keypoint_sequence
+    out = tmp_path / "poses.csv"
+    extra = ["--observations", str(paths["observations"]), "--initial", str(paths["start"])]
+    assert main(keypoint_track_args(seq, paths, out, *extra, "--fit")) == 0
     assert "keypoint residuals" in capsys.readouterr().out
     body = Body.from_urdf(body_urdf("human"))
     err = pose_errors(read_pose_csv(paths["truth"], body), read_pose_csv(out, body))
@@ -309,23 +308,7 @@ def test_fused_tracking_of_exact_data_stays_exact(tmp_path, keypoint_sequence, c
 def test_track_without_a_start_pose_fits_one_to_the_keypoints(tmp_path, keypoint_sequence):
     seq, paths = keypoint_sequence
     out = tmp_path / "poses.csv"
-    args = [
-        "track",
-        "--urdf",
-        "human",
-        "--cameras",
-        str(paths["calibration"]),
-        "--keypoints",
-        str(seq / "pose"),
-        "--out",
-        str(out),
-        "--quiet",
-        "--keypoint-map",
-        "COCO_133",
-        "--plot",
-        str(tmp_path / "run.png"),
-    ]
-    assert main(args) == 0
+    assert main(keypoint_track_args(seq, paths, out, "--plot", str(tmp_path / "run.png"))) == 0
     body = Body.from_urdf(body_urdf("human"))
     est = read_pose_csv(out, body)
     assert list(est.frames) == list(range(9))  # from the first frame with keypoints

@@ -29,7 +29,23 @@ StepSolve = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarra
 
 @dataclass
 class LoopSettings:
-    """The stopping rule and the scale schedule (as in ``TrackerOptions``)."""
+    """The stopping rule and the scale schedule.
+
+    Attributes:
+        max_iterations: Gauss-Newton steps (per stage when root-first).
+        step_tolerance: stop when the step's largest component is below [rad|m].
+        cost_tolerance: stop when a step lowers the cost by less than this fraction.
+        step_sigma_tolerance: stop when every coordinate's last step is below
+            this many of its standard deviations (sigma^2 H^-1, sigma the
+            residual scale at the new iterate, not floored, so exact data still
+            converge to numerical precision). IRLS converges linearly, about
+            tenfold per step here, so the estimate is then within ~1 % of a
+            standard deviation of its limit; steps beyond that only cost time.
+        residual_tolerance: stop when the RMS residual is below this [px].
+        scale_iterations: the robust scales are re-estimated at the start of this
+            many first steps, then frozen, so that each frame minimises one
+            fixed objective (whose values ``Solution.costs`` records).
+    """
 
     max_iterations: int = 15
     step_tolerance: float = 1e-9

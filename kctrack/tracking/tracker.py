@@ -19,7 +19,7 @@ Frame f -> f + 1. Pixels ``x`` of image f are associated with surface points
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 from typing import Literal
 
@@ -46,26 +46,13 @@ from kctrack.tracking.terms.keypoints import MIN_SCALE as KEYPOINT_MIN_SCALE
 
 
 @dataclass
-class TrackerOptions:
-    """Settings of :class:`Tracker`.
+class TrackerOptions(LoopSettings):
+    """Settings of :class:`Tracker`: the loop's (:class:`LoopSettings`) and these.
 
     Attributes:
         method: ``"iterative"`` (default) or ``"linear"``.
         order: ``"simultaneous"`` (all parameters at once) or ``"root-first"``
             (the paper's remark: base first, then each level of the tree).
-        max_iterations: Gauss-Newton steps per frame (per stage when root-first).
-        step_tolerance: stop when the step's largest component is below [rad|m].
-        cost_tolerance: stop when a step lowers the cost by less than this fraction.
-        step_sigma_tolerance: stop when every coordinate's last step is below
-            this many of its standard deviations (sigma^2 H^-1, sigma the
-            residual scale at the new iterate, not floored, so exact data still
-            converge to numerical precision). IRLS converges linearly, about
-            tenfold per step here, so the estimate is then within ~1 % of a
-            standard deviation of its limit; steps beyond that only cost time.
-        residual_tolerance: stop when the RMS residual is below this [px].
-        scale_iterations: the robust scale is re-estimated at the start of this
-            many first steps, then frozen, so that each frame minimises one
-            fixed objective (whose values :attr:`FrameResult.costs` records).
         loss: robust loss, ``"cauchy"``, ``"huber"`` or ``"none"`` (see
             :mod:`kctrack.tracking.robust`).
         loss_k: threshold in units of the residual scale (None: the loss's default).
@@ -90,12 +77,6 @@ class TrackerOptions:
 
     method: Literal["iterative", "linear"] = "iterative"
     order: Literal["simultaneous", "root-first"] = "simultaneous"
-    max_iterations: int = 15
-    step_tolerance: float = 1e-9
-    cost_tolerance: float = 1e-6
-    step_sigma_tolerance: float = 0.1
-    residual_tolerance: float = 1e-6
-    scale_iterations: int = 2
     loss: Loss = "cauchy"
     loss_k: float | None = None
     min_scale: float = 0.05
@@ -222,14 +203,7 @@ class Tracker:
             body.nv, self.options.motion_prior, exact=self.options.residual_tolerance
         )
         o = self.options
-        self._loop = LoopSettings(
-            o.max_iterations,
-            o.step_tolerance,
-            o.cost_tolerance,
-            o.step_sigma_tolerance,
-            o.residual_tolerance,
-            o.scale_iterations,
-        )
+        self._loop = LoopSettings(**{f.name: getattr(o, f.name) for f in fields(LoopSettings)})
         # the keypoint stage starts next to its optimum: one scale estimate is enough
         self._keypoint_loop = dataclasses.replace(self._loop, scale_iterations=1)
         #: the keypoint map on this body (None: displacements only)
