@@ -2,27 +2,54 @@
 
 Implements Sundaresan, Roy-Chowdhury and Chellappa, "Multiple view tracking
 of humans modelled by kinematic chains" (ICIP 2004) on URDF bodies loaded in
-Pinocchio.
+Pinocchio, with 2D keypoints fused. The names below are imported on first
+use (PEP 562), so ``import kctrack`` and the command line start at once.
 """
 
-from kctrack.body import Body, PoseTable, read_pose_csv, write_pose_csv
-from kctrack.camera import Camera, Rig, read_calibration, write_calibration
-from kctrack.exceptions import KctrackError
-from kctrack.observations import Observations, read_observations, write_observations
-from kctrack.tracking.sequence import TrackedSequence, track_sequence
-from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
+_WHERE = {
+    "Body": "kctrack.body",
+    "PoseTable": "kctrack.body",
+    "read_pose_csv": "kctrack.body",
+    "write_pose_csv": "kctrack.body",
+    "Camera": "kctrack.camera",
+    "Rig": "kctrack.camera",
+    "read_calibration": "kctrack.camera",
+    "write_calibration": "kctrack.camera",
+    "KctrackError": "kctrack.exceptions",
+    "Observations": "kctrack.observations",
+    "read_observations": "kctrack.observations",
+    "write_observations": "kctrack.observations",
+    "TrackedSequence": "kctrack.tracking.sequence",
+    "track_sequence": "kctrack.tracking.sequence",
+    "FrameResult": "kctrack.tracking.tracker",
+    "Tracker": "kctrack.tracking.tracker",
+    "TrackerOptions": "kctrack.tracking.tracker",
+    "KeypointFolders": "kctrack.io.openpose",
+    "load_keypoint_map": "kctrack.io.keypoint_map",
+    "fit_start_pose": "kctrack.fitting.start_pose",
+    "fit_scale": "kctrack.fitting.scale",
+}
 
 __all__ = [
     "Body",
     "Camera",
     "FrameResult",
     "KctrackError",
+    "KeypointFolders",
     "Observations",
     "PoseTable",
     "Rig",
     "TrackedSequence",
     "Tracker",
     "TrackerOptions",
+    "fit_scale",
+    "fit_start_pose",
+    "load_keypoint_map",
     "read_calibration",
     "read_observations",
     "read_pose_csv",
@@ -31,3 +58,23 @@ __all__ = [
     "write_observations",
     "write_pose_csv",
 ]
+
+if TYPE_CHECKING:
+    from kctrack.body import Body, PoseTable, read_pose_csv, write_pose_csv
+    from kctrack.camera import Camera, Rig, read_calibration, write_calibration
+    from kctrack.exceptions import KctrackError
+    from kctrack.fitting.scale import fit_scale
+    from kctrack.fitting.start_pose import fit_start_pose
+    from kctrack.io.keypoint_map import load_keypoint_map
+    from kctrack.io.openpose import KeypointFolders
+    from kctrack.observations import Observations, read_observations, write_observations
+    from kctrack.tracking.sequence import TrackedSequence, track_sequence
+    from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
+
+
+def __getattr__(name: str) -> object:
+    if name not in _WHERE:
+        raise AttributeError(f"module 'kctrack' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_WHERE[name]), name)
+    globals()[name] = value
+    return value

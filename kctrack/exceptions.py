@@ -26,6 +26,10 @@ class InputError(KctrackError):
         super().__init__(f"{self.path}: {message}" if self.path else message)
 
 
+class SettingsError(KctrackError, ValueError):
+    """A setting (an option's value) out of its range."""
+
+
 class UrdfError(InputError):
     """A URDF that does not parse or cannot be turned into a model."""
 

@@ -21,27 +21,18 @@ import cv2
 import numpy as np
 
 from kctrack.camera.calibration import Rig
-from kctrack.exceptions import InputError
+from kctrack.camera.camera import Camera
+from kctrack.exceptions import InputError, SettingsError
+from kctrack.io_utils import silenced_stderr
 from kctrack.observations import Observations
+from kctrack.settings import FINEST_SCALE, SMOOTHNESS
+
+#: images may differ from the calibrated size by this many pixels (1080 against 1088)
+SIZE_TOLERANCE = 16
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff"}
 
-#: DIS's finest pyramid level by default: 0 is the full resolution. The "medium"
-#: preset stops at 1 (half resolution), 4x faster (16.5 against 68 ms per 640x480
-#: flow here), but on examples/video_pipeline.py (both with the preset's smoothness
-#: 20) the track then drifts twice as far (joint RMS 3.47 against 1.74 deg over 15
-#: frames; 3.76 against 2.99 deg with image noise of 3 grey levels and a 0.7 px blur).
-FINEST_SCALE = 0
-
-#: Weight of DIS's variational refinement smoothness term (OpenCV's alpha; the
-#: presets use 20). On examples/video_pipeline.py lighter smoothing gives noisier
-#: but, for the tracker, better flow: with 5 against 20 the flow's median error
-#: grows (0.072 against 0.057 px) while the track's joint RMS falls (1.31 against
-#: 1.74 deg); 2.28 against 2.99 deg with image noise of 3 grey levels and a 0.7 px
-#: blur, 3.81 against 4.16 deg with 8 grey levels and a 1 px blur. Our reading,
-#: not isolated: the robust least squares averages independent errors over
-#: thousands of vectors, but not the correlated errors that smoothing makes.
-SMOOTHNESS = 5.0
+# DIS's finest level and smoothness: kctrack.settings (measured in docs/benchmarks.md)
 
 
 def _natural_key(path: Path) -> list[int | str]:
@@ -62,14 +53,16 @@ def read_frames(source: str | Path) -> Iterator[np.ndarray]:
         if not files:
             raise InputError("no image files (png, jpg, bmp, tif) in the folder", source)
         for path in files:
-            image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+            with silenced_stderr():
+                image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
             if image is None:
                 raise InputError("cannot read image", path)
             yield image
         return
     if not source.is_file():
         raise InputError("image folder or video not found", source)
-    capture = cv2.VideoCapture(str(source))
+    with silenced_stderr():
+        capture = cv2.VideoCapture(str(source))
     if not capture.isOpened():
         raise InputError("cannot open as a video", source)
     try:
@@ -98,11 +91,11 @@ def grid_flow(
     Returns ``uv`` (N, 2), ``duv`` (N, 2) [px] and weights (N,) in (0, 1].
     """
     if first.shape != second.shape:
-        raise ValueError(f"images differ in size: {first.shape} and {second.shape}")
+        raise InputError(f"images differ in size: {first.shape} and {second.shape}")
     if finest_scale < 0:
-        raise ValueError(f"finest_scale must be >= 0, got {finest_scale}")
+        raise SettingsError(f"finest_scale must be >= 0, got {finest_scale}")
     if not smoothness >= 0.0:
-        raise ValueError(f"smoothness must be >= 0, got {smoothness}")
+        raise SettingsError(f"smoothness must be >= 0, got {smoothness}")
     dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
     dis.setFinestScale(int(finest_scale))
     dis.setVariationalRefinementAlpha(float(smoothness))
@@ -136,6 +129,17 @@ def grid_flow(
     return uv, duv[keep].astype(float), weight
 
 
+def _check_size(image: np.ndarray, camera: Camera, source: str | Path) -> None:
+    """Refuse images whose size is not the calibration's (a few pixels off are allowed)."""
+    h, w = image.shape[:2]
+    cw, ch = camera.size
+    if abs(w - cw) > SIZE_TOLERANCE or abs(h - ch) > SIZE_TOLERANCE:
+        raise InputError(
+            f"images are {w} x {h} px, camera {camera.name!r} is calibrated for {cw:g} x {ch:g}",
+            source,
+        )
+
+
 def observations_from_images(
     rig: Rig,
     sources: Mapping[str, str | Path],
@@ -147,10 +151,14 @@ def observations_from_images(
 ) -> Observations:
     """The observation table of image sequences, one source per camera name of ``rig``."""
     columns: dict[str, list[np.ndarray]] = {k: [] for k in ("frame", "camera", "uv", "duv", "w")}
+    counts = {}
     for name, source in sources.items():
         k = rig.index(name)
         previous = None
+        f = -1
         for f, image in enumerate(read_frames(source)):
+            if f == 0:
+                _check_size(image, rig.cameras[k], source)
             if previous is not None:
                 uv, duv, weight = grid_flow(
                     previous,
@@ -168,6 +176,10 @@ def observations_from_images(
                 if progress is not None:
                     progress(name, f)
             previous = image
+        counts[name] = f + 1
+    if len(set(counts.values())) > 1:
+        shown = ", ".join(f"{n} {c}" for n, c in counts.items())
+        raise InputError(f"the cameras have different numbers of images ({shown})")
     if not columns["frame"]:
         raise InputError("fewer than two images per camera: no displacement to measure")
     return Observations(

@@ -31,6 +31,9 @@ from kctrack.io_utils import atomic_write
 
 COLUMNS = ("frame", "camera", "u", "v", "du", "dv")
 
+#: a frame this far after the one before it is refused (one hour at 30 fps is 108000)
+MAX_FRAME_GAP = 1_000_000
+
 
 @dataclass
 class Observations:
@@ -47,7 +50,8 @@ class Observations:
         order = np.argsort(self.frame, kind="stable")
         for name in ("frame", "camera", "uv", "duv", "weight"):
             setattr(self, name, np.asarray(getattr(self, name))[order])
-        self._starts = np.searchsorted(self.frame, np.arange(self.last_frame + 2))
+        # row ranges per distinct frame: memory scales with the rows, not the frame numbers
+        self._frames, self._starts = np.unique(self.frame, return_index=True)
 
     def __len__(self) -> int:
         return len(self.frame)
@@ -59,9 +63,11 @@ class Observations:
 
     def rows(self, frame: int) -> slice:
         """The rows of image ``frame`` (an empty slice for a frame without rows)."""
-        if frame < 0 or frame > self.last_frame:
+        k = int(np.searchsorted(self._frames, frame))
+        if k == len(self._frames) or self._frames[k] != frame:
             return slice(0, 0)
-        return slice(int(self._starts[frame]), int(self._starts[frame + 1]))
+        end = int(self._starts[k + 1]) if k + 1 < len(self._starts) else len(self.frame)
+        return slice(int(self._starts[k]), end)
 
 
 def read_observations(path: str | Path, rig: Rig) -> Observations:
@@ -101,16 +107,30 @@ def read_observations(path: str | Path, rig: Rig) -> Observations:
     frame = numeric["frame"]
     if np.any(frame != np.round(frame)) or np.any(frame < 0):
         raise ObservationError("column 'frame' must hold non-negative integers", path)
+    distinct = np.unique(frame)
+    if len(distinct) >= 2 and distinct[-1] - distinct[-2] > MAX_FRAME_GAP:
+        raise ObservationError(
+            f"frame {int(distinct[-1])} lies {int(distinct[-1] - distinct[-2])} frames after the "
+            f"one before it ({int(distinct[-2])}): a frame number that far off is likely a "
+            "mistake, and every frame up to it would be tracked",
+            path,
+        )
     weight = numeric.get("weight", np.ones(n))
     if np.any((weight <= 0) | (weight > 1)):
         raise ObservationError("column 'weight' must lie in (0, 1]", path)
     names = np.asarray(columns["camera"]).astype(str).ravel()
     known = set(rig.names)
-    unknown = sorted(set(np.unique(names)) - known)
+    unknown = sorted(str(u) for u in set(np.unique(names)) - known)
     if unknown:
+        ignored = (
+            f" (its table(s) {', '.join(f'[{t}]' for t in rig.ignored)} have no 'matrix' and "
+            "were ignored)"
+            if rig.ignored
+            else ""
+        )
         raise ObservationError(
-            f"unknown camera name(s) {', '.join(map(repr, unknown))}; "
-            f"the calibration has {', '.join(rig.names)}",
+            f"unknown camera name(s) {', '.join(repr(u) for u in unknown)}; "
+            f"the calibration has {', '.join(rig.names)}{ignored}",
             path,
         )
     lookup = {name: k for k, name in enumerate(rig.names)}
@@ -132,6 +152,8 @@ def _read_npz(path: Path) -> dict[str, np.ndarray]:
     A column of Python strings or numbers (an object array, as pandas'
     ``to_numpy()`` gives) is read without running the pickle it is stored as.
     """
+    if not zipfile.is_zipfile(path):
+        raise ObservationError("not a valid .npz file (an .npz is a zip archive of arrays)", path)
     try:
         with np.load(path, allow_pickle=False) as archive:
             columns = {}

@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 
 from kctrack.body.pose_table import PoseTable  # noqa: E402
 from kctrack.evaluation import pose_errors  # noqa: E402
+from kctrack.io_utils import atomic_write
 
 
 def plot_tracking(
@@ -116,8 +117,11 @@ def save_figure(fig: plt.Figure, folder: str | Path, name: str, dpi: int = 100) 
     path = Path(folder) / name
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
+    try:
+        with atomic_write(path, "wb") as handle:
+            fig.savefig(handle, dpi=dpi, format=path.suffix.lstrip(".") or "png")
+    finally:
+        plt.close(fig)
     return path
 
 

@@ -205,15 +205,35 @@ def test_output_starts_as_the_start_pose_was_written(tmp_path, sequence):
 
 
 def test_unforeseen_errors_are_one_line_too(tmp_path, sequence, capsys, monkeypatch):
-    import kctrack.cli as cli
+    import kctrack.tracking.sequence as sequence_module
 
     def boom(*args, **kwargs):
         raise RuntimeError("something unforeseen")
 
-    monkeypatch.setattr(cli, "track_sequence", boom)
+    monkeypatch.setattr(sequence_module, "track_sequence", boom)
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", None)
     out = tmp_path / "o.csv"
     assert main(track_args(sequence, out)) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1
-    assert err[0].startswith("kctrack: internal error (RuntimeError): something unforeseen")
+    assert err[0].startswith("kctrack: internal error (RuntimeError: something unforeseen)")
+    assert "a bug in kctrack" in err[0]
+    log = next(tmp_path.glob("kctrack-error-*.log"))
+    assert str(log) in err[0] and "RuntimeError: something unforeseen" in log.read_text()
     assert not out.exists()
+
+
+def test_a_bug_raising_valueerror_is_an_internal_error_not_bad_input(
+    tmp_path, sequence, capsys, monkeypatch
+):
+    import kctrack.tracking.sequence as sequence_module
+
+    def bug(*args, **kwargs):
+        raise ValueError("operands could not be broadcast together")
+
+    monkeypatch.setattr(sequence_module, "track_sequence", bug)
+    assert main(track_args(sequence, tmp_path / "o.csv")) == 1
+    assert "internal error" in capsys.readouterr().err

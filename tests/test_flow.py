@@ -135,7 +135,7 @@ def test_flow_bad_input(tmp_path, capsys, bad, needle):
     "option, needle", [("--smoothness=-1", "smoothness"), ("--finest-scale=-1", "finest_scale")]
 )
 def test_flow_bad_settings_exit_2(tmp_path, capsys, option, needle):
-    write_calibration(tmp_path / "calib.toml", ring_rig(1))
+    write_calibration(tmp_path / "calib.toml", ring_rig(1, size=(320.0, 240.0)))
     first, second = textured_pair()
     (tmp_path / "cam1").mkdir()
     for k, image in enumerate((first, second)):

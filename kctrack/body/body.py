@@ -20,6 +20,7 @@ import yourdfpy
 from kctrack.body.geometry import link_meshes
 from kctrack.body.packages import default_package_dirs
 from kctrack.exceptions import UnknownName, UrdfError
+from kctrack.io_utils import silenced_stderr
 
 
 @dataclass(frozen=True)
@@ -135,6 +136,7 @@ class Body:
             raise UrdfError(f"does not parse as URDF: {exc}", path) from exc
         if urdf.robot is None or not urdf.robot.links:
             raise UrdfError("URDF has no links", path)
+        _check_tree(ET.parse(path).getroot(), path)
         mimics: list[MimicCoupling] = []
         try:
             model = _build_model(path, fixed_base, mimic=True)
@@ -447,10 +449,28 @@ class Body:
         self.enforce_mimic(q)
 
 
+def _check_tree(root: ET.Element, path: Path) -> None:
+    """Refuse a URDF whose links do not form a tree (a link with two parents)."""
+    parents: dict[str, str] = {}
+    for joint in root.findall("joint"):
+        child = joint.find("child")
+        name = child.get("link") if child is not None else None
+        if name is None:
+            continue
+        if name in parents:
+            raise UrdfError(
+                f"link {name!r} is the child of two joints ({parents[name]!r} and "
+                f"{joint.get('name')!r}): a URDF must be a tree",
+                path,
+            )
+        parents[name] = str(joint.get("name"))
+
+
 def _build_model(path: Path, fixed_base: bool, mimic: bool) -> pin.Model:
-    if fixed_base:
-        return pin.buildModelFromUrdf(str(path), mimic=mimic)
-    return pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer(), mimic=mimic)
+    with silenced_stderr():  # urdfdom prints its own C++ lines before raising
+        if fixed_base:
+            return pin.buildModelFromUrdf(str(path), mimic=mimic)
+        return pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer(), mimic=mimic)
 
 
 def _mimic_couplings(model: pin.Model, urdf: yourdfpy.URDF, path: Path) -> list[MimicCoupling]:

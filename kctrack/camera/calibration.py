@@ -17,8 +17,10 @@ from kctrack.io_utils import atomic_write
 class Rig:
     """Calibrated cameras, looked up by name, in file order."""
 
-    def __init__(self, cameras: Sequence[Camera]) -> None:
+    def __init__(self, cameras: Sequence[Camera], ignored: Sequence[str] = ()) -> None:
         self.cameras = list(cameras)
+        #: tables of the calibration file that look like cameras but have no 'matrix'
+        self.ignored = list(ignored)
         names = [c.name for c in self.cameras]
         dup = {n for n in names if names.count(n) > 1}
         if dup:
@@ -74,9 +76,11 @@ def read_calibration(path: str | Path) -> Rig:
         doc = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise CalibrationError(f"malformed TOML: {exc}", path) from exc
-    cameras = []
+    cameras, ignored = [], []
     for key, table in doc.items():
         if not isinstance(table, dict) or "matrix" not in table:
+            if isinstance(table, dict) and {"size", "rotation", "translation"} & set(table):
+                ignored.append(key)  # a camera without its matrix: worth naming later
             continue
         where = f"[{key}]"
         if table.get("fisheye", False):
@@ -86,7 +90,21 @@ def read_calibration(path: str | Path) -> Rig:
             raise CalibrationError(f"{where}: 'matrix' must be 3x3", path)
         if matrix[0, 0] <= 0 or matrix[1, 1] <= 0:
             raise CalibrationError(f"{where}: focal lengths must be positive", path)
+        if np.any(matrix[2] != [0.0, 0.0, 1.0]) or matrix[1, 0] != 0.0:
+            raise CalibrationError(
+                f"{where}: 'matrix' must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], its last row "
+                f"is {matrix[2].tolist()}",
+                path,
+            )
         size = _vector(table, "size", (2,), where, path)
+        if np.any(size <= 0):
+            raise CalibrationError(f"{where}: 'size' must be positive, got {size.tolist()}", path)
+        if not (0.0 <= matrix[0, 2] <= size[0] and 0.0 <= matrix[1, 2] <= size[1]):
+            raise CalibrationError(
+                f"{where}: the principal point ({matrix[0, 2]:g}, {matrix[1, 2]:g}) lies outside "
+                f"the image of size {size[0]:g} x {size[1]:g}",
+                path,
+            )
         dist = _vector(table, "distortions", (4, 5), where, path)
         rvec = _vector(table, "rotation", (3,), where, path)
         tvec = _vector(table, "translation", (3,), where, path)
@@ -95,7 +113,7 @@ def read_calibration(path: str | Path) -> Rig:
     if not cameras:
         raise CalibrationError("no camera table (a table with 'matrix') found", path)
     try:
-        return Rig(cameras)
+        return Rig(cameras, ignored)
     except CalibrationError as exc:
         raise CalibrationError(str(exc), path) from None
 

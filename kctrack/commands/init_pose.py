@@ -6,18 +6,11 @@ import argparse
 
 import numpy as np
 
-from kctrack.body.pose_table import PoseTable, write_pose_csv
-from kctrack.camera.calibration import read_calibration
-from kctrack.commands.keypoint_inputs import (
-    add_keypoint_args,
-    first_frame_with_two_cameras,
-    open_keypoints,
-    residual_summary,
-)
-from kctrack.fitting.start_pose import fit_start_pose
+from kctrack.commands.common import body_args, load_body
+from kctrack.commands.keypoint_inputs import add_keypoint_args
 
 
-def add_parser(sub: argparse._SubParsersAction, body_args) -> None:  # noqa: ANN001
+def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``init``."""
     p = sub.add_parser("init", help="fit the start pose to one image's keypoints")
     body_args(p)
@@ -30,8 +23,17 @@ def add_parser(sub: argparse._SubParsersAction, body_args) -> None:  # noqa: ANN
 
 def run(args: argparse.Namespace) -> int:
     """Fit and write the start pose."""
-    from kctrack.cli import load_body
+    from kctrack.body.pose_table import PoseTable, write_pose_csv
+    from kctrack.camera.calibration import read_calibration
+    from kctrack.commands.keypoint_inputs import (
+        first_frame_with_two_cameras,
+        open_keypoints,
+        residual_summary,
+    )
+    from kctrack.fitting.start_pose import fit_start_pose
+    from kctrack.io_utils import check_outputs
 
+    check_outputs([args.out], [args.cameras, args.urdf, args.keypoint_map])
     body = load_body(args)
     rig = read_calibration(args.cameras)
     folders, kp = open_keypoints(args, body, rig)

@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from kctrack.body.body import Body
-from kctrack.camera.calibration import Rig
 from kctrack.exceptions import InputError
-from kctrack.io.keypoint_map import load_keypoint_map
-from kctrack.io.openpose import KeypointFolders, print_pairing
-from kctrack.keypoints.keypoint_map import BodyKeypoints
-from kctrack.keypoints.skeletons import skeleton_from_count
+
+if TYPE_CHECKING:
+    from kctrack.body.body import Body
+    from kctrack.camera.calibration import Rig
+    from kctrack.io.openpose import KeypointFolders
+    from kctrack.keypoints.keypoint_map import BodyKeypoints
 
 
 def add_keypoint_args(p: argparse.ArgumentParser, required: bool) -> None:
@@ -36,6 +37,10 @@ def open_keypoints(
     args: argparse.Namespace, body: Body, rig: Rig
 ) -> tuple[KeypointFolders, BodyKeypoints]:
     """The keypoint folders and the map on ``body``; the skeleton is said when guessed."""
+    from kctrack.io.keypoint_map import load_keypoint_map
+    from kctrack.io.openpose import KeypointFolders, print_pairing
+    from kctrack.keypoints.skeletons import skeleton_from_count
+
     folders = KeypointFolders.open(args.keypoints, rig)
     print_pairing(folders)
     spec = args.keypoint_map

@@ -6,14 +6,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from kctrack.camera.calibration import read_calibration
-from kctrack.commands.keypoint_inputs import add_keypoint_args, open_keypoints
-from kctrack.exceptions import InputError
-from kctrack.fitting.scale import fit_scale
-from kctrack.io.scaled_urdf import write_scaled_urdf
+from kctrack.commands.common import body_args, load_body
+from kctrack.commands.keypoint_inputs import add_keypoint_args
 
 
-def add_parser(sub: argparse._SubParsersAction, body_args) -> None:  # noqa: ANN001
+def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``scale``."""
     p = sub.add_parser("scale", help="fit the subject's segment lengths, write a scaled URDF")
     body_args(p)
@@ -26,8 +23,14 @@ def add_parser(sub: argparse._SubParsersAction, body_args) -> None:  # noqa: ANN
 
 def run(args: argparse.Namespace) -> int:
     """Fit, report and write."""
-    from kctrack.cli import load_body
+    from kctrack.camera.calibration import read_calibration
+    from kctrack.commands.keypoint_inputs import open_keypoints
+    from kctrack.exceptions import InputError
+    from kctrack.fitting.scale import fit_scale
+    from kctrack.io.scaled_urdf import write_scaled_urdf
+    from kctrack.io_utils import check_outputs
 
+    check_outputs([args.out], [args.cameras, args.urdf, args.keypoint_map])
     body = load_body(args)
     source = Path(body.urdf_path)
     out = Path(args.out)

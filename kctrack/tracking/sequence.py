@@ -11,6 +11,7 @@ import numpy as np
 from kctrack.body.body import Body
 from kctrack.body.pose_table import PoseTable
 from kctrack.camera.calibration import Rig
+from kctrack.exceptions import KctrackError
 from kctrack.io.openpose import KeypointFolders
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.observations import Observations
@@ -47,6 +48,24 @@ def pose_std_columns(body: Body, q: np.ndarray, covariance: np.ndarray) -> dict[
         var = covariance[c.idx_v, c.idx_v]
         out[f"{c.name}_std"] = float(np.sqrt(var)) if np.isfinite(var) else float("nan")
     return out
+
+
+class StartNotObserved(KctrackError):
+    """The start pose projects onto none of the observed pixels."""
+
+
+def _check_start_seen(tracker: Tracker, observations: Observations, start: int) -> None:
+    """Refuse a start pose that no observed pixel of its frame sees (nothing could be tracked)."""
+    rows = observations.rows(start)
+    n = rows.stop - rows.start
+    if n == 0:
+        return
+    hit, _, _ = tracker.associate(tracker.q, observations.uv[rows], observations.camera[rows])
+    if len(hit) == 0:
+        raise StartNotObserved(
+            f"the start pose projects onto none of the {n} pixels of frame {start}: check the "
+            "calibration (its world frame and units), the start pose and the cameras' names"
+        )
 
 
 def fit_columns(seq: TrackedSequence, camera_names: list[str]) -> dict[str, np.ndarray]:
@@ -97,6 +116,8 @@ def track_sequence(
     start = int(initial.frames[0])
     q = initial.configuration(body, 0)
     tracker = Tracker(body, rig, q, options, keypoint_map, start_covariance)
+    if observations is not None and keypoints is None:
+        _check_start_seen(tracker, observations, start)
     frames, qs = [start], [tracker.q.copy()]
     last = observations.last_frame if observations is not None else -1
     if keypoints is not None:

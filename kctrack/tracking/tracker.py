@@ -29,11 +29,13 @@ import pinocchio as pin
 from kctrack.association import RayCaster
 from kctrack.body.body import Body
 from kctrack.camera.calibration import Rig
+from kctrack.exceptions import SettingsError
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import select_people
 from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 from kctrack.motion.pixel_jacobian import NormalEquations, normal_equations
 from kctrack.motion.point_velocity import placements_arrays
+from kctrack.settings import MOTION_PRIOR
 from kctrack.tracking.configuration import Configuration
 from kctrack.tracking.covariance import motion_covariance
 from kctrack.tracking.gauss_newton import LoopSettings, Objective, minimize
@@ -84,23 +86,23 @@ class TrackerOptions(LoopSettings):
     min_pixels: int = 3
     unobserved: Literal["coast", "hold"] = "coast"
     coast_decay: float = 0.8
-    motion_prior: float = 0.1
+    motion_prior: float = MOTION_PRIOR
     drift: float = 2e-4
     start_std: float = 0.02
 
     def __post_init__(self) -> None:
         if self.method not in ("iterative", "linear"):
-            raise ValueError(f"method must be 'iterative' or 'linear', got {self.method!r}")
+            raise SettingsError(f"method must be 'iterative' or 'linear', got {self.method!r}")
         if self.order not in ("simultaneous", "root-first"):
-            raise ValueError(f"order must be 'simultaneous' or 'root-first', got {self.order!r}")
+            raise SettingsError(f"order must be 'simultaneous' or 'root-first', got {self.order!r}")
         if self.unobserved not in ("coast", "hold"):
-            raise ValueError(f"unobserved must be 'coast' or 'hold', got {self.unobserved!r}")
+            raise SettingsError(f"unobserved must be 'coast' or 'hold', got {self.unobserved!r}")
         if not self.motion_prior >= 0.0:
-            raise ValueError(f"motion_prior must be >= 0, got {self.motion_prior}")
+            raise SettingsError(f"motion_prior must be >= 0, got {self.motion_prior}")
         if not 0.0 <= self.coast_decay < 1.0:
-            raise ValueError(f"coast_decay must lie in [0, 1), got {self.coast_decay}")
+            raise SettingsError(f"coast_decay must lie in [0, 1), got {self.coast_decay}")
         if self.loss not in DEFAULT_K:
-            raise ValueError(f"loss must be one of {', '.join(DEFAULT_K)}, got {self.loss!r}")
+            raise SettingsError(f"loss must be one of {', '.join(DEFAULT_K)}, got {self.loss!r}")
         if self.loss_k is None:
             self.loss_k = DEFAULT_K[self.loss]
 
@@ -121,6 +123,7 @@ class FrameResult:
     ``q`` is the estimate at image ``frame + 1``; ``n_pixels`` the rows given,
     ``n_used`` those associated with the body and in front of their camera;
     ``covariance`` (nv, nv) that of the tangent step (the paper's R_phi);
+    ``used_per_camera`` those of each rig camera;
     ``costs`` the robust objective under the frame's final scale, before and
     after each step taken with it; ``pinned`` the joints not estimated;
     ``keypoint_residuals`` [px] and ``keypoint_camera`` the keypoints used
@@ -136,11 +139,13 @@ class FrameResult:
     n_pixels: int = 0
     costs: list[float] = field(default_factory=list)
     pinned: list[str] = field(default_factory=list)
+    used_per_camera: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     keypoint_camera: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     keypoint_residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))
     keypoint_scale: float = float("nan")
     _covariance_inputs: _CovarianceInputs | None = field(default=None, repr=False)
     _posterior: np.ndarray | None = field(default=None, repr=False)
+    _valid: np.ndarray | None = field(default=None, repr=False)
 
     @cached_property
     def covariance(self) -> np.ndarray:
@@ -311,6 +316,8 @@ class Tracker:
         else:
             result = self._iterative(frame, pts, pinned, keypoints)
         result.n_pixels = n_pixels
+        used = pts.camera[result._valid] if result._valid is not None else pts.camera[:0]
+        result.used_per_camera = np.bincount(used, minlength=len(self.rig))
         # coordinates that move no part (mimic-derived, or without geometry below) are
         # never estimated; only the ones that lack pixels this frame are news
         result.pinned = [self._names[v] for v in np.flatnonzero(pinned & self._support.any(0))]
@@ -341,6 +348,7 @@ class Tracker:
             iterations=1,
             scale=sigma,
             _covariance_inputs=_CovarianceInputs(ne, sigma**2, ~pinned),
+            _valid=valid,
         )
 
     def _iterative(
@@ -386,6 +394,7 @@ class Tracker:
             _covariance_inputs=_CovarianceInputs(
                 ne, scale_from_median(median, 1e-12) ** 2, ~pinned
             ),
+            _valid=state.points.valid,
         )
         if keypoints is not None:
             self._fuse_keypoints(result, objective.blocks(sol.states)[0], pinned, keypoints)

@@ -1,0 +1,84 @@
+"""What every command shares: the body options, loading the body, progress, number checks.
+
+Kept free of the heavy imports (Pinocchio, numba, OpenCV) so that
+``kctrack --help`` and argument errors answer at once; each command imports
+what it needs when it runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from kctrack.body.body import Body
+
+DOCS = "file formats: docs/commands.md in kctrack's repository"
+
+
+def body_args(p: argparse.ArgumentParser, required: bool = True) -> None:
+    """``--urdf``, ``--package-dir``, ``--fixed-base``."""
+    p.add_argument(
+        "--urdf",
+        required=required,
+        default="human",
+        help="URDF path, or a bundled name (human, paper_chain, erd_human, panda)",
+    )
+    p.add_argument(
+        "--package-dir",
+        action="append",
+        default=[],
+        help="folder to resolve package:// URIs (repeatable)",
+    )
+    p.add_argument("--fixed-base", action="store_true", help="fixed base (robot arms)")
+
+
+def load_body(args: argparse.Namespace) -> Body:
+    """The ``--urdf`` body (a path or a bundled name)."""
+    from kctrack.body.body import Body
+    from kctrack.data import body_urdf
+
+    return Body.from_urdf(body_urdf(args.urdf), args.package_dir, fixed_base=args.fixed_base)
+
+
+def non_negative(text: str) -> float:
+    """An argparse type: a number >= 0."""
+    value = float(text)
+    if not value >= 0.0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
+
+
+class Progress:
+    """Progress of a long run on stderr: a bar on a terminal, else a plain line every ~10 %."""
+
+    def __init__(self, enabled: bool, what: str = "frames") -> None:
+        self.enabled, self.what = enabled, what
+        self.tty = sys.stderr.isatty()
+        self.t0 = time.perf_counter()
+        self._last_line = -1
+
+    def __call__(self, done: int, total: int, result: object = None) -> None:
+        """Report ``done`` of ``total`` (and the result's residual, when it has one)."""
+        if not self.enabled:
+            return
+        rate = done / max(time.perf_counter() - self.t0, 1e-9)
+        residual = getattr(result, "residual_median", None)
+        tail = f"  residual {residual:.3g} px" if residual is not None else ""
+        if self.tty:
+            width = 30
+            filled = int(width * done / max(total, 1))
+            sys.stderr.write(
+                f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {self.what} "
+                f"{rate:5.1f}/s{tail}"
+            )
+            if done == total:
+                sys.stderr.write("\n")
+        else:
+            step = max(total // 10, 1)
+            if done // step != self._last_line or done == total:
+                self._last_line = done // step
+                sys.stderr.write(f"kctrack: {done}/{total} {self.what}, {rate:.1f}/s{tail}\n")
+        sys.stderr.flush()
