@@ -139,5 +139,7 @@ def check_outputs(
         folder = out.parent
         while not folder.exists() and folder != folder.parent:
             folder = folder.parent
+        if not folder.is_dir():
+            raise OutputError(f"{folder} is not a folder", out)
         if not os.access(folder, os.W_OK | os.X_OK):
             raise OutputError(f"the folder {folder} cannot be written", out)

@@ -171,3 +171,34 @@ def test_image_folders_are_read_in_natural_order(tmp_path):
         cv2.imwrite(str(tmp_path / f"frame{k}.png"), np.full((4, 5), 10 * k, np.uint8))
     (tmp_path / "notes.txt").write_text("not an image")
     assert [int(image[0, 0]) for image in read_frames(tmp_path)] == [10, 20, 100]
+
+
+def write_images(folder, images):
+    folder.mkdir()
+    for k, image in enumerate(images):
+        cv2.imwrite(str(folder / f"{k}.png"), image)
+
+
+@pytest.mark.parametrize("case", ["twice", "size", "counts"])
+def test_flow_refuses_inputs_that_do_not_fit_the_calibration(tmp_path, capsys, case):
+    rig = ring_rig(2, size=(320.0, 240.0))
+    write_calibration(tmp_path / "calib.toml", rig)
+    first, second = textured_pair()
+    write_images(tmp_path / "cam1", (first, second))
+    if case == "size":
+        big = cv2.resize(first, (640, 480))
+        write_images(tmp_path / "cam2", (big, big))
+    elif case == "counts":
+        write_images(tmp_path / "cam2", (first, second, first))
+    else:
+        write_images(tmp_path / "cam2", (first, second))
+    second_input = "cam1" if case == "twice" else "cam2"
+    out = tmp_path / "o.npz"
+    args = ["flow", "--cameras", str(tmp_path / "calib.toml"), "--out", str(out), "--quiet",
+            "--input", f"cam1={tmp_path / 'cam1'}",
+            "--input", f"{second_input}={tmp_path / second_input}"]  # fmt: skip
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    needle = {"twice": "given twice", "size": "calibrated for", "counts": "numbers of images"}
+    assert len(err) == 1 and needle[case] in err[0]
+    assert not out.exists()
