@@ -63,13 +63,14 @@ def test_track_recovers_the_truth(tmp_path, sequence, capsys):
     body = Body.from_urdf(body_urdf("paper_chain"))
     est, truth = read_pose_csv(out, body), read_pose_csv(sequence / "truth.csv", body)
     assert est.frames.tolist() == list(range(7))
-    assert np.degrees(np.abs(est.joints - truth.joints)).max() < 0.02
+    assert np.degrees(np.abs(est.joints - truth.joints)).max() < 1e-5
     lines = out.read_text().splitlines()
     header = lines[0].split(",")
     assert "j1_x_std" in header and "base_x_std" in header
     for name in ("j1_x_std", "base_x_std", "base_rz_std"):
         column = [float(row.split(",")[header.index(name)]) for row in lines[2:]]
-        assert all(0.0 <= v < 1.0 for v in column)  # finite, and tiny on exact data
+        # the step's covariance scales with the residual: at numerical precision on exact data
+        assert all(0.0 < v < 1e-9 for v in column)
 
 
 def test_track_as_a_process(tmp_path, sequence):

@@ -40,8 +40,12 @@ def test_point_jacobian_matches_finite_differences(any_body, seed):
         body.set_base_placement(pin.SE3.Identity())
 
 
-def test_explicit_w_block_is_pinocchio_base_columns(body_cache):
-    """At a base placed at the world frame (frames a and 0 coincide), M's base columns are W."""
+def test_base_columns_move_points_as_a_rigid_twist(body_cache):
+    """With the base at the world frame, a base twist (v, w) moves every point by v + w x X.
+
+    Checked against ``np.cross`` and against finite differences of ``pin.integrate``,
+    not against ``w_block`` (which ``point_jacobian`` is built from).
+    """
     from conftest import load_body
 
     body = load_body(body_cache, "human")
@@ -52,7 +56,18 @@ def test_explicit_w_block_is_pinocchio_base_columns(body_cache):
     body.forward(q)
     X = world_points(*placements_arrays(body.part_placements()), part, local)
     M = point_jacobian(X, part, body.part_jacobians())
-    np.testing.assert_allclose(M[:, :, :6], w_block(X), atol=1e-12)
+    twist = rng.normal(size=6)
+    expected = twist[:3] + np.cross(twist[3:], X)
+    np.testing.assert_allclose(M[:, :, :6] @ twist, expected, atol=1e-12)
+    h = 1e-6
+    step = np.zeros(body.nv)
+    step[:6] = h * twist
+    moved = [
+        world_points(*placements_arrays(body.part_placements(body.integrate(q, s))), part, local)
+        for s in (step, -step)
+    ]
+    np.testing.assert_allclose((moved[0] - moved[1]) / (2 * h), expected, atol=1e-7)
+    np.testing.assert_allclose(w_block(X) @ twist, expected, atol=1e-12)
 
 
 def test_e_block_is_zero_for_non_ancestor_joints(body_cache):

@@ -196,3 +196,90 @@ def test_the_command_line_starts_without_the_numerical_libraries():
     code = f"import sys, kctrack.cli; print(sorted({heavy} & set(sys.modules)))"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "[]"
+
+
+def errors_and_warnings(capsys) -> list[str]:
+    return capsys.readouterr().err.strip().splitlines()
+
+
+def test_a_start_pose_outside_the_limits_is_clipped_with_a_warning(tmp_path, sequence, capsys):
+    lines = (sequence / "start.csv").read_text().splitlines()
+    header, row = lines[0].split(","), lines[1].split(",")
+    row[header.index("j1_x")] = "9.0"
+    (tmp_path / "wide.csv").write_text(lines[0] + "\n" + ",".join(row) + "\n")
+    out = tmp_path / "o.csv"
+    main(track_args(sequence, out, **{"--initial": str(tmp_path / "wide.csv")}))
+    err = errors_and_warnings(capsys)
+    assert any("outside the joint limits of j1_x; clipped" in line for line in err)
+
+
+def test_joints_that_move_no_geometry_are_named(tmp_path, capsys):
+    urdf = tmp_path / "bare.urdf"
+    urdf.write_text(
+        "<robot name='r'><link name='a'><visual><geometry><box size='0.4 0.4 0.4'/></geometry>"
+        "</visual></link><link name='b'/>"
+        "<joint name='hidden' type='revolute'><parent link='a'/><child link='b'/>"
+        "<axis xyz='0 0 1'/><limit lower='-1' upper='1' effort='1' velocity='1'/></joint></robot>"
+    )
+    seq = tmp_path / "seq"
+    assert main(["simulate", "--urdf", str(urdf), "--out", str(seq), "--frames", "2"]) == 0
+    capsys.readouterr()
+    args = ["track", "--urdf", str(urdf), "--cameras", str(seq / "calibration.toml"),
+            "--observations", str(seq / "observations.npz"), "--initial", str(seq / "start.csv"),
+            "--out", str(tmp_path / "o.csv"), "--quiet"]  # fmt: skip
+    assert main(args) == 0
+    err = errors_and_warnings(capsys)
+    assert any("move no geometry" in line and "hidden" in line for line in err)
+
+
+def test_after_run_warnings_name_joints_frames_and_solves(capsys):
+    from types import SimpleNamespace
+
+    from kctrack.commands.track import _warn_after
+
+    def frame(f, pinned=(), n_used=10):
+        return SimpleNamespace(
+            frame=f, pinned=list(pinned), n_pixels=10, n_used=n_used, keypoint_residuals=[]
+        )
+
+    seq = SimpleNamespace(
+        results=[frame(0, ["j3_x"]), frame(1, ["j3_x"]), frame(2, n_used=0)], inexact_solves=2
+    )
+    _warn_after(seq, SimpleNamespace(unobserved="coast"), None)
+    err = errors_and_warnings(capsys)
+    assert len(err) == 3
+    assert "too few pixels" in err[0] and "coasting" in err[0] and "j3_x (2)" in err[0]
+    assert "lost" in err[1] and "(2)" in err[1]
+    assert "2 step QP(s)" in err[2]
+
+
+def test_a_skewed_calibration_warns_in_one_line(tmp_path, sequence, capsys):
+    doc = tomllib.loads((sequence / "calibration.toml").read_text())
+    doc["cam_1"]["matrix"][0][1] = 0.5
+    (tmp_path / "calib.toml").write_text(tomli_w.dumps(doc))
+    assert (
+        main(
+            track_args(sequence, tmp_path / "o.csv", **{"--cameras": str(tmp_path / "calib.toml")})
+        )
+        == 0
+    )
+    err = errors_and_warnings(capsys)
+    assert err == [
+        "kctrack: warning: camera 'cam1': skew K[0, 1] = 0.5 ignored, as OpenCV's camera model does"
+    ]
+
+
+def test_a_urdf_with_only_collision_geometry_tracks_on_it(tmp_path):
+    from kctrack import Body
+    from kctrack.exceptions import UrdfError
+
+    body = (
+        "<link name='a'><collision><geometry><sphere radius='0.2'/></geometry></collision></link>"
+    )
+    (tmp_path / "c.urdf").write_text(f"<robot name='r'>{body}</robot>")
+    with pytest.warns(UserWarning, match="using the collision geometry"):
+        parts = Body.from_urdf(tmp_path / "c.urdf").parts
+    assert len(parts) == 1 and abs(parts[0].radius - 0.2) < 0.01
+    (tmp_path / "none.urdf").write_text("<robot name='r'><link name='a'/></robot>")
+    with pytest.raises(UrdfError, match="no visual geometry"):
+        Body.from_urdf(tmp_path / "none.urdf")

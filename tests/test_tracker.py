@@ -34,10 +34,10 @@ def test_exact_observations_are_tracked_exactly(body_cache, name):
     sim = simulate(body, SimulationSettings(frames=8, stride=5, seed=2))
     results = run(body, sim)
     for f, r in enumerate(results):
-        assert joint_error_deg(body, r.q, sim.qs[f + 1]).max() < 0.02
+        assert joint_error_deg(body, r.q, sim.qs[f + 1]).max() < 1e-4
         base = np.linalg.norm(body.base_pose(r.q)[:3] - body.base_pose(sim.qs[f + 1])[:3])
-        assert base < 1e-5
-        assert r.residual_median < 1e-4
+        assert base < 1e-7
+        assert r.residual_median < 1e-6
 
 
 def test_fixed_base_placed_anywhere(body_cache):
@@ -48,7 +48,7 @@ def test_fixed_base_placed_anywhere(body_cache):
         sim = simulate(body, SimulationSettings(frames=5, stride=5, seed=15))
         results = run(body, sim)
         for f, r in enumerate(results):
-            assert joint_error_deg(body, r.q, sim.qs[f + 1]).max() < 0.02
+            assert joint_error_deg(body, r.q, sim.qs[f + 1]).max() < 1e-4
         np.testing.assert_allclose(body.base_pose(results[-1].q), pin.SE3ToXYZQUAT(oMb))
     finally:
         body.set_base_placement(pin.SE3.Identity())
@@ -184,7 +184,7 @@ def test_root_first_reaches_the_same_estimate(body_cache):
     simultaneous = run(body, sim)
     root_first = run(body, sim, TrackerOptions(order="root-first"))
     for a, b, q in zip(simultaneous, root_first, sim.qs[1:], strict=True):
-        assert joint_error_deg(body, b.q, q).max() < 0.02
+        assert joint_error_deg(body, b.q, q).max() < 1e-4
         assert np.linalg.norm(pin.difference(body.model, a.q, b.q)) < 1e-6
 
 
@@ -272,3 +272,47 @@ def test_pixels_off_the_body_are_counted_and_ignored(body_cache):
     mixed = Tracker(body, sim.rig, sim.qs[0]).step(0, uv, duv, camera)
     assert (mixed.n_pixels, mixed.n_used) == (2 * n, alone.n_used)
     np.testing.assert_allclose(mixed.q, alone.q, atol=1e-12)
+
+
+def test_covariance_reports_unobservable_directions_as_unknown():
+    from kctrack.tracking.covariance import motion_covariance
+
+    H = np.array([[2.0, 0.0, 0.0], [0.0, 1.0, 1.0], [0.0, 1.0, 1.0]])  # only x1 + x2 is seen
+    cov = motion_covariance(H, H, 0.25, np.ones(3, bool))
+    assert cov[0, 0] == pytest.approx(0.25 / 2.0)
+    assert np.isnan(cov[1:, :]).all() and np.isnan(cov[:, 1:]).all()
+    cov = motion_covariance(np.diag([4.0, 1.0]), np.diag([4.0, 1.0]), 1.0, np.array([True, False]))
+    assert cov[0, 0] == pytest.approx(0.25) and np.isnan(cov[1, 1])
+
+
+def test_std_columns_rotate_the_base_step_into_the_world(body_cache):
+    from kctrack.tracking.sequence import pose_std_columns
+
+    body = load_body(body_cache, "paper_chain")
+    q = body.neutral()
+    R = pin.exp3(np.array([0.0, 0.0, np.pi / 2]))  # base turned 90 deg about z
+    q[:7] = pin.SE3ToXYZQUAT(pin.SE3(R, np.zeros(3)))
+    cov = np.zeros((body.nv, body.nv))
+    cov[0, 0], cov[1, 1], cov[2, 2] = 1e-4, 4e-4, 9e-4  # base x, y, z in the base frame
+    cov[3, 3], cov[5, 5] = 1e-6, 4e-6
+    j = body.coordinates[0]
+    cov[j.idx_v, j.idx_v] = 2.5e-5
+    std = pose_std_columns(body, q, cov)
+    # the base's x axis is the world's y: the variances swap
+    assert std["base_x_std"] == pytest.approx(0.02) and std["base_y_std"] == pytest.approx(0.01)
+    assert std["base_z_std"] == pytest.approx(0.03)
+    assert std["base_rx_std"] == pytest.approx(0.0, abs=1e-12)
+    assert std["base_ry_std"] == pytest.approx(0.001) and std["base_rz_std"] == pytest.approx(0.002)
+    assert std[f"{j.name}_std"] == pytest.approx(0.005)
+
+
+def test_observation_weights_change_the_estimate(body_cache):
+    body = load_body(body_cache, "paper_chain")
+    sim = simulate(body, SimulationSettings(frames=1, stride=5, seed=4, noise=0.5))
+    obs = sim.observations
+    rows = obs.rows(0)
+    args = (0, obs.uv[rows], obs.duv[rows], obs.camera[rows])
+    a = Tracker(body, sim.rig, sim.qs[0]).step(*args, weight=np.ones(rows.stop - rows.start))
+    w = np.where(np.arange(rows.stop - rows.start) % 2 == 0, 1.0, 0.05)
+    b = Tracker(body, sim.rig, sim.qs[0]).step(*args, weight=w)
+    assert np.linalg.norm(pin.difference(body.model, a.q, b.q)) > 1e-5

@@ -10,7 +10,10 @@ noise variance :math:`r_i = \sigma^2`,
 
 which is the paper's :math:`H^{-1}(\sum_i a_i a_i^\top r_i) H^{-\top}` with
 the robust weights included (with unit weights it reduces to
-:math:`\sigma^2 H^{-1}`). Coordinates that are pinned (unobservable) get NaN.
+:math:`\sigma^2 H^{-1}`). Coordinates that are pinned get NaN, and so do
+those with a share in a direction the data do not constrain (an eigenvalue of
+H below 1e-10 of the largest): their variance is unknown, not zero, which is
+what a pseudo-inverse would report.
 """
 
 from __future__ import annotations
@@ -34,7 +37,17 @@ def motion_covariance(
     idx = np.flatnonzero(free)
     if len(idx) == 0:
         return out
-    Hf = H[np.ix_(idx, idx)]
-    Hinv = np.linalg.pinv(Hf, hermitian=True)
-    out[np.ix_(idx, idx)] = sigma2 * Hinv @ H_squared_weights[np.ix_(idx, idx)] @ Hinv.T
+    Hf = 0.5 * (H[np.ix_(idx, idx)] + H[np.ix_(idx, idx)].T)
+    w, V = np.linalg.eigh(Hf)
+    seen = w > UNOBSERVED * max(w.max(initial=0.0), 0.0)
+    Hinv = (V[:, seen] / w[seen]) @ V[:, seen].T
+    block = sigma2 * Hinv @ H_squared_weights[np.ix_(idx, idx)] @ Hinv.T
+    unknown = np.linalg.norm(V[:, ~seen], axis=1) > 1e-6  # a share in an unseen direction
+    block[unknown, :] = np.nan
+    block[:, unknown] = np.nan
+    out[np.ix_(idx, idx)] = block
     return out
+
+
+#: an eigenvalue of H below this share of the largest is a direction the data do not see
+UNOBSERVED = 1e-10
