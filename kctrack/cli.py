@@ -65,10 +65,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     warnings.showwarning = _one_line_warning
     try:
         args = build_parser().parse_args(argv)
+        from kctrack.commands.common import blas_threads
         from kctrack.exceptions import KctrackError
 
         try:
-            return args.func(args)
+            with blas_threads():
+                return args.func(args)
         except KctrackError as exc:
             print(f"kctrack: error: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT

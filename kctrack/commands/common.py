@@ -8,8 +8,11 @@ what it needs when it runs.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -49,6 +52,21 @@ def non_negative(text: str) -> float:
     if not value >= 0.0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
     return value
+
+
+@contextmanager
+def blas_threads() -> Iterator[None]:
+    """BLAS on one thread (``KCTRACK_BLAS_THREADS`` to change) inside the block.
+
+    The tracker's dense algebra is small (tens of unknowns) and runs beside
+    numba and Embree: a BLAS thread per core only adds contention
+    (``benchmarks/blas_threads.py`` measures it).
+    """
+    from threadpoolctl import threadpool_limits
+
+    n = int(os.environ.get("KCTRACK_BLAS_THREADS", "1"))
+    with threadpool_limits(limits=n if n > 0 else None, user_api="blas"):
+        yield
 
 
 class Progress:
