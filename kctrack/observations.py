@@ -165,8 +165,12 @@ def _read_npz(path: Path) -> dict[str, np.ndarray]:
                         raise
                     columns[name] = _read_object_column(archive.zip, name, path)
             return columns
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise ObservationError(f"cannot read .npz: {exc}", path) from exc
+    except ObservationError:
+        raise
+    except Exception as exc:  # numpy and zipfile parsing untrusted bytes raise many kinds
+        raise ObservationError(
+            f"cannot read .npz (corrupt archive: {type(exc).__name__}: {exc})", path
+        ) from None
 
 
 class _ArrayUnpickler(pickle.Unpickler):
