@@ -5,7 +5,7 @@ f = 800 px, 3 m away), about 8,000 surface pixels per frame, 30 fps.
 Times, on one core, the whole ``Tracker.step`` (ray-cast association plus
 the iterative proxsuite QPs), and for the same frames the alternative a
 user would otherwise pick: ``scipy.optimize.least_squares`` (method trf,
-joint limits as bounds, finite-difference Jacobian) minimising the same
+joint limits as bounds, a finite-difference or the analytic Jacobian) minimising the same
 reprojection residuals of the same associated points, started from the last
 pose and from the tracker's own constant-velocity start. Each frame's time
 is the fastest of ``--repeats`` passes for both contenders (each pass times
@@ -31,6 +31,8 @@ import pinocchio as pin  # noqa: E402
 from human_case import human_case  # noqa: E402  (benchmarks/, the script's folder)
 from scipy.optimize import least_squares  # noqa: E402
 
+from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks  # noqa: E402
+from kctrack.motion.pixel_jacobian import pixel_jacobian  # noqa: E402
 from kctrack.motion.point_velocity import placements_arrays, world_points  # noqa: E402
 from kctrack.tracking.tracker import Tracker  # noqa: E402
 
@@ -43,6 +45,8 @@ SCIPY_RUNS = {
         "predicted",
         {"x_scale": "jac", "xtol": 1e-10, "ftol": 1e-10, "gtol": 1e-10},
     ),
+    # what a numerical engineer would write: the same solver given the analytic Jacobian
+    "constant-velocity start, analytic Jacobian (jac=)": ("predicted", {"jac": "analytic"}),
 }
 
 
@@ -74,12 +78,25 @@ def scipy_step(body, rig, q, x0, part, local, target, cams, settings):
             out[sel] = cam.project(X[sel]) - target[sel]
         return out.ravel()
 
+    settings = dict(settings)
+    jac: str | Callable = settings.pop("jac", "2-point")
+    if jac == "analytic":
+        packed = PackedRig.from_rig(rig)
+
+        def jac(delta):  # d residual / d delta = A(q + delta) dIntegrate/d delta
+            qd = pin.integrate(body.model, q, delta)
+            body.forward(qd)
+            R, t = placements_arrays(body.part_placements())
+            pts = residuals_and_blocks(R, t, part, local, cams, packed, target)
+            A = pixel_jacobian(pts.B, part, body.part_jacobians())
+            return A @ pin.dIntegrate(body.model, q, delta, pin.ARG1)
+
     res = least_squares(
         residual,
         np.clip(x0, lo, hi),
         bounds=(lo, hi),
         method="trf",
-        jac="2-point",
+        jac=jac,
         **settings,
     )
     return pin.integrate(body.model, q, res.x), res
@@ -152,7 +169,7 @@ def main() -> None:
     for label in SCIPY_RUNS:
         sp = np.median(s_times[label].min(axis=0)) * 1e3
         print(
-            f"scipy least_squares (trf, bounds, 2-point FD Jacobian, same association; {label}): "
+            f"scipy least_squares (trf, bounds, same association; {label}): "
             f"median {sp:.0f} ms/frame over frames {frames.start}-{frames.stop - 1}, "
             f"worst joint error {np.degrees(max(s_err[label])):.2e} deg; "
             f"ratio scipy / kctrack {sp / kc_same:.0f}x"
