@@ -136,10 +136,21 @@ def read_observations(path: str | Path, rig: Rig) -> Observations:
     lookup = {name: k for k, name in enumerate(rig.names)}
     uniq, inverse = np.unique(names, return_inverse=True)
     camera = np.array([lookup[u] for u in uniq], dtype=int)[inverse] if n else np.zeros(0, int)
+    uv = np.column_stack([numeric["u"], numeric["v"]])
+    outside = [
+        int(np.count_nonzero(~cam.in_image(uv[camera == k]))) for k, cam in enumerate(rig)
+    ]
+    if any(outside):
+        shown = ", ".join(f"{c.name} {m}" for c, m in zip(rig, outside, strict=True) if m)
+        warnings.warn(
+            f"{path}: {sum(outside)} row(s) lie outside their camera's image ({shown}): check "
+            "the calibration's size and the cameras' names",
+            stacklevel=2,
+        )
     return Observations(
         frame=frame.astype(int),
         camera=camera,
-        uv=np.column_stack([numeric["u"], numeric["v"]]),
+        uv=uv,
         duv=np.column_stack([numeric["du"], numeric["dv"]]),
         weight=weight,
         camera_names=rig.names,

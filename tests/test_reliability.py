@@ -283,3 +283,12 @@ def test_a_urdf_with_only_collision_geometry_tracks_on_it(tmp_path):
     (tmp_path / "none.urdf").write_text("<robot name='r'><link name='a'/></robot>")
     with pytest.raises(UrdfError, match="no visual geometry"):
         Body.from_urdf(tmp_path / "none.urdf")
+
+
+def test_pixels_outside_their_camera_are_counted(tmp_path, sequence, capsys):
+    (tmp_path / "obs.csv").write_text(
+        "frame,camera,u,v,du,dv\n0,cam1,5000,10,0,0\n0,cam2,10,10,0,0\n"
+    )
+    main(track_args(sequence, tmp_path / "o.csv", **{"--observations": str(tmp_path / "obs.csv")}))
+    err = errors_and_warnings(capsys)
+    assert any("1 row(s) lie outside their camera's image (cam1 1)" in line for line in err)
