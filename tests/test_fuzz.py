@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import io
 import shutil
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -91,7 +92,9 @@ def test_readers_succeed_or_raise_kctracks_own_error(base, tmp_path_factory, nam
         path.write_bytes(data)
         cases.append(1)
         try:
-            read(name, path, base)
+            with warnings.catch_warnings():  # a warning is a legitimate outcome
+                warnings.simplefilter("ignore")
+                read(name, path, base)
         except KctrackError:
             pass
 
