@@ -230,6 +230,11 @@ class Body:
             return None
         return lo, hi
 
+    def is_prismatic(self, c: Coordinate) -> bool:
+        """Whether coordinate ``c`` is a prismatic joint (metres, not radians)."""
+        short = self.model.joints[c.joint_id].shortname()
+        return "Prismatic" in short or short in ("JointModelPX", "JointModelPY", "JointModelPZ")
+
     def coordinate(self, name: str) -> Coordinate:
         """The coordinate of joint ``name``; :class:`UnknownName` if there is none."""
         for c in self._coordinates:

@@ -1,0 +1,61 @@
+"""OpenSim storage (``.mot``) of joint angles: a header up to ``endheader``, then a table.
+
+Columns: ``time`` [s], the base as translations ``<root>_tx, _ty, _tz`` [m]
+and rotations ``<root>_tilt, _list, _rotation`` [deg] (body-fixed Z, X, Y
+Euler angles, as OpenSim's pelvis), both in Pose2Sim's Y-up axes (TRC
+(X, Y, Z) = calibration world (Y, Z, X)), then one column per pose-table
+joint: degrees for revolute and continuous joints, metres for prismatic ones.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from kctrack.body.body import Body
+from kctrack.body.pose_table import PoseTable
+from kctrack.io.trc import world_to_trc
+from kctrack.io_utils import atomic_write
+
+#: world -> TRC axes as a rotation matrix (rows: TRC axes in world coordinates)
+WORLD_TO_TRC = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+
+
+def mot_columns(body: Body, table: PoseTable, fps: float) -> tuple[list[str], np.ndarray]:
+    """The storage's column names and values (F, C) of ``table``."""
+    root = body.root_link
+    names = ["time"]
+    cols = [np.asarray(table.frames, float) / fps]
+    base = np.asarray(table.base, float)  # the fixed base's placement too
+    names += [f"{root}_tx", f"{root}_ty", f"{root}_tz"]
+    cols += list(world_to_trc(base[:, :3]).T)
+    R = Rotation.from_quat(base[:, 3:7]).as_matrix()  # scalar last, as the table stores it
+    euler = Rotation.from_matrix(WORLD_TO_TRC @ R @ WORLD_TO_TRC.T).as_euler("ZXY")
+    names += [f"{root}_tilt", f"{root}_list", f"{root}_rotation"]
+    cols += list(np.degrees(euler).T)
+    for k, c in enumerate(body.coordinates):
+        names.append(c.name)
+        values = table.joints[:, k]
+        cols.append(values if body.is_prismatic(c) else np.degrees(values))
+    return names, np.column_stack(cols)
+
+
+def write_mot(path: str | Path, body: Body, table: PoseTable, fps: float) -> None:
+    """Write ``table`` as OpenSim storage at ``fps`` [Hz] (module docstring)."""
+    path = Path(path)
+    names, values = mot_columns(body, table, fps)
+    header = [
+        path.stem,
+        "version=1",
+        f"nRows={len(values)}",
+        f"nColumns={len(names)}",
+        "inDegrees=yes",
+        "endheader",
+        "\t".join(names),
+    ]
+    with atomic_write(path) as handle:
+        handle.write("\n".join(header) + "\n")
+        for row in values:
+            handle.write("\t".join(f"{v:.8f}" for v in row) + "\n")

@@ -1,0 +1,45 @@
+"""TRC marker files as Pose2Sim writes them and OpenSim reads them (contract section 7).
+
+Tab-separated: a five-line header (file type; data rate, camera rate, frame
+and marker counts, units; marker names; X1 Y1 Z1 ... labels), then one row
+per image: ``Frame#`` k from 1 for image k - 1, ``Time`` = k / fps, and the
+markers' coordinates in metres, Y-up as Pose2Sim writes them: TRC (X, Y, Z)
+= calibration world (Y, Z, X).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from kctrack.io_utils import atomic_write
+
+
+def world_to_trc(points: np.ndarray) -> np.ndarray:
+    """Calibration-world points (..., 3) in TRC axes: (X, Y, Z) = world (Y, Z, X)."""
+    return np.asarray(points)[..., [1, 2, 0]]
+
+
+def write_trc(
+    path: str | Path, names: Sequence[str], frames: np.ndarray, points: np.ndarray, fps: float
+) -> None:
+    """Markers ``points`` (F, M, 3) [m, calibration world] at images ``frames`` (F,)."""
+    path = Path(path)
+    points = world_to_trc(points)
+    n, m = points.shape[:2]
+    first = int(frames[0]) if n else 0
+    lines = [
+        f"PathFileType\t4\t(X/Y/Z)\t{path.name}",
+        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame"
+        "\tOrigNumFrames",
+        f"{fps:g}\t{fps:g}\t{n}\t{m}\tm\t{fps:g}\t{first}\t{n}",
+        "Frame#\tTime\t" + "\t\t\t".join(names) + "\t\t",
+        "\t\t" + "\t".join(f"X{k}\tY{k}\tZ{k}" for k in range(1, m + 1)),
+    ]
+    for f, row in zip(frames, points, strict=True):
+        k = int(f) + 1
+        lines.append(f"{k}\t{k / fps:.6f}\t" + "\t".join(f"{v:.6f}" for v in row.ravel()))
+    with atomic_write(path) as handle:
+        handle.write("\n".join(lines) + "\n")
