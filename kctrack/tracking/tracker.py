@@ -87,7 +87,7 @@ class TrackerOptions(LoopSettings):
     unobserved: Literal["coast", "hold"] = "coast"
     coast_decay: float = 0.8
     motion_prior: float = MOTION_PRIOR
-    drift: float = 2e-4
+    drift: float = 5e-4
     start_std: float = 0.02
 
     def __post_init__(self) -> None:
