@@ -137,9 +137,7 @@ def read_observations(path: str | Path, rig: Rig) -> Observations:
     uniq, inverse = np.unique(names, return_inverse=True)
     camera = np.array([lookup[u] for u in uniq], dtype=int)[inverse] if n else np.zeros(0, int)
     uv = np.column_stack([numeric["u"], numeric["v"]])
-    outside = [
-        int(np.count_nonzero(~cam.in_image(uv[camera == k]))) for k, cam in enumerate(rig)
-    ]
+    outside = [int(np.count_nonzero(~cam.in_image(uv[camera == k]))) for k, cam in enumerate(rig)]
     if any(outside):
         shown = ", ".join(f"{c.name} {m}" for c, m in zip(rig, outside, strict=True) if m)
         warnings.warn(

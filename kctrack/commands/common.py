@@ -75,14 +75,17 @@ class Progress:
     def __init__(self, enabled: bool, what: str = "frames") -> None:
         self.enabled, self.what = enabled, what
         self.tty = sys.stderr.isatty()
-        self.t0 = time.perf_counter()
+        self.t0: float | None = None  # from the first report: set-up before it is not counted
         self._last_line = -1
 
     def __call__(self, done: int, total: int, result: object = None) -> None:
         """Report ``done`` of ``total`` (and the result's residual, when it has one)."""
         if not self.enabled:
             return
-        rate = done / max(time.perf_counter() - self.t0, 1e-9)
+        now = time.perf_counter()
+        if self.t0 is None:
+            self.t0 = now
+        rate = (done - 1) / (now - self.t0) if now > self.t0 else 0.0
         residual = getattr(result, "residual_median", None)
         tail = f"  residual {residual:.3g} px" if residual is not None else ""
         if self.tty:

@@ -35,15 +35,21 @@ def _frame_index(path: Path) -> int | None:
     return int(groups[-1]) if groups else None
 
 
-def pair_folders(folders: list[Path], rig: Rig) -> tuple[dict[int, Path], str | None]:
-    """Camera (rig index) -> subfolder, and a message when paired in sorted order.
+def pair_folders(
+    folders: list[Path], rig: Rig, strip_suffix: bool = False
+) -> tuple[dict[int, Path], str | None]:
+    """Camera (rig index) -> subfolder (or file), and a message when paired in sorted order.
 
-    A subfolder pairs with the camera whose normalised name it equals; when
-    none does, subfolders and cameras are paired in sorted order, as Pose2Sim
-    pairs them.
+    A subfolder pairs with the camera whose normalised name it equals (a
+    file's suffix dropped with ``strip_suffix``); when none does, they are
+    paired with the cameras in sorted order, as Pose2Sim pairs them.
     """
     by_name = {_normalized(c.name): k for k, c in enumerate(rig)}
-    matched = {by_name[_normalized(f.name)]: f for f in folders if _normalized(f.name) in by_name}
+
+    def key(f: Path) -> str:
+        return _normalized(f.stem if strip_suffix and f.is_file() else f.name)
+
+    matched = {by_name[key(f)]: f for f in folders if key(f) in by_name}
     if matched:
         return matched, None
     cameras = sorted(range(len(rig)), key=lambda k: rig.cameras[k].name)

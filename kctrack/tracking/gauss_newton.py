@@ -75,9 +75,7 @@ class Objective:
         joints = [t.joints for t in self.terms if t.joints is not None]
         self.joints = np.unique(np.concatenate(joints)) if joints else None
 
-    def evaluate(
-        self, q: np.ndarray, x: Configuration | None = None
-    ) -> tuple[Configuration, list]:
+    def evaluate(self, q: np.ndarray, x: Configuration | None = None) -> tuple[Configuration, list]:
         """The snapshot at ``q`` (or ``x``, one the caller made there) and every term's state."""
         if x is None:
             x = Configuration(self.body, q, self.parts, self.joints)

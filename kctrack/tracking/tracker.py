@@ -415,9 +415,7 @@ class Tracker:
         if kp_term is not None:
             terms.append(kp_term)
         objective = Objective(body, terms)
-        sol = minimize(
-            objective, q_r, self._solve, self._keypoint_loop, pinned, start=x0
-        )
+        sol = minimize(objective, q_r, self._solve, self._keypoint_loop, pinned, start=x0)
         # the posterior's information: the last linearisation (within a tenth of a sigma of
         # the estimate when the loop stopped there), else the blocks at the estimate
         H_post = sol.H if sol.H is not None else objective.blocks(sol.states)[0]
@@ -433,9 +431,7 @@ class Tracker:
             result.keypoint_scale = kp_term.sigma
 
     # ------------------------------------------------------------ keypoints
-    def _keypoint_term(
-        self, x: Configuration, detections: list[np.ndarray]
-    ) -> KeypointTerm | None:
+    def _keypoint_term(self, x: Configuration, detections: list[np.ndarray]) -> KeypointTerm | None:
         """The keypoint term of the people who agree with the body at ``x``, per camera."""
         if self.keypoints is None:
             raise ValueError("keypoints given, but the tracker has no keypoint map")

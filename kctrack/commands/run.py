@@ -1,0 +1,47 @@
+"""``kctrack run``: a Pose2Sim trial folder to poses and the files other tools read."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from kctrack.commands.common import Progress
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``run``."""
+    p = sub.add_parser("run", help="a Pose2Sim trial folder to poses, TRC, MOT and a report")
+    p.add_argument("trial", help="trial folder: videos/, pose/, calibration/ here or above")
+    p.add_argument("--static", help="static trial to fit the subject's size on")
+    p.add_argument("--no-scale", action="store_true", help="keep the model's segment lengths")
+    p.add_argument("--urdf", default="human", help="body (default: the bundled human)")
+    p.add_argument("--keypoint-map", help="map TOML or skeleton name (default: the trial's)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Process the trial; the outputs appear together at the end."""
+    from kctrack.io_utils import check_outputs
+    from kctrack.trial.run import RunSettings, run_trial
+
+    out = Path(args.out)
+    names = ("poses.csv", "keypoints.trc", "angles.mot", "report.png", "subject.urdf")
+    check_outputs([out / n for n in names], [args.trial, args.static])
+    settings = RunSettings(
+        urdf=args.urdf,
+        static=Path(args.static) if args.static else None,
+        scale=not args.no_scale,
+        keypoint_map=args.keypoint_map,
+    )
+    t0 = time.perf_counter()
+    figures = run_trial(args.trial, out, settings, Progress(not args.quiet))
+    print(
+        f"kctrack: {figures['frames']} frames of {args.trial} in {time.perf_counter() - t0:.1f} s, "
+        f"{figures['pixels']} pixels per frame (median), keypoint residual "
+        f"{figures['keypoint_residual']:.1f} px (median); wrote {out}/"
+        + "{poses.csv, keypoints.trc, angles.mot, report.png}"
+    )
+    return 0

@@ -1,0 +1,93 @@
+"""A trial folder as Pose2Sim lays it out (contract section 7).
+
+``videos/`` holds one video file or image folder per camera, ``pose/`` the
+keypoint folders of section 5, and the calibration TOML sits in a
+``calibration/`` folder of the trial or of the nearest parent that has one;
+a Pose2Sim ``Config.toml`` there or above gives the skeleton and frame rate.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from kctrack.camera.calibration import Rig
+from kctrack.exceptions import InputError
+from kctrack.io.openpose import pair_folders
+from kctrack.keypoints.keypoint_map import skeleton_name
+
+VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".m4v", ".webm"}
+
+
+class TrialError(InputError):
+    """A trial folder that lacks what a run needs."""
+
+
+def nearest(trial: Path, relative: str) -> Path | None:
+    """``relative`` in ``trial`` or its nearest parent that has it."""
+    for folder in (trial, *trial.parents):
+        if (folder / relative).exists():
+            return folder / relative
+    return None
+
+
+@dataclass
+class Trial:
+    """What a trial folder holds: calibration, per-camera video sources, keypoints, settings."""
+
+    root: Path
+    calibration: Path
+    videos: dict[int, Path]
+    pose: Path
+    skeleton: str | None
+    frame_rate: float | None
+    pairing: str | None = None
+
+    @classmethod
+    def discover(cls, root: str | Path) -> Trial:
+        """Find the trial's files; :class:`TrialError` names what is missing."""
+        root = Path(root)
+        if not root.is_dir():
+            raise TrialError("trial folder not found", root)
+        calib_dir = nearest(root, "calibration")
+        tomls = sorted(calib_dir.glob("*.toml")) if calib_dir is not None else []
+        if not tomls:
+            raise TrialError(
+                "no calibration TOML in a calibration/ folder of the trial or of a parent", root
+            )
+        if not (root / "pose").is_dir():
+            raise TrialError("no pose/ folder of keypoints (OpenPose JSON per camera)", root)
+        if not (root / "videos").is_dir():
+            raise TrialError("no videos/ folder (a video or image folder per camera)", root)
+        config = nearest(root, "Config.toml")
+        skeleton = frame_rate = None
+        if config is not None:
+            try:
+                doc = tomllib.loads(config.read_text(encoding="utf-8-sig"))
+            except (OSError, tomllib.TOMLDecodeError) as exc:
+                raise TrialError(f"Config.toml does not parse: {exc}", config) from None
+            model = doc.get("pose", {}).get("pose_model")
+            skeleton = skeleton_name(str(model)) if model else None
+            rate = doc.get("project", {}).get("frame_rate")
+            frame_rate = float(rate) if isinstance(rate, int | float) and rate > 0 else None
+        return cls(root, tomls[0], {}, root / "pose", skeleton, frame_rate)
+
+    def pair_videos(self, rig: Rig) -> None:
+        """Pair each camera with its video or image folder (by name, else in sorted order)."""
+        sources = sorted(
+            p
+            for p in (self.root / "videos").iterdir()
+            if p.is_dir() or p.suffix.lower() in VIDEO_SUFFIXES
+        )
+        if not sources:
+            raise TrialError("no video files or image folders in videos/", self.root)
+        pairs, message = pair_folders(sources, rig, strip_suffix=True)
+        missing = [c.name for k, c in enumerate(rig) if k not in pairs]
+        if missing:
+            raise TrialError(
+                f"camera(s) {', '.join(missing)} have no video in videos/ "
+                f"({len(sources)} found for {len(rig)} cameras)",
+                self.root,
+            )
+        self.videos, self.pairing = pairs, message

@@ -1,0 +1,246 @@
+"""``kctrack run``: a trial folder to poses in one streaming pass.
+
+1. The trial's files (:mod:`kctrack.trial.layout`); cameras pair with videos
+   and keypoint folders by name, else in sorted order.
+2. The subject's size, fitted to the static trial's keypoints (or the
+   trial's own, or not at all), written as ``subject.urdf``.
+3. The start pose fitted to the first image with keypoints in two cameras.
+4. Frame by frame: each camera's next image is decoded, DIS flow measured
+   inside the body's box only (:mod:`kctrack.trial.body_flow`), and the
+   tracker fuses those displacements with the next image's keypoints. Two
+   images per camera are in memory at a time.
+5. The outputs of contract section 7, written together at the end.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from kctrack.body.body import Body
+from kctrack.body.pose_table import PoseTable, write_pose_csv
+from kctrack.camera.calibration import Rig, read_calibration
+from kctrack.data import body_urdf
+from kctrack.exceptions import InputError
+from kctrack.fitting.scale import fit_scale
+from kctrack.fitting.start_pose import fit_start_pose
+from kctrack.flow import SIZE_TOLERANCE, read_frames
+from kctrack.io.keypoint_map import load_keypoint_map
+from kctrack.io.mot import write_mot
+from kctrack.io.openpose import KeypointFolders
+from kctrack.io.scaled_urdf import write_scaled_urdf
+from kctrack.io.trc import write_trc
+from kctrack.io_utils import outputs
+from kctrack.keypoints.skeletons import skeleton_from_count
+from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
+from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
+from kctrack.trial.layout import Trial, TrialError
+
+
+@dataclass
+class RunSettings:
+    """What ``kctrack run`` does beyond the defaults."""
+
+    urdf: str = "human"
+    static: Path | None = None
+    scale: bool = True
+    keypoint_map: str | None = None
+    scale_images: int = 10
+    flow: RegionFlowSettings = RegionFlowSettings()
+
+
+def say(text: str) -> None:
+    """A line of progress on stderr."""
+    print(f"kctrack: {text}", file=sys.stderr, flush=True)
+
+
+def _skeleton(trial: Trial, folders: KeypointFolders, spec: str | None) -> str:
+    if spec:
+        return spec
+    if trial.skeleton:
+        return trial.skeleton
+    for frame in folders.frames:
+        for people in folders.detections(frame):
+            if people.size:
+                name = skeleton_from_count(people.shape[1])
+                if name is None:
+                    raise TrialError(
+                        f"{people.shape[1]} keypoints per person match no bundled skeleton; "
+                        "give --keypoint-map",
+                        trial.pose,
+                    )
+                say(f"{people.shape[1]} keypoints per person: skeleton {name}")
+                return name
+    raise TrialError("no person detected in any keypoint file", trial.pose)
+
+
+def _frames(trial: Trial, rig: Rig) -> list[Iterator[np.ndarray]]:
+    """One grey-image iterator per camera; sizes checked against the calibration."""
+    readers = []
+    for k, cam in enumerate(rig):
+        source = trial.videos[k]
+        frames = read_frames(source)
+        try:
+            first = next(frames)
+        except StopIteration:
+            raise TrialError("no image in the video", source) from None
+        h, w = first.shape[:2]
+        cw, ch = cam.size
+        if abs(w - cw) > SIZE_TOLERANCE or abs(h - ch) > SIZE_TOLERANCE:
+            raise InputError(
+                f"images are {w} x {h} px, camera {cam.name!r} is calibrated for {cw:g} x {ch:g}",
+                source,
+            )
+        if (w, h) != (int(cw), int(ch)):
+            say(
+                f"{source.name}: {w} x {h} px against the calibration's {cw:g} x {ch:g}; used as is"
+            )
+
+        def chain(first: np.ndarray = first, rest: Iterator[np.ndarray] = frames):
+            yield first
+            yield from rest
+
+        readers.append(chain())
+    return readers
+
+
+def _fps(trial: Trial) -> float:
+    if trial.frame_rate:
+        return trial.frame_rate
+    source = next(iter(trial.videos.values()))
+    if source.is_file():
+        capture = cv2.VideoCapture(str(source))
+        fps = capture.get(cv2.CAP_PROP_FPS)
+        capture.release()
+        if fps and fps > 0:
+            return float(fps)
+    return 30.0
+
+
+def run_trial(
+    trial_dir: str | Path,
+    out: str | Path,
+    settings: RunSettings | None = None,
+    progress: Callable[[int, int, FrameResult], None] | None = None,
+) -> dict[str, object]:
+    """Process one trial into ``out`` (module docstring); returns figures for a summary."""
+    settings = settings or RunSettings()
+    out = Path(out)
+    trial = Trial.discover(trial_dir)
+    rig = read_calibration(trial.calibration)
+    trial.pair_videos(rig)
+    if trial.pairing:
+        say(trial.pairing.replace("keypoint folders", "videos"))
+    folders = KeypointFolders.open(trial.pose, rig)
+    if folders.pairing:
+        say(folders.pairing)
+    body = Body.from_urdf(body_urdf(settings.urdf))
+    skeleton = _skeleton(trial, folders, settings.keypoint_map)
+    fps = _fps(trial)
+    subject = out / "subject.urdf"
+    staged: list[tuple[Path, Path]] = []
+    if settings.scale:
+        source = Trial.discover(settings.static) if settings.static else trial
+        scale_folders = KeypointFolders.open(source.pose, rig) if settings.static else folders
+        usable = [f for f in scale_folders.frames if scale_folders.cameras_with_detections(f) >= 2]
+        if not usable:
+            raise TrialError("no image with keypoints in two cameras to scale on", source.pose)
+        chosen = usable[:: max(1, len(usable) // settings.scale_images)][: settings.scale_images]
+        kp0 = load_keypoint_map(skeleton, body).on_body(body)
+        fit = fit_scale(body, rig, kp0, {f: scale_folders.detections(f) for f in chosen})
+        out.mkdir(parents=True, exist_ok=True)
+        tmp = out / ".subject.urdf.tmp"
+        write_scaled_urdf(body.urdf_path, tmp, *fit.scaling.urdf_factors(body, fit.factors))
+        staged.append((tmp, subject))
+        body = Body.from_urdf(tmp)
+        say(f"scaled on {len(chosen)} image(s) of {source.root.name}")
+    kp = load_keypoint_map(skeleton, body).on_body(body)
+    start = next((f for f in folders.frames if folders.cameras_with_detections(f) >= 2), None)
+    if start is None:
+        raise TrialError("no image has keypoints in two cameras", trial.pose)
+    fit0 = fit_start_pose(body, rig, kp, folders.detections(start))
+    tracker = Tracker(body, rig, fit0.q, TrackerOptions(), kp, fit0.covariance)
+    regions = BodyRegions(body)
+    readers = _frames(trial, rig)
+    previous = []
+    for reader in readers:  # skip to the start image
+        image = None
+        for _ in range(start + 1):
+            image = next(reader, None)
+        if image is None:
+            raise TrialError(f"a video ends before the start image {start}", trial.root)
+        previous.append(image)
+    frames, qs, results = [start], [tracker.q.copy()], []
+    total = max(folders.last_frame - start, 0)
+    f = start
+    while True:
+        current = [next(reader, None) for reader in readers]
+        if any(c is None for c in current) or f + 1 > folders.last_frame:
+            break
+        uv, duv, cam, w = [], [], [], []
+        for k, camera in enumerate(rig):
+            box = regions.box(tracker.q, camera, settings.flow.margin)
+            if box is None:
+                continue
+            a, b, c = region_flow(previous[k], current[k], box, settings.flow)
+            uv.append(a)
+            duv.append(b)
+            w.append(c)
+            cam.append(np.full(len(a), k))
+        stack = lambda xs, d: np.concatenate(xs) if xs else np.zeros((0, d))  # noqa: E731
+        result = tracker.step(
+            f,
+            stack(uv, 2),
+            stack(duv, 2),
+            np.concatenate(cam).astype(int) if cam else np.zeros(0, int),
+            np.concatenate(w) if w else np.zeros(0),
+            keypoints=folders.detections(f + 1),
+        )
+        results.append(result)
+        frames.append(f + 1)
+        qs.append(result.q.copy())
+        if progress is not None:
+            progress(len(results), total, result)
+        previous = current
+        f += 1
+    if not results:
+        raise TrialError("fewer than two images to track", trial.root)
+    table = PoseTable.from_configurations(body, frames, qs)
+    names = list(kp.map.names)
+    points = np.array([kp.world_points(body, q) for q in qs])
+    with outputs():
+        write_pose_csv(out / "poses.csv", body, table)
+        write_trc(out / "keypoints.trc", names, np.array(frames), points, fps)
+        write_mot(out / "angles.mot", body, table, fps)
+        from kctrack.plots import plot_track_report
+
+        series = {}
+        for k, camera in enumerate(rig):
+            series[camera.name] = [
+                float(np.median(r.keypoint_residuals[r.keypoint_camera == k]))
+                if np.any(r.keypoint_camera == k)
+                else float("nan")
+                for r in results
+            ]
+        plot_track_report(
+            out / "report.png",
+            body.joint_names,
+            table,
+            [r.n_used for r in results],
+            [r.residual_median for r in results],
+            title=f"kctrack run: {trial.root.name}",
+            keypoint_residuals=series,
+        )
+    for tmp, final in staged:
+        tmp.replace(final)
+    residuals = np.concatenate([r.keypoint_residuals for r in results])
+    return {
+        "frames": len(frames),
+        "pixels": int(np.median([r.n_used for r in results])),
+        "keypoint_residual": float(np.median(residuals)) if len(residuals) else float("nan"),
+    }

@@ -1,0 +1,75 @@
+"""``kctrack run`` on the shared real trial, and bad trial folders."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kctrack.cli import main
+
+TRIAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "pose2sim_static_trial"
+needs_trial = pytest.mark.skipif(not TRIAL.is_dir(), reason="the shared trial is not beside")
+
+
+@needs_trial
+def test_run_on_the_shared_static_trial_writes_every_output(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", str(TRIAL), "--static", str(TRIAL), "--out", str(out), "--quiet"]) == 0
+    for name in ("poses.csv", "keypoints.trc", "angles.mot", "report.png", "subject.urdf"):
+        assert (out / name).is_file(), name
+    rows = (out / "poses.csv").read_text().splitlines()
+    assert len(rows) == 1 + 11  # frames 0..10: the videos hold 11 images
+    trc = (out / "keypoints.trc").read_text().splitlines()
+    assert trc[3].startswith("Frame#\tTime\tNose") and trc[5].startswith("1\t")
+    captured = capsys.readouterr()
+    assert "1080 x 1920 px against the calibration's 1088 x 1920" in captured.err
+    assert "11 frames" in captured.out and "keypoint residual" in captured.out
+
+
+def copy_trial(tmp_path: Path) -> Path:
+    trial = tmp_path / "trial"
+    shutil.copytree(TRIAL, trial)
+    return trial
+
+
+@needs_trial
+@pytest.mark.parametrize("case", ["no calibration", "no videos", "a camera without video"])
+def test_bad_trial_folders_exit_2_with_one_line_and_no_output(tmp_path, capsys, case):
+    trial = copy_trial(tmp_path)
+    if case == "no calibration":
+        shutil.rmtree(trial / "calibration")
+    elif case == "no videos":
+        shutil.rmtree(trial / "videos")
+    else:
+        (trial / "videos" / "cam04.mp4").unlink()
+    out = tmp_path / "out"
+    assert main(["run", str(trial), "--no-scale", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in err[0]
+    needle = {
+        "no calibration": "calibration",
+        "no videos": "videos/",
+        "a camera without video": "cam_04",
+    }
+    assert needle[case] in err[0]
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_region_flow_returns_full_image_pixels():
+    import cv2
+
+    from kctrack.trial.body_flow import RegionFlowSettings, region_flow
+
+    rng = np.random.default_rng(0)
+    texture = cv2.GaussianBlur((rng.random((960, 1280)) * 255).astype(np.uint8), (0, 0), 2.0)
+    M = np.float32([[1, 0, 4.0], [0, 1, -2.0]])  # 4 px right, 2 px up, in full pixels
+    moved = cv2.warpAffine(
+        texture, M, (1280, 960), flags=cv2.INTER_CUBIC, borderMode=cv2.BORDER_REFLECT
+    )
+    box = (300, 200, 1100, 900)
+    uv, duv, w = region_flow(texture, moved, box, RegionFlowSettings(max_side=400))
+    assert uv[:, 0].min() >= 300 - 1 and uv[:, 0].max() <= 1100 and uv[:, 1].min() >= 200 - 1
+    np.testing.assert_allclose(np.median(duv, axis=0), [4.0, -2.0], atol=0.1)
