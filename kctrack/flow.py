@@ -40,8 +40,8 @@ def _natural_key(path: Path) -> list[int | str]:
     return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", path.name)]
 
 
-def read_frames(source: str | Path) -> Iterator[np.ndarray]:
-    """Grey 8-bit images from a folder of images or a video file.
+def read_frames(source: str | Path, colour: bool = False) -> Iterator[np.ndarray]:
+    """Grey (or, with ``colour``, BGR) 8-bit images from a folder of images or a video file.
 
     A folder's images come in natural order of their names (``frame2`` before
     ``frame10``), as image sequences are numbered with or without zero padding.
@@ -54,7 +54,7 @@ def read_frames(source: str | Path) -> Iterator[np.ndarray]:
             raise InputError("no image files (png, jpg, bmp, tif) in the folder", source)
         for path in files:
             with silenced_stderr():
-                image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+                image = cv2.imread(str(path), cv2.IMREAD_COLOR if colour else cv2.IMREAD_GRAYSCALE)
             if image is None:
                 raise InputError("cannot read image", path)
             yield image
@@ -70,7 +70,10 @@ def read_frames(source: str | Path) -> Iterator[np.ndarray]:
             ok, frame = capture.read()
             if not ok:
                 break
-            yield cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) if frame.ndim == 3 else frame
+            if colour:
+                yield frame if frame.ndim == 3 else cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
+            else:
+                yield cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) if frame.ndim == 3 else frame
     finally:
         capture.release()
 

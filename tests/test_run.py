@@ -24,6 +24,14 @@ def test_run_on_the_shared_static_trial_writes_every_output(tmp_path, capsys):
     assert len(rows) == 1 + 11  # frames 0..10: the videos hold 11 images
     trc = (out / "keypoints.trc").read_text().splitlines()
     assert trc[3].startswith("Frame#\tTime\tNose") and trc[5].startswith("1\t")
+    import cv2
+
+    for camera in ("cam_01", "cam_02", "cam_03", "cam_04"):
+        video = cv2.VideoCapture(str(out / "overlay" / f"{camera}.mp4"))
+        assert int(video.get(cv2.CAP_PROP_FRAME_COUNT)) == 11
+        ok, image = video.read()
+        assert ok and image.shape[0] == 1920
+    assert not list(out.rglob(".*tmp*"))
     captured = capsys.readouterr()
     assert "1080 x 1920 px against the calibration's 1088 x 1920" in captured.err
     assert "11 frames" in captured.out and "keypoint residual" in captured.out

@@ -11,7 +11,9 @@ from kctrack.commands.common import Progress
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``run``."""
-    p = sub.add_parser("run", help="a Pose2Sim trial folder to poses, TRC, MOT and a report")
+    p = sub.add_parser(
+        "run", help="a Pose2Sim trial folder to poses, TRC, MOT, overlay videos and a report"
+    )
     p.add_argument("trial", help="trial folder: videos/, pose/, calibration/ here or above")
     p.add_argument("--static", help="static trial to fit the subject's size on")
     p.add_argument("--no-scale", action="store_true", help="keep the model's segment lengths")
@@ -42,6 +44,6 @@ def run(args: argparse.Namespace) -> int:
         f"kctrack: {figures['frames']} frames of {args.trial} in {time.perf_counter() - t0:.1f} s, "
         f"{figures['pixels']} pixels per frame (median), keypoint residual "
         f"{figures['keypoint_residual']:.1f} px (median); wrote {out}/"
-        + "{poses.csv, keypoints.trc, angles.mot, report.png}"
+        + "{poses.csv, keypoints.trc, angles.mot, report.png, overlay/}"
     )
     return 0

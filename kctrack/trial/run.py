@@ -40,6 +40,7 @@ from kctrack.keypoints.skeletons import skeleton_from_count
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
 from kctrack.trial.layout import Trial, TrialError
+from kctrack.trial.overlay import OverlayWriter, draw_body
 
 
 @dataclass
@@ -52,6 +53,7 @@ class RunSettings:
     keypoint_map: str | None = None
     scale_images: int = 10
     flow: RegionFlowSettings = RegionFlowSettings()
+    overlays: bool = True
 
 
 def say(text: str) -> None:
@@ -84,7 +86,7 @@ def _frames(trial: Trial, rig: Rig) -> list[Iterator[np.ndarray]]:
     readers = []
     for k, cam in enumerate(rig):
         source = trial.videos[k]
-        frames = read_frames(source)
+        frames = read_frames(source, colour=True)
         try:
             first = next(frames)
         except StopIteration:
@@ -120,6 +122,55 @@ def _fps(trial: Trial) -> float:
         if fps and fps > 0:
             return float(fps)
     return 30.0
+
+
+def _track(
+    tracker: Tracker,
+    readers: list[Iterator[np.ndarray]],
+    previous: list[np.ndarray],
+    folders: KeypointFolders,
+    regions: BodyRegions,
+    rig: Rig,
+    settings: RunSettings,
+    start: int,
+    progress: Callable[[int, int, FrameResult], None] | None,
+    draw: Callable[[list[np.ndarray], np.ndarray, list[np.ndarray]], None],
+) -> list[FrameResult]:
+    """Decode, measure flow in the body's box, fuse with the keypoints, frame after frame."""
+    results: list[FrameResult] = []
+    total = max(folders.last_frame - start, 0)
+    f = start
+    while f + 1 <= folders.last_frame:
+        current = [next(reader, None) for reader in readers]
+        if any(c is None for c in current):
+            break
+        grey = [cv2.cvtColor(c, cv2.COLOR_BGR2GRAY) for c in current]
+        uv, duv, cam, w = [], [], [], []
+        for k, camera in enumerate(rig):
+            box = regions.box(tracker.q, camera, settings.flow.margin)
+            if box is None:
+                continue
+            a, b, c = region_flow(previous[k], grey[k], box, settings.flow)
+            uv += [a]
+            duv += [b]
+            w += [c]
+            cam += [np.full(len(a), k)]
+        detections = folders.detections(f + 1)
+        result = tracker.step(
+            f,
+            np.concatenate(uv) if uv else np.zeros((0, 2)),
+            np.concatenate(duv) if duv else np.zeros((0, 2)),
+            np.concatenate(cam).astype(int) if cam else np.zeros(0, int),
+            np.concatenate(w) if w else np.zeros(0),
+            keypoints=detections,
+        )
+        results.append(result)
+        draw(current, result.q, detections)
+        if progress is not None:
+            progress(len(results), total, result)
+        previous = grey
+        f += 1
+    return results
 
 
 def run_trial(
@@ -167,6 +218,7 @@ def run_trial(
     tracker = Tracker(body, rig, fit0.q, TrackerOptions(), kp, fit0.covariance)
     regions = BodyRegions(body)
     readers = _frames(trial, rig)
+    overlays: list[OverlayWriter] = []
     previous = []
     for reader in readers:  # skip to the start image
         image = None
@@ -175,69 +227,70 @@ def run_trial(
         if image is None:
             raise TrialError(f"a video ends before the start image {start}", trial.root)
         previous.append(image)
-    frames, qs, results = [start], [tracker.q.copy()], []
-    total = max(folders.last_frame - start, 0)
-    f = start
-    while True:
-        current = [next(reader, None) for reader in readers]
-        if any(c is None for c in current) or f + 1 > folders.last_frame:
-            break
-        uv, duv, cam, w = [], [], [], []
+    grey = [cv2.cvtColor(p, cv2.COLOR_BGR2GRAY) for p in previous]
+    if settings.overlays:
         for k, camera in enumerate(rig):
-            box = regions.box(tracker.q, camera, settings.flow.margin)
-            if box is None:
-                continue
-            a, b, c = region_flow(previous[k], current[k], box, settings.flow)
-            uv.append(a)
-            duv.append(b)
-            w.append(c)
-            cam.append(np.full(len(a), k))
-        stack = lambda xs, d: np.concatenate(xs) if xs else np.zeros((0, d))  # noqa: E731
-        result = tracker.step(
-            f,
-            stack(uv, 2),
-            stack(duv, 2),
-            np.concatenate(cam).astype(int) if cam else np.zeros(0, int),
-            np.concatenate(w) if w else np.zeros(0),
-            keypoints=folders.detections(f + 1),
+            h, w = previous[k].shape[:2]
+            overlays.append(OverlayWriter(out / "overlay" / f"{camera.name}.mp4", fps, (w, h)))
+    detections = folders.detections(start)
+
+    def draw(images: list[np.ndarray], q: np.ndarray, people: list[np.ndarray]) -> None:
+        points = kp.world_points(body, q)
+        for k, (writer, camera) in enumerate(zip(overlays, rig, strict=False)):
+            shown = people[k].reshape(-1, 3) if people[k].size else None
+            writer.write(draw_body(images[k], regions, q, camera, points, shown))
+
+    q_start = tracker.q.copy()
+    try:
+        draw(previous, q_start, detections)
+        results = _track(
+            tracker, readers, grey, folders, regions, rig, settings, start, progress, draw
         )
-        results.append(result)
-        frames.append(f + 1)
-        qs.append(result.q.copy())
-        if progress is not None:
-            progress(len(results), total, result)
-        previous = current
-        f += 1
+    except BaseException:
+        for writer in overlays:
+            writer.discard()
+        raise
+    frames = [start] + [r.frame + 1 for r in results]
+    qs = [q_start] + [r.q for r in results]
     if not results:
+        for writer in overlays:
+            writer.discard()
         raise TrialError("fewer than two images to track", trial.root)
     table = PoseTable.from_configurations(body, frames, qs)
     names = list(kp.map.names)
     points = np.array([kp.world_points(body, q) for q in qs])
-    with outputs():
-        write_pose_csv(out / "poses.csv", body, table)
-        write_trc(out / "keypoints.trc", names, np.array(frames), points, fps)
-        write_mot(out / "angles.mot", body, table, fps)
-        from kctrack.plots import plot_track_report
+    try:
+        with outputs():
+            write_pose_csv(out / "poses.csv", body, table)
+            write_trc(out / "keypoints.trc", names, np.array(frames), points, fps)
+            write_mot(out / "angles.mot", body, table, fps)
+            from kctrack.plots import plot_track_report
 
-        series = {}
-        for k, camera in enumerate(rig):
-            series[camera.name] = [
-                float(np.median(r.keypoint_residuals[r.keypoint_camera == k]))
-                if np.any(r.keypoint_camera == k)
-                else float("nan")
-                for r in results
-            ]
-        plot_track_report(
-            out / "report.png",
-            body.joint_names,
-            table,
-            [r.n_used for r in results],
-            [r.residual_median for r in results],
-            title=f"kctrack run: {trial.root.name}",
-            keypoint_residuals=series,
-        )
-    for tmp, final in staged:
-        tmp.replace(final)
+            series = {}
+            for k, camera in enumerate(rig):
+                series[camera.name] = [
+                    float(np.median(r.keypoint_residuals[r.keypoint_camera == k]))
+                    if np.any(r.keypoint_camera == k)
+                    else float("nan")
+                    for r in results
+                ]
+            plot_track_report(
+                out / "report.png",
+                body.joint_names,
+                table,
+                [r.n_used for r in results],
+                [r.residual_median for r in results],
+                title=f"kctrack run: {trial.root.name}",
+                keypoint_residuals=series,
+            )
+        for tmp, final in staged:
+            tmp.replace(final)
+        for writer in overlays:
+            writer.close()
+    except BaseException:
+        for writer in overlays:
+            writer.discard()
+        raise
     residuals = np.concatenate([r.keypoint_residuals for r in results])
     return {
         "frames": len(frames),

@@ -1,0 +1,77 @@
+"""Overlay videos: each camera's images with the tracked body and the detections drawn.
+
+The body's parts are drawn filled and translucent (each part's projected
+vertices' convex hull), its keypoints as cyan rings, the detections of the
+person used as red dots, so a person sees at a glance where the track holds.
+Frames are written as they come, to a temporary file renamed at the end.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from kctrack.camera.camera import Camera
+from kctrack.trial.body_flow import BodyRegions
+
+BODY_COLOUR = (80, 200, 255)  # BGR
+
+
+def draw_body(
+    image: np.ndarray,
+    regions: BodyRegions,
+    q: np.ndarray,
+    camera: Camera,
+    model_points: np.ndarray | None = None,
+    detections: np.ndarray | None = None,
+) -> np.ndarray:
+    """``image`` (BGR) with the body at ``q`` drawn; keypoints (K, 3) world, detections (N, 3)."""
+    layer = image.copy()
+    for vertices, M in zip(regions.vertices, regions.body.part_placements(q), strict=True):
+        world = vertices @ M.rotation.T + M.translation
+        front = camera.in_front(world)
+        if front.sum() < 3:
+            continue
+        uv = camera.project(world[front]).astype(np.float32)
+        hull = cv2.convexHull(uv).astype(np.int32)
+        cv2.fillConvexPoly(layer, hull, BODY_COLOUR, lineType=cv2.LINE_AA)
+    out = cv2.addWeighted(layer, 0.45, image, 0.55, 0.0)
+    radius = max(3, int(round(out.shape[0] / 300)))
+    if detections is not None:
+        for u, v, c in detections:
+            if c > 0:
+                cv2.circle(out, (int(round(u)), int(round(v))), radius, (0, 0, 255), -1)
+    if model_points is not None:
+        front = camera.in_front(model_points)
+        for u, v in camera.project(model_points[front]) if front.any() else []:
+            cv2.circle(out, (int(round(u)), int(round(v))), radius + 2, (255, 255, 0), 2)
+    return out
+
+
+class OverlayWriter:
+    """One camera's overlay video, written to ``<final>.tmp.mp4`` until :meth:`close`."""
+
+    def __init__(self, final: Path, fps: float, size: tuple[int, int]) -> None:
+        self.final = final
+        self.tmp = final.with_name(f".{final.stem}.tmp{final.suffix}")
+        final.parent.mkdir(parents=True, exist_ok=True)
+        self.writer = cv2.VideoWriter(str(self.tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, size)
+        if not self.writer.isOpened():
+            raise OSError(f"cannot write a video to {final}")
+
+    def write(self, image: np.ndarray) -> None:
+        """Append one BGR frame."""
+        self.writer.write(image)
+
+    def close(self) -> Path:
+        """Finish the file and give it its name."""
+        self.writer.release()
+        self.tmp.replace(self.final)
+        return self.final
+
+    def discard(self) -> None:
+        """Drop the unfinished file."""
+        self.writer.release()
+        self.tmp.unlink(missing_ok=True)
