@@ -18,7 +18,14 @@ needs_trial = pytest.mark.skipif(not TRIAL.is_dir(), reason="the shared trial is
 def test_run_on_the_shared_static_trial_writes_every_output(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(TRIAL), "--static", str(TRIAL), "--out", str(out), "--quiet"]) == 0
-    for name in ("poses.csv", "keypoints.trc", "angles.mot", "report.png", "subject.urdf"):
+    for name in (
+        "poses.csv",
+        "keypoints.trc",
+        "angles.mot",
+        "report.png",
+        "subject.urdf",
+        "viewer.html",
+    ):
         assert (out / name).is_file(), name
     rows = (out / "poses.csv").read_text().splitlines()
     assert len(rows) == 1 + 11  # frames 0..10: the videos hold 11 images

@@ -30,7 +30,14 @@ def run(args: argparse.Namespace) -> int:
     from kctrack.trial.run import RunSettings, run_trial
 
     out = Path(args.out)
-    names = ("poses.csv", "keypoints.trc", "angles.mot", "report.png", "subject.urdf")
+    names = (
+        "poses.csv",
+        "keypoints.trc",
+        "angles.mot",
+        "report.png",
+        "subject.urdf",
+        "viewer.html",
+    )
     check_outputs([out / n for n in names], [args.trial, args.static])
     settings = RunSettings(
         urdf=args.urdf,
@@ -44,6 +51,6 @@ def run(args: argparse.Namespace) -> int:
         f"kctrack: {figures['frames']} frames of {args.trial} in {time.perf_counter() - t0:.1f} s, "
         f"{figures['pixels']} pixels per frame (median), keypoint residual "
         f"{figures['keypoint_residual']:.1f} px (median); wrote {out}/"
-        + "{poses.csv, keypoints.trc, angles.mot, report.png, overlay/}"
+        + "{poses.csv, keypoints.trc, angles.mot, viewer.html, report.png, overlay/}"
     )
     return 0

@@ -35,6 +35,7 @@ from kctrack.io.mot import write_mot
 from kctrack.io.openpose import KeypointFolders
 from kctrack.io.scaled_urdf import write_scaled_urdf
 from kctrack.io.trc import write_trc
+from kctrack.io.viewer import write_viewer
 from kctrack.io_utils import outputs
 from kctrack.keypoints.skeletons import skeleton_from_count
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
@@ -264,6 +265,7 @@ def run_trial(
             write_pose_csv(out / "poses.csv", body, table)
             write_trc(out / "keypoints.trc", names, np.array(frames), points, fps)
             write_mot(out / "angles.mot", body, table, fps)
+            write_viewer(out / "viewer.html", body, rig, frames, qs, fps, trial.root.name)
             from kctrack.plots import plot_track_report
 
             series = {}
