@@ -52,3 +52,28 @@ def test_viewer_is_self_contained_and_draws_the_body(tmp_path, body_cache):
     faces = sum(len(p["f"]) for p in parsed["parts"])
     assert calls["fill"] > 0.3 * faces  # the parts' facing triangles are drawn
     assert calls["text"] == len(rig)  # every camera labelled
+
+
+def test_viewer_shows_the_body_in_a_headless_browser(tmp_path, body_cache):
+    browser = shutil.which("chromium") or shutil.which("chromium-browser")
+    if browser is None:
+        pytest.skip("no Chromium on this machine (Debian's package chromium)")
+    import cv2
+
+    body = load_body(body_cache, "human")
+    q = body.neutral()
+    write_viewer(tmp_path / "v.html", body, ring_rig(3, 3.0, np.zeros(3)), [0], [q], 30.0)
+    shot = tmp_path / "shot.png"
+    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+             f"--user-data-dir={tmp_path / 'profile'}", "--window-size=800,600"]  # fmt: skip
+    subprocess.run(
+        [browser, *flags, f"--screenshot={shot}", (tmp_path / "v.html").as_uri()],
+        capture_output=True,
+        timeout=120,
+    )
+    image = cv2.imread(str(shot))
+    assert image is not None
+    b, g, r = (image[..., k].astype(int) for k in range(3))
+    body_pixels = (r > 120) & (r > b + 60)  # the parts' orange, not the dark background
+    assert body_pixels.sum() > 2000
