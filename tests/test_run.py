@@ -25,6 +25,7 @@ def test_run_on_the_shared_static_trial_writes_every_output(tmp_path, capsys):
         "report.png",
         "subject.urdf",
         "viewer.html",
+        "body.bvh",
     ):
         assert (out / name).is_file(), name
     rows = (out / "poses.csv").read_text().splitlines()
@@ -51,15 +52,31 @@ def copy_trial(tmp_path: Path) -> Path:
 
 
 @needs_trial
-@pytest.mark.parametrize("case", ["no calibration", "no videos", "a camera without video"])
+@pytest.mark.parametrize(
+    "case", ["no calibration", "no videos", "a camera without video", "unequal videos"]
+)
 def test_bad_trial_folders_exit_2_with_one_line_and_no_output(tmp_path, capsys, case):
     trial = copy_trial(tmp_path)
     if case == "no calibration":
         shutil.rmtree(trial / "calibration")
     elif case == "no videos":
         shutil.rmtree(trial / "videos")
-    else:
+    elif case == "a camera without video":
         (trial / "videos" / "cam04.mp4").unlink()
+    else:  # cam04's video one image short
+        import cv2
+
+        video = cv2.VideoCapture(str(trial / "videos" / "cam04.mp4"))
+        frames = [video.read()[1] for _ in range(10)]
+        video.release()
+        (trial / "videos" / "cam04.mp4").unlink()
+        h, w = frames[0].shape[:2]
+        writer = cv2.VideoWriter(
+            str(trial / "videos" / "cam04.mp4"), cv2.VideoWriter_fourcc(*"mp4v"), 60, (w, h)
+        )
+        for image in frames:
+            writer.write(image)
+        writer.release()
     out = tmp_path / "out"
     assert main(["run", str(trial), "--no-scale", "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -68,6 +85,7 @@ def test_bad_trial_folders_exit_2_with_one_line_and_no_output(tmp_path, capsys, 
         "no calibration": "calibration",
         "no videos": "videos/",
         "a camera without video": "cam_04",
+        "unequal videos": "different numbers of images",
     }
     assert needle[case] in err[0]
     assert not out.exists() or not any(out.iterdir())

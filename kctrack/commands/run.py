@@ -34,6 +34,7 @@ def run(args: argparse.Namespace) -> int:
         "poses.csv",
         "keypoints.trc",
         "angles.mot",
+        "body.bvh",
         "report.png",
         "subject.urdf",
         "viewer.html",
@@ -51,6 +52,6 @@ def run(args: argparse.Namespace) -> int:
         f"kctrack: {figures['frames']} frames of {args.trial} in {time.perf_counter() - t0:.1f} s, "
         f"{figures['pixels']} pixels per frame (median), keypoint residual "
         f"{figures['keypoint_residual']:.1f} px (median); wrote {out}/"
-        + "{poses.csv, keypoints.trc, angles.mot, viewer.html, report.png, overlay/}"
+        + "{poses.csv, keypoints.trc, angles.mot, body.bvh, viewer.html, report.png, overlay/}"
     )
     return 0

@@ -29,7 +29,8 @@ from kctrack.data import body_urdf
 from kctrack.exceptions import InputError
 from kctrack.fitting.scale import fit_scale
 from kctrack.fitting.start_pose import fit_start_pose
-from kctrack.flow import SIZE_TOLERANCE, read_frames
+from kctrack.flow import IMAGE_SUFFIXES, SIZE_TOLERANCE, read_frames
+from kctrack.io.bvh import write_bvh
 from kctrack.io.keypoint_map import load_keypoint_map
 from kctrack.io.mot import write_mot
 from kctrack.io.openpose import KeypointFolders
@@ -82,8 +83,22 @@ def _skeleton(trial: Trial, folders: KeypointFolders, spec: str | None) -> str:
     raise TrialError("no person detected in any keypoint file", trial.pose)
 
 
+def _frame_count(source: Path) -> int:
+    """Images in a video (its container's count) or an image folder."""
+    if source.is_dir():
+        return sum(1 for p in source.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+    capture = cv2.VideoCapture(str(source))
+    count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+    capture.release()
+    return count
+
+
 def _frames(trial: Trial, rig: Rig) -> list[Iterator[np.ndarray]]:
-    """One grey-image iterator per camera; sizes checked against the calibration."""
+    """One BGR-image iterator per camera; sizes and image counts checked."""
+    counts = {rig.cameras[k].name: _frame_count(s) for k, s in trial.videos.items()}
+    if len(set(counts.values())) > 1:
+        shown = ", ".join(f"{n} {c}" for n, c in counts.items())
+        raise TrialError(f"the cameras' videos hold different numbers of images ({shown})")
     readers = []
     for k, cam in enumerate(rig):
         source = trial.videos[k]
@@ -266,6 +281,7 @@ def run_trial(
             write_trc(out / "keypoints.trc", names, np.array(frames), points, fps)
             write_mot(out / "angles.mot", body, table, fps)
             write_viewer(out / "viewer.html", body, rig, frames, qs, fps, trial.root.name)
+            write_bvh(out / "body.bvh", body, qs, fps)
             from kctrack.plots import plot_track_report
 
             series = {}

@@ -1,0 +1,33 @@
+"""BVH output read back by bvhio: the hierarchy, and every joint where Pinocchio puts it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import load_body
+
+from kctrack.io.bvh import write_bvh
+
+bvhio = pytest.importorskip("bvhio")
+
+P = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])  # world -> Y-up
+
+
+@pytest.mark.parametrize("name", ["human", "panda", "toy_continuous"])
+def test_bvh_joints_are_where_pinocchio_puts_them(tmp_path, body_cache, name):
+    body = load_body(body_cache, name)
+    rng = np.random.default_rng(2)
+    qs = [body.random_configuration(rng, 0.5) for _ in range(3)]
+    write_bvh(tmp_path / "b.bvh", body, qs, 30.0)
+    root = bvhio.readAsHierarchy(str(tmp_path / "b.bvh"))
+    joints = {j.Name: j for j, _, _ in root.layout()}
+    first = 1 if not body.fixed_base else 0
+    assert len(joints) == body.model.njoints - first
+    for f, q in enumerate(qs):
+        root.loadPose(f)
+        pin.forwardKinematics(body.model, body.data, q)
+        oMi = body.joint_placements()
+        for j in range(first + 1, body.model.njoints):
+            got = np.array(joints[body.model.names[j]].PositionWorld)
+            np.testing.assert_allclose(got, P @ oMi[j].translation, atol=1e-4)
