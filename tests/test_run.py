@@ -106,3 +106,49 @@ def test_region_flow_returns_full_image_pixels():
     uv, duv, w = region_flow(texture, moved, box, RegionFlowSettings(max_side=400))
     assert uv[:, 0].min() >= 300 - 1 and uv[:, 0].max() <= 1100 and uv[:, 1].min() >= 200 - 1
     np.testing.assert_allclose(np.median(duv, axis=0), [4.0, -2.0], atol=0.1)
+
+
+def test_run_on_a_rendered_trial_tracks_the_body(tmp_path):
+    """A rendered trial (3 cameras, image folders, keypoints, calibration): run recovers it."""
+    import cv2
+
+    from kctrack import Body, PoseTable, read_pose_csv
+    from kctrack.association import RayCaster
+    from kctrack.data import bundled_urdf
+    from kctrack.keypoints.keypoint_map import named_map
+    from kctrack.simulate.keypoints import DetectorSettings, simulate_detections, write_detections
+    from kctrack.simulate.render import render
+    from kctrack.simulate.sequence import SimulationSettings, simulate, write_simulation
+
+    body = Body.from_urdf(bundled_urdf("human"))
+    sim = simulate(body, SimulationSettings(frames=8, stride=50.0, seed=3, amplitude=0.2))
+    trial = tmp_path / "session" / "trial"
+    write_simulation(tmp_path / "session" / "calibration", body, sim)  # calibration.toml there
+    caster = RayCaster(body)
+    for k, cam in enumerate(sim.rig):
+        folder = trial / "videos" / cam.name
+        folder.mkdir(parents=True)
+        for f, q in enumerate(sim.qs):
+            cv2.imwrite(str(folder / f"{f:03d}.png"), render(caster, body, q, sim.rig, k))
+    kmap = named_map("HALPE_26", body)
+    rng = np.random.default_rng(0)
+    det = simulate_detections(
+        body, sim.rig, sim.qs, kmap, rng, DetectorSettings(noise=1.0, missing=0.0, junk=0.0)
+    )
+    write_detections(trial / "pose", sim.rig, det)
+    out = tmp_path / "out"
+    assert main(["run", str(trial), "--no-scale", "--out", str(out), "--quiet"]) == 0
+    est = read_pose_csv(out / "poses.csv", body)
+    truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))
+    kp = kmap.on_body(body)
+    errors = [
+        np.linalg.norm(
+            kp.world_points(body, est.configuration(body, r))
+            - kp.world_points(body, truth.configuration(body, int(f))),
+            axis=1,
+        ).mean()
+        for r, f in enumerate(est.frames)
+    ]
+    assert list(est.frames) == list(range(9))
+    # measured: 3.3 mm at the start (init from one image), 1.4-1.5 mm once fused
+    assert max(errors) < 0.005 and np.mean(errors[-4:]) < 0.0025

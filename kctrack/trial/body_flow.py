@@ -73,7 +73,9 @@ def region_flow(
     x0, y0, x1, y1 = box
     h, w = first.shape[:2]
     x1, y1 = min(x1, w), min(y1, h)
-    a, b = first[y0:y1, x0:x1], second[y0:y1, x0:x1]
+    # DIS wants contiguous images: a crop of a wider image is a strided view
+    a = np.ascontiguousarray(first[y0:y1, x0:x1])
+    b = np.ascontiguousarray(second[y0:y1, x0:x1])
     scale = min(1.0, settings.max_side / max(a.shape))
     if scale < 1.0:
         size = (max(int(round(a.shape[1] * scale)), 8), max(int(round(a.shape[0] * scale)), 8))
