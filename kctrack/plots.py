@@ -106,10 +106,30 @@ def plot_track_report(
         axes[3].set_ylabel("median keypoint\nresidual [px]")
         axes[3].legend(fontsize=7, ncol=4)
         axes[3].grid(alpha=0.3)
+        poor = poorly_fitted(keypoint_residuals)
+        for k in np.flatnonzero(poor):
+            for ax in axes:
+                ax.axvspan(steps[k] - 0.5, steps[k] + 0.5, color="tab:red", alpha=0.15, lw=0)
+        if poor.any():
+            title = (title + "; " if title else "") + (
+                f"{int(poor.sum())} frame(s) fitted poorly (shaded: a camera's keypoint "
+                "residual over twice its median)"
+            )
     axes[-1].set_xlabel("frame")
     if title:
         fig.suptitle(title, fontsize=10)
     return save_figure(fig, path.parent, path.name)
+
+
+def poorly_fitted(keypoint_residuals: Mapping[str, Sequence[float]]) -> np.ndarray:
+    """Steps where some camera's median keypoint residual exceeds twice its own median."""
+    poor = None
+    for values in keypoint_residuals.values():
+        v = np.asarray(values, float)
+        typical = np.nanmedian(v) if np.isfinite(v).any() else np.nan
+        bad = np.isfinite(v) & (v > 2.0 * typical)
+        poor = bad if poor is None else poor | bad
+    return poor if poor is not None else np.zeros(0, bool)
 
 
 def save_figure(fig: plt.Figure, folder: str | Path, name: str, dpi: int = 100) -> Path:

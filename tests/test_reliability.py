@@ -292,3 +292,10 @@ def test_pixels_outside_their_camera_are_counted(tmp_path, sequence, capsys):
     main(track_args(sequence, tmp_path / "o.csv", **{"--observations": str(tmp_path / "obs.csv")}))
     err = errors_and_warnings(capsys)
     assert any("1 row(s) lie outside their camera's image (cam1 1)" in line for line in err)
+
+
+def test_the_report_marks_poorly_fitted_frames():
+    from kctrack.plots import poorly_fitted
+
+    poor = poorly_fitted({"a": [5.0, 5.2, 30.0, 4.9, float("nan")], "b": [3.0, 3.1, 3.0, 9.0, 3.0]})
+    assert poor.tolist() == [False, False, True, True, False]
