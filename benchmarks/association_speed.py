@@ -25,7 +25,7 @@ from trimesh.ray.ray_pyembree import RayMeshIntersector
 
 from kctrack import Body
 from kctrack.association import RayCaster
-from kctrack.camera.calibration import Rig
+from kctrack.camera.rig import Rig
 from kctrack.motion.point_velocity import placements_arrays, world_points
 
 

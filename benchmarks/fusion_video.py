@@ -28,9 +28,9 @@ from kctrack import Body, PoseTable, TrackerOptions, track_sequence
 from kctrack.association import RayCaster
 from kctrack.cli import main as kctrack
 from kctrack.data import bundled_urdf
+from kctrack.io.observations import read_observations
 from kctrack.io.openpose import KeypointFolders
 from kctrack.keypoints.keypoint_map import named_map
-from kctrack.observations import read_observations
 from kctrack.simulate.keypoints import DetectorSettings, simulate_detections, write_detections
 from kctrack.simulate.render import render
 from kctrack.simulate.sequence import SimulationSettings, simulate, write_simulation

@@ -18,7 +18,7 @@ import numpy as np
 
 from kctrack import Body, read_calibration, read_pose_csv
 from kctrack.data import body_urdf
-from kctrack.observations import read_observations
+from kctrack.io.observations import read_observations
 from kctrack.simulate.sequence import SimulationSettings, simulate, write_simulation
 from kctrack.tracking.tracker import Tracker
 

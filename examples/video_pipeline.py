@@ -24,7 +24,7 @@ from kctrack.association import RayCaster
 from kctrack.cli import main as kctrack
 from kctrack.data import bundled_urdf
 from kctrack.evaluation import pose_errors
-from kctrack.observations import read_observations
+from kctrack.io.observations import read_observations
 from kctrack.plots import plot_tracking
 from kctrack.simulate.observe import displaced_pixels
 from kctrack.simulate.render import render

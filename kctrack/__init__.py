@@ -13,17 +13,17 @@ from typing import TYPE_CHECKING
 
 _WHERE = {
     "Body": "kctrack.body",
-    "PoseTable": "kctrack.body",
-    "read_pose_csv": "kctrack.body",
-    "write_pose_csv": "kctrack.body",
+    "PoseTable": "kctrack.io.pose_table",
+    "read_pose_csv": "kctrack.io.pose_table",
+    "write_pose_csv": "kctrack.io.pose_table",
     "Camera": "kctrack.camera",
     "Rig": "kctrack.camera",
-    "read_calibration": "kctrack.camera",
-    "write_calibration": "kctrack.camera",
+    "read_calibration": "kctrack.io.calibration",
+    "write_calibration": "kctrack.io.calibration",
     "KctrackError": "kctrack.exceptions",
-    "Observations": "kctrack.observations",
-    "read_observations": "kctrack.observations",
-    "write_observations": "kctrack.observations",
+    "Observations": "kctrack.io.observations",
+    "read_observations": "kctrack.io.observations",
+    "write_observations": "kctrack.io.observations",
     "TrackedSequence": "kctrack.tracking.sequence",
     "track_sequence": "kctrack.tracking.sequence",
     "FrameResult": "kctrack.tracking.tracker",
@@ -60,14 +60,16 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
-    from kctrack.body import Body, PoseTable, read_pose_csv, write_pose_csv
-    from kctrack.camera import Camera, Rig, read_calibration, write_calibration
+    from kctrack.body import Body
+    from kctrack.camera import Camera, Rig
     from kctrack.exceptions import KctrackError
     from kctrack.fitting.scale import fit_scale
     from kctrack.fitting.start_pose import fit_start_pose
+    from kctrack.io.calibration import read_calibration, write_calibration
     from kctrack.io.keypoint_map import load_keypoint_map
+    from kctrack.io.observations import Observations, read_observations, write_observations
     from kctrack.io.openpose import KeypointFolders
-    from kctrack.observations import Observations, read_observations, write_observations
+    from kctrack.io.pose_table import PoseTable, read_pose_csv, write_pose_csv
     from kctrack.tracking.sequence import TrackedSequence, track_sequence
     from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
 

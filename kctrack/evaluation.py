@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from kctrack.body.pose_table import PoseTable
+from kctrack.io.pose_table import PoseTable
 
 
 @dataclass

@@ -11,8 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from kctrack.body.pose_table import PoseTable  # noqa: E402
 from kctrack.evaluation import pose_errors  # noqa: E402
+from kctrack.io.pose_table import PoseTable  # noqa: E402
 from kctrack.io_utils import atomic_write
 
 

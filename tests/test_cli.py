@@ -131,7 +131,7 @@ def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, sequence, capsy
 
 def test_failure_mid_run_leaves_no_partial_output(tmp_path, sequence, monkeypatch):
     """The output appears only once complete: a crash while writing leaves nothing."""
-    import kctrack.body.pose_table as pose_table
+    import kctrack.io.pose_table as pose_table
 
     def explode(*args, **kwargs):
         raise OSError("disk full")

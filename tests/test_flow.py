@@ -6,10 +6,10 @@ import cv2
 import numpy as np
 import pytest
 
-from kctrack.camera.calibration import write_calibration
 from kctrack.cli import main
 from kctrack.flow import grid_flow
-from kctrack.observations import read_observations
+from kctrack.io.calibration import write_calibration
+from kctrack.io.observations import read_observations
 from kctrack.simulate.rig import ring_rig
 
 SHIFT = np.array([2.3, -1.4])

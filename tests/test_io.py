@@ -25,7 +25,7 @@ from kctrack.exceptions import (
     UnknownName,
     UrdfError,
 )
-from kctrack.observations import Observations, read_observations, write_observations
+from kctrack.io.observations import Observations, read_observations, write_observations
 from kctrack.simulate.rig import ring_rig
 
 TOY_URDF = (Path(__file__).resolve().parent / "data" / "toy_continuous.urdf").read_text()

@@ -7,8 +7,8 @@ import pinocchio as pin
 from conftest import load_body
 from scipy.spatial.transform import Rotation
 
-from kctrack.body.pose_table import PoseTable
 from kctrack.io.mot import write_mot
+from kctrack.io.pose_table import PoseTable
 from kctrack.io.trc import write_trc
 
 

@@ -37,7 +37,7 @@ from kctrack.association.embree4 import (
     call4,
 )
 from kctrack.body.body import Body
-from kctrack.camera.calibration import Rig
+from kctrack.camera.rig import Rig
 from kctrack.motion.point_velocity import placements_arrays
 
 

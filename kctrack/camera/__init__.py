@@ -1,6 +1,6 @@
-"""Calibrated cameras: projection, distortion, rays and their Jacobians."""
+"""Calibrated cameras: projection, distortion, rays and their Jacobians; the rig."""
 
-from kctrack.camera.calibration import Rig, read_calibration, write_calibration
 from kctrack.camera.camera import Camera
+from kctrack.camera.rig import Rig
 
-__all__ = ["Camera", "Rig", "read_calibration", "write_calibration"]
+__all__ = ["Camera", "Rig"]

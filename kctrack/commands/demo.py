@@ -21,9 +21,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """``kctrack demo``: simulate the bundled human, track it both ways, plot."""
     from kctrack.body.body import Body
-    from kctrack.body.pose_table import read_pose_csv, write_pose_csv
     from kctrack.data import body_urdf
     from kctrack.evaluation import pose_errors
+    from kctrack.io.pose_table import read_pose_csv, write_pose_csv
     from kctrack.plots import plot_tracking
     from kctrack.simulate.sequence import SimulationSettings, simulate, write_simulation
     from kctrack.tracking.sequence import track_sequence

@@ -21,8 +21,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """``kctrack evaluate``: errors of tracked poses against the truth."""
-    from kctrack.body.pose_table import read_pose_csv
     from kctrack.evaluation import pose_errors
+    from kctrack.io.pose_table import read_pose_csv
     from kctrack.io_utils import check_outputs
 
     check_outputs([args.plot], [args.truth, args.poses])

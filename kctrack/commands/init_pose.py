@@ -23,14 +23,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Fit and write the start pose."""
-    from kctrack.body.pose_table import PoseTable, write_pose_csv
-    from kctrack.camera.calibration import read_calibration
     from kctrack.commands.keypoint_inputs import (
         first_frame_with_two_cameras,
         open_keypoints,
         residual_summary,
     )
     from kctrack.fitting.start_pose import fit_start_pose
+    from kctrack.io.calibration import read_calibration
+    from kctrack.io.pose_table import PoseTable, write_pose_csv
     from kctrack.io_utils import check_outputs
 
     check_outputs([args.out], [args.cameras, args.urdf, args.keypoint_map])

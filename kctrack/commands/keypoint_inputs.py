@@ -12,7 +12,7 @@ from kctrack.exceptions import InputError
 
 if TYPE_CHECKING:
     from kctrack.body.body import Body
-    from kctrack.camera.calibration import Rig
+    from kctrack.camera.rig import Rig
     from kctrack.io.openpose import KeypointFolders
     from kctrack.keypoints.keypoint_map import BodyKeypoints
 

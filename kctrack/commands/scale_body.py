@@ -23,10 +23,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Fit, report and write."""
-    from kctrack.camera.calibration import read_calibration
     from kctrack.commands.keypoint_inputs import open_keypoints
     from kctrack.exceptions import InputError
     from kctrack.fitting.scale import fit_scale
+    from kctrack.io.calibration import read_calibration
     from kctrack.io.scaled_urdf import write_scaled_urdf
     from kctrack.io_utils import check_outputs
 

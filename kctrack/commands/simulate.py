@@ -49,8 +49,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """``kctrack simulate``: a synthetic sequence as the contract's files."""
-    from kctrack.camera.calibration import read_calibration
     from kctrack.exceptions import KctrackError
+    from kctrack.io.calibration import read_calibration
     from kctrack.simulate.sequence import SimulationSettings, simulate, write_simulation
 
     if len(args.distortion) not in (4, 5):

@@ -61,11 +61,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Track, report, write the pose CSV (and the plot) all together or not at all."""
-    from kctrack.body.pose_table import PoseTable, read_pose_csv, write_pose_csv
-    from kctrack.camera.calibration import read_calibration
     from kctrack.exceptions import KctrackError
+    from kctrack.io.calibration import read_calibration
+    from kctrack.io.observations import read_observations
+    from kctrack.io.pose_table import PoseTable, read_pose_csv, write_pose_csv
     from kctrack.io_utils import check_outputs, outputs
-    from kctrack.observations import read_observations
     from kctrack.tracking.sequence import fit_columns, track_sequence
 
     if args.observations is None and args.keypoints is None:

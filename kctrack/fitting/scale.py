@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from kctrack.body.body import Body
-from kctrack.camera.calibration import Rig
+from kctrack.camera.rig import Rig
 from kctrack.exceptions import KctrackError
 from kctrack.fitting.start_pose import fit_start_pose
 from kctrack.keypoints.keypoint_map import BodyKeypoints

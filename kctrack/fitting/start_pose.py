@@ -27,7 +27,7 @@ import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
 from kctrack.body.body import Body
-from kctrack.camera.calibration import Rig
+from kctrack.camera.rig import Rig
 from kctrack.exceptions import KctrackError
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import MIN_KEYPOINTS, best_person

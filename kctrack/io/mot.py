@@ -15,7 +15,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from kctrack.body.body import Body
-from kctrack.body.pose_table import PoseTable
+from kctrack.io.pose_table import PoseTable
 from kctrack.io.trc import world_to_trc
 from kctrack.io_utils import atomic_write
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kctrack.camera.calibration import Rig
+from kctrack.camera.rig import Rig
 from kctrack.exceptions import InputError
 
 

@@ -16,7 +16,7 @@ import numpy as np
 import trimesh
 
 from kctrack.body.body import Body
-from kctrack.camera.calibration import Rig
+from kctrack.camera.rig import Rig
 from kctrack.io_utils import atomic_write
 
 _PAGE = """<!DOCTYPE html>

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kctrack.camera.calibration import Rig
+from kctrack.camera.rig import Rig
 
 
 def triangulate(rig: Rig, views: list[np.ndarray | None]) -> tuple[np.ndarray, np.ndarray]:

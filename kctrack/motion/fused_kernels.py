@@ -23,8 +23,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from kctrack.camera.calibration import Rig
 from kctrack.camera.camera import MIN_DEPTH
+from kctrack.camera.rig import Rig
 
 
 @dataclass(frozen=True)

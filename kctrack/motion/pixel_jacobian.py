@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kctrack.camera.calibration import Rig
 from kctrack.camera.projection_jacobian import pixel_jacobian_wrt_point
+from kctrack.camera.rig import Rig
 from kctrack.motion.fused_kernels import part_blocks
 
 

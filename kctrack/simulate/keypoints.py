@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from kctrack.body.body import Body
-from kctrack.camera.calibration import Rig
+from kctrack.camera.rig import Rig
 from kctrack.io.openpose import write_openpose_json
 from kctrack.keypoints.keypoint_map import KeypointMap
 from kctrack.simulate.motion import smooth_motion

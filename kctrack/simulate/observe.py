@@ -13,9 +13,9 @@ import numpy as np
 
 from kctrack.association import RayCaster
 from kctrack.body.body import Body
-from kctrack.camera.calibration import Rig
+from kctrack.camera.rig import Rig
+from kctrack.io.observations import Observations
 from kctrack.motion.point_velocity import placements_arrays, world_points
-from kctrack.observations import Observations
 
 
 def displaced_pixels(

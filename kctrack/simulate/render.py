@@ -13,8 +13,8 @@ import numpy as np
 
 from kctrack.association import RayCaster
 from kctrack.body.body import Body
-from kctrack.camera.calibration import Rig
 from kctrack.camera.camera import Camera
+from kctrack.camera.rig import Rig
 
 
 def surface_texture(points: np.ndarray, part: np.ndarray) -> np.ndarray:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from kctrack.body.body import Body
-from kctrack.camera.calibration import Rig
 from kctrack.camera.camera import Camera
+from kctrack.camera.rig import Rig
 
 
 def ring_rig(

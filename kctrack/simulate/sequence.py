@@ -8,9 +8,10 @@ from pathlib import Path
 import numpy as np
 
 from kctrack.body.body import Body
-from kctrack.body.pose_table import PoseTable, write_pose_csv
-from kctrack.camera.calibration import Rig, write_calibration
-from kctrack.observations import Observations, write_observations
+from kctrack.camera.rig import Rig
+from kctrack.io.calibration import write_calibration
+from kctrack.io.observations import Observations, write_observations
+from kctrack.io.pose_table import PoseTable, write_pose_csv
 from kctrack.simulate.motion import smooth_motion
 from kctrack.simulate.observe import observe
 from kctrack.simulate.rig import body_center, ring_rig

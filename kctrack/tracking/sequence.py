@@ -9,12 +9,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kctrack.body.body import Body
-from kctrack.body.pose_table import PoseTable
-from kctrack.camera.calibration import Rig
+from kctrack.camera.rig import Rig
 from kctrack.exceptions import KctrackError
+from kctrack.io.observations import Observations
 from kctrack.io.openpose import KeypointFolders
+from kctrack.io.pose_table import PoseTable
 from kctrack.keypoints.keypoint_map import BodyKeypoints
-from kctrack.observations import Observations
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
 
 

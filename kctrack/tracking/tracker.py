@@ -28,7 +28,7 @@ import pinocchio as pin
 
 from kctrack.association import RayCaster
 from kctrack.body.body import Body
-from kctrack.camera.calibration import Rig
+from kctrack.camera.rig import Rig
 from kctrack.exceptions import SettingsError
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import select_people

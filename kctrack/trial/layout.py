@@ -12,7 +12,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from kctrack.camera.calibration import Rig
+from kctrack.camera.rig import Rig
 from kctrack.exceptions import InputError
 from kctrack.io.openpose import pair_folders
 from kctrack.keypoints.keypoint_map import skeleton_name

@@ -23,17 +23,18 @@ import cv2
 import numpy as np
 
 from kctrack.body.body import Body
-from kctrack.body.pose_table import PoseTable, write_pose_csv
-from kctrack.camera.calibration import Rig, read_calibration
+from kctrack.camera.rig import Rig
 from kctrack.data import body_urdf
 from kctrack.exceptions import InputError
 from kctrack.fitting.scale import fit_scale
 from kctrack.fitting.start_pose import fit_start_pose
 from kctrack.flow import IMAGE_SUFFIXES, SIZE_TOLERANCE, read_frames
 from kctrack.io.bvh import write_bvh
+from kctrack.io.calibration import read_calibration
 from kctrack.io.keypoint_map import load_keypoint_map
 from kctrack.io.mot import write_mot
 from kctrack.io.openpose import KeypointFolders
+from kctrack.io.pose_table import PoseTable, write_pose_csv
 from kctrack.io.scaled_urdf import write_scaled_urdf
 from kctrack.io.trc import write_trc
 from kctrack.io.viewer import write_viewer

@@ -25,7 +25,7 @@ except ImportError:  # pragma: no cover - numpy 1
     from numpy.core.multiarray import _reconstruct
     from numpy.core.multiarray import scalar as _scalar
 
-from kctrack.camera.calibration import Rig
+from kctrack.camera.rig import Rig
 from kctrack.exceptions import ObservationError
 from kctrack.io_utils import atomic_write
 
