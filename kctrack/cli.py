@@ -18,7 +18,17 @@ import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
-from kctrack.commands import demo, evaluate, flow, init_pose, run, scale_body, simulate, track
+from kctrack.commands import (
+    batch,
+    demo,
+    evaluate,
+    flow,
+    init_pose,
+    run,
+    scale_body,
+    simulate,
+    track,
+)
 from kctrack.commands.common import DOCS
 
 EXIT_BAD_INPUT = 2
@@ -33,7 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=DOCS,
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    for module in (track, init_pose, scale_body, run, simulate, flow, evaluate, demo):
+    for module in (track, init_pose, scale_body, run, batch, simulate, flow, evaluate, demo):
         module.add_parser(sub)
     for p in sub.choices.values():
         p.epilog = DOCS

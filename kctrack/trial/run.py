@@ -38,7 +38,7 @@ from kctrack.io.pose_table import PoseTable, write_pose_csv
 from kctrack.io.scaled_urdf import write_scaled_urdf
 from kctrack.io.trc import write_trc
 from kctrack.io.viewer import write_viewer
-from kctrack.io_utils import outputs
+from kctrack.io_utils import outputs, silenced_stderr
 from kctrack.keypoints.skeletons import skeleton_from_count
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
@@ -88,9 +88,13 @@ def _frame_count(source: Path) -> int:
     """Images in a video (its container's count) or an image folder."""
     if source.is_dir():
         return sum(1 for p in source.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
-    capture = cv2.VideoCapture(str(source))
-    count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+    with silenced_stderr():  # ffmpeg's own lines about a broken file
+        capture = cv2.VideoCapture(str(source))
+    opened = capture.isOpened()
+    count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) if opened else 0
     capture.release()
+    if not opened or count <= 0:
+        raise TrialError("cannot read as a video", source)
     return count
 
 
