@@ -20,6 +20,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _has_bokeh() -> bool:
+    """Dask serves its dashboard only with bokeh installed."""
+    import importlib.util
+
+    return importlib.util.find_spec("bokeh") is not None
+
+
 def run(args: argparse.Namespace) -> int:
     """Discover, submit, report, summarise."""
     from kctrack.exceptions import KctrackError
@@ -51,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         )
         client = Client(cluster)
     try:
-        if client.dashboard_link:
+        if client.dashboard_link and _has_bokeh():
             print(f"kctrack: Dask dashboard at {client.dashboard_link}", file=sys.stderr)
 
         def report(r) -> None:  # noqa: ANN001
