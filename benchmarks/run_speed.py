@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 import cv2
+from fusion import cpu_name  # benchmarks/, the script's folder
 
 TRIAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "pose2sim_static_trial"
 
@@ -88,17 +89,6 @@ def timed(command: list[str]) -> tuple[float, float, str]:
     seconds = time.perf_counter() - t0
     lines = out.stdout.strip().splitlines()
     return seconds, int(lines[-1].split()[1]) / 1e6, "\n".join(lines[:-1])
-
-
-def cpu_name() -> str:
-    """The processor's model name (Linux), else the machine type."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return os.uname().machine
 
 
 def main() -> None:

@@ -132,8 +132,8 @@ def grid_flow(
     return uv, duv[keep].astype(float), weight
 
 
-def _check_size(image: np.ndarray, camera: Camera, source: str | Path) -> None:
-    """Refuse images whose size is not the calibration's (a few pixels off are allowed)."""
+def check_size(image: np.ndarray, camera: Camera, source: str | Path) -> bool:
+    """Refuse images whose size is not the calibration's; True when a few pixels off."""
     h, w = image.shape[:2]
     cw, ch = camera.size
     if abs(w - cw) > SIZE_TOLERANCE or abs(h - ch) > SIZE_TOLERANCE:
@@ -141,6 +141,7 @@ def _check_size(image: np.ndarray, camera: Camera, source: str | Path) -> None:
             f"images are {w} x {h} px, camera {camera.name!r} is calibrated for {cw:g} x {ch:g}",
             source,
         )
+    return (w, h) != (int(cw), int(ch))
 
 
 def observations_from_images(
@@ -161,7 +162,7 @@ def observations_from_images(
         f = -1
         for f, image in enumerate(read_frames(source)):
             if f == 0:
-                _check_size(image, rig.cameras[k], source)
+                check_size(image, rig.cameras[k], source)
             if previous is not None:
                 uv, duv, weight = grid_flow(
                     previous,

@@ -25,10 +25,9 @@ import numpy as np
 from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.data import body_urdf
-from kctrack.exceptions import InputError
 from kctrack.fitting.scale import fit_scale
 from kctrack.fitting.start_pose import fit_start_pose
-from kctrack.flow import IMAGE_SUFFIXES, SIZE_TOLERANCE, read_frames
+from kctrack.flow import IMAGE_SUFFIXES, check_size, read_frames
 from kctrack.io.bvh import write_bvh
 from kctrack.io.calibration import read_calibration
 from kctrack.io.keypoint_map import load_keypoint_map
@@ -112,14 +111,9 @@ def _frames(trial: Trial, rig: Rig) -> list[Iterator[np.ndarray]]:
             first = next(frames)
         except StopIteration:
             raise TrialError("no image in the video", source) from None
-        h, w = first.shape[:2]
-        cw, ch = cam.size
-        if abs(w - cw) > SIZE_TOLERANCE or abs(h - ch) > SIZE_TOLERANCE:
-            raise InputError(
-                f"images are {w} x {h} px, camera {cam.name!r} is calibrated for {cw:g} x {ch:g}",
-                source,
-            )
-        if (w, h) != (int(cw), int(ch)):
+        if check_size(first, cam, source):
+            h, w = first.shape[:2]
+            cw, ch = cam.size
             say(
                 f"{source.name}: {w} x {h} px against the calibration's {cw:g} x {ch:g}; used as is"
             )
