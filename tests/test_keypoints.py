@@ -341,3 +341,13 @@ def test_init_and_scale_commands_write_their_files(tmp_path, keypoint_sequence):
     # the data are of the unscaled body: every factor comes back 1
     for a, b in zip(subject.model.jointPlacements, body.model.jointPlacements, strict=True):
         np.testing.assert_allclose(a.translation, b.translation, atol=2e-3)
+
+
+@pytest.mark.parametrize(
+    "name, canonical",
+    [("Body_with_feet", "HALPE_26"), ("whole_body", "COCO_133"), ("BODY_25B", "BODY_25B")],
+)
+def test_pose2sims_model_names_select_the_bundled_skeletons(name, canonical):
+    from kctrack.keypoints.keypoint_map import skeleton_name
+
+    assert skeleton_name(name) == canonical

@@ -107,8 +107,13 @@ SKELETONS["HALPE_136"] = (
 )
 SKELETONS["COCO"] = SKELETONS["COCO_17"]
 
-#: Pose2Sim's other spellings of the same skeletons.
-ALIASES = {"BODY_25B": ("OPENPOSE_BODY_25B",), "HALPE_26": ("BODY_WITH_FEET",)}
+#: Pose2Sim's other spellings (its RTMPose models: body_with_feet, whole_body, body)
+ALIASES = {
+    "BODY_25B": ("OPENPOSE_BODY_25B",),
+    "HALPE_26": ("BODY_WITH_FEET",),
+    "COCO_133": ("WHOLE_BODY", "WHOLE_BODY_WRIST", "COCO_133_WRIST"),
+    "COCO_17": ("BODY",),
+}
 
 
 def skeleton_from_count(count: int) -> str | None:
