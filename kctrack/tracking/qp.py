@@ -185,8 +185,6 @@ class LimitedStep:
     def __init__(self, body: Body, damping: float) -> None:
         self.body, self.damping = body, damping
         self.solver = StepSolver(body.nv)
-        #: steps whose unconstrained minimiser was inside the limits (no QP needed)
-        self.unconstrained_solves = 0
 
     def __call__(
         self, H: np.ndarray, g: np.ndarray, q: np.ndarray, pinned: np.ndarray
@@ -208,6 +206,5 @@ class LimitedStep:
         except np.linalg.LinAlgError:
             return self.solver.solve(problem)
         if np.all(np.isfinite(x)) and np.all(x >= problem.lower) and np.all(x <= problem.upper):
-            self.unconstrained_solves += 1
             return x
         return self.solver.solve(problem)

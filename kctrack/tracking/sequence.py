@@ -26,8 +26,6 @@ class TrackedSequence:
     results: list[FrameResult] = field(default_factory=list)
     seconds: float = 0.0
     inexact_solves: int = 0
-    #: time in ``Tracker.step`` per frame [s] (reading inputs excluded)
-    step_seconds: list[float] = field(default_factory=list)
 
 
 def pose_std_columns(body: Body, q: np.ndarray, covariance: np.ndarray) -> dict[str, float]:
@@ -126,7 +124,7 @@ def track_sequence(
     # the start pose is given: its standard deviations are those it came with
     P0 = np.zeros((body.nv, body.nv)) if start_covariance is None else start_covariance
     std_rows = [pose_std_columns(body, qs[0], P0)]
-    results, step_seconds = [], []
+    results = []
     empty2, empty = np.zeros((0, 2)), np.zeros(0)
     t0 = time.perf_counter()
     for done, f in enumerate(range(start, last + 1), start=1):
@@ -141,9 +139,7 @@ def track_sequence(
         else:
             pixels = (empty2, empty2, empty.astype(int), empty)
         detections = keypoints.detections(f + 1) if keypoints is not None else None
-        t_step = time.perf_counter()
         result = tracker.step(f, *pixels, keypoints=detections)
-        step_seconds.append(time.perf_counter() - t_step)
         results.append(result)
         frames.append(f + 1)
         qs.append(result.q.copy())
@@ -155,4 +151,4 @@ def track_sequence(
     table = PoseTable.from_configurations(body, frames, qs, like=initial)
     if with_std:
         table.extra = {name: np.array([row[name] for row in std_rows]) for name in std_rows[0]}
-    return TrackedSequence(table, results, seconds, tracker.solver.inexact_solves, step_seconds)
+    return TrackedSequence(table, results, seconds, tracker.solver.inexact_solves)
