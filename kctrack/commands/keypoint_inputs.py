@@ -39,30 +39,18 @@ def open_keypoints(
     """The keypoint folders and the map on ``body``; the skeleton is said when guessed."""
     from kctrack.io.keypoint_map import load_keypoint_map
     from kctrack.io.openpose import KeypointFolders, print_pairing
-    from kctrack.keypoints.skeletons import skeleton_from_count
 
     folders = KeypointFolders.open(args.keypoints, rig)
     print_pairing(folders)
     spec = args.keypoint_map
     if spec is None:
-        count = _keypoint_count(folders)
-        spec = skeleton_from_count(count)
-        if spec is None:
-            raise InputError(
-                f"{count} keypoints per person match no bundled skeleton; give --keypoint-map",
-                args.keypoints,
-            )
-        print(f"kctrack: {count} keypoints per person: skeleton {spec}", file=sys.stderr)
+        spec = folders.skeleton()
+        print(
+            f"kctrack: {folders.keypoint_count()} keypoints per person: skeleton {spec}",
+            file=sys.stderr,
+        )
     kmap = load_keypoint_map(spec, body)
     return folders, kmap.on_body(body)
-
-
-def _keypoint_count(folders: KeypointFolders) -> int:
-    for frame in folders.frames:
-        for people in folders.detections(frame):
-            if people.size:
-                return people.shape[1]
-    raise InputError("no person detected in any keypoint file", folders.root)
 
 
 def first_frame_with_two_cameras(folders: KeypointFolders) -> int:

@@ -236,16 +236,12 @@ def _per_camera(seq, rig) -> str:  # noqa: ANN001
     return ", ".join(f"{c.name} {int(np.median(counts[:, k]))}" for k, c in enumerate(rig))
 
 
-def _keypoint_series(seq, rig) -> dict[str, list[float]]:  # noqa: ANN001
-    """Per camera, the median keypoint residual [px] of every step (NaN without keypoints)."""
-    out = {}
-    for k, cam in enumerate(rig):
-        values = []
-        for r in seq.results:
-            mine = r.keypoint_residuals[r.keypoint_camera == k]
-            values.append(float(np.median(mine)) if len(mine) else float("nan"))
-        out[cam.name] = values
-    return out
+def _keypoint_series(seq, rig) -> dict[str, np.ndarray]:  # noqa: ANN001
+    """Per camera name, the median keypoint residual [px] of every step (NaN without any)."""
+    from kctrack.tracking.sequence import keypoint_residual_series
+
+    series = keypoint_residual_series(seq.results, len(rig))
+    return dict(zip(rig.names, series, strict=True))
 
 
 def _keypoint_summary(seq, rig) -> str:  # noqa: ANN001

@@ -28,7 +28,7 @@ import pinocchio as pin
 from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.exceptions import KctrackError
-from kctrack.fitting.start_pose import fit_start_pose
+from kctrack.fitting.start_pose import fit_start_pose, view_rows
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import projected_keypoints
 from kctrack.motion.fused_kernels import PackedRig
@@ -160,16 +160,8 @@ class _Image:
 
     @classmethod
     def of(cls, views: list[np.ndarray | None]) -> _Image:
-        rows, cams = [], []
-        for c, view in enumerate(views):
-            if view is not None:
-                k = np.flatnonzero(view[:, 2] > 0)
-                rows.append(k)
-                cams.append(np.full(len(k), c))
-        r, c = np.concatenate(rows), np.concatenate(cams)
-        target = np.array([views[ci][ri, :2] for ri, ci in zip(r, c, strict=True)])
-        weight = np.array([views[ci][ri, 2] for ri, ci in zip(r, c, strict=True)])
-        return cls(r, c, target.reshape(-1, 2), weight)
+        camera, rows, target, weight = view_rows(views)
+        return cls(rows, camera, target, weight)
 
 
 def _residuals(

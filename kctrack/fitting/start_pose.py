@@ -147,26 +147,32 @@ def align_base(body: Body, kp: BodyKeypoints, q: np.ndarray, points: np.ndarray)
     return out
 
 
+def view_rows(
+    views: list[np.ndarray | None],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The detected keypoints of per-camera views ``(K, 3)``: camera, keypoint, uv, confidence."""
+    cams, idx = [], []
+    for c, view in enumerate(views):
+        if view is not None:
+            rows = np.flatnonzero(view[:, 2] > 0)
+            cams.append(np.full(len(rows), c, dtype=np.int64))
+            idx.append(rows)
+    camera, index = np.concatenate(cams), np.concatenate(idx)
+    picked = np.array([views[c][k] for c, k in zip(camera, index, strict=True)]).reshape(-1, 3)
+    return camera, index, picked[:, :2], picked[:, 2]
+
+
 def keypoint_term(
     kp: BodyKeypoints, rig: Rig, views: list[np.ndarray | None], packed: PackedRig | None = None
 ) -> KeypointTerm:
     """The Cauchy keypoint term of the chosen views."""
-    cams, idx, uv, conf = [], [], [], []
-    for c, view in enumerate(views):
-        if view is None:
-            continue
-        rows = np.flatnonzero(view[:, 2] > 0)
-        cams.append(np.full(len(rows), c))
-        idx.append(rows)
-        uv.append(view[rows, :2])
-        conf.append(view[rows, 2])
-    index = np.concatenate(idx)
+    camera, index, uv, conf = view_rows(views)
     return KeypointTerm(
         kp.joint[index],
         kp.local[index],
-        np.concatenate(cams).astype(np.int64),
-        np.concatenate(uv),
-        np.concatenate(conf),
+        camera,
+        uv,
+        conf,
         packed or PackedRig.from_rig(rig),
         "cauchy",
         4.0,

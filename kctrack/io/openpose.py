@@ -147,6 +147,27 @@ class KeypointFolders:
             out.append(read_openpose_json(path) if path is not None else np.zeros((0, 0, 3)))
         return out
 
+    def keypoint_count(self) -> int:
+        """Keypoints per person in the first file with a person (contract section 7's guess)."""
+        for frame in self.frames:
+            for people in self.detections(frame):
+                if people.size:
+                    return people.shape[1]
+        raise KeypointError("no person detected in any keypoint file", self.root)
+
+    def skeleton(self) -> str:
+        """The bundled skeleton the keypoint count implies (26, 25, 17, 133, 136)."""
+        from kctrack.keypoints.skeletons import skeleton_from_count
+
+        count = self.keypoint_count()
+        name = skeleton_from_count(count)
+        if name is None:
+            raise KeypointError(
+                f"{count} keypoints per person match no bundled skeleton; give --keypoint-map",
+                self.root,
+            )
+        return name
+
     def cameras_with_detections(self, frame: int) -> int:
         """How many cameras have at least one person with a keypoint in image ``frame``."""
         return sum(

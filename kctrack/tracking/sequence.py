@@ -66,6 +66,15 @@ def _check_start_seen(tracker: Tracker, observations: Observations, start: int) 
         )
 
 
+def keypoint_residual_series(results: list[FrameResult], n_cameras: int) -> np.ndarray:
+    """Per camera and step, the median keypoint residual [px] ``(C, F)``; NaN where none."""
+    out = np.full((n_cameras, len(results)), np.nan)
+    for f, r in enumerate(results):
+        for k in np.unique(r.keypoint_camera):
+            out[k, f] = np.median(r.keypoint_residuals[r.keypoint_camera == k])
+    return out
+
+
 def fit_columns(seq: TrackedSequence, camera_names: list[str]) -> dict[str, np.ndarray]:
     """Per-frame columns of the fit, for the pose CSV (NaN on the start row and where unused).
 
@@ -75,18 +84,16 @@ def fit_columns(seq: TrackedSequence, camera_names: list[str]) -> dict[str, np.n
     n = len(seq.results) + 1
     out = {name: np.full(n, np.nan) for name in ("pixels_used", "pixel_residual_px")}
     out |= {name: np.full(n, np.nan) for name in ("keypoints_used", "keypoint_residual_px")}
-    per_camera = {c: np.full(n, np.nan) for c in camera_names}
     for row, r in enumerate(seq.results, start=1):
         out["pixels_used"][row] = r.n_used
         out["pixel_residual_px"][row] = r.residual_median
         out["keypoints_used"][row] = len(r.keypoint_residuals)
         if len(r.keypoint_residuals):
             out["keypoint_residual_px"][row] = np.median(r.keypoint_residuals)
-        for k, name in enumerate(camera_names):
-            mine = r.keypoint_residuals[r.keypoint_camera == k]
-            if len(mine):
-                per_camera[name][row] = np.median(mine)
-    return out | {f"keypoint_residual_{c}_px": v for c, v in per_camera.items()}
+    series = keypoint_residual_series(seq.results, len(camera_names))
+    for name, values in zip(camera_names, series, strict=True):
+        out[f"keypoint_residual_{name}_px"] = np.concatenate([[np.nan], values])
+    return out
 
 
 def track_sequence(

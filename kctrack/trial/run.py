@@ -38,7 +38,7 @@ from kctrack.io.scaled_urdf import write_scaled_urdf
 from kctrack.io.trc import write_trc
 from kctrack.io.viewer import write_viewer
 from kctrack.io_utils import outputs, silenced_stderr
-from kctrack.keypoints.skeletons import skeleton_from_count
+from kctrack.tracking.sequence import keypoint_residual_series
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
 from kctrack.trial.layout import Trial, TrialError
@@ -68,19 +68,9 @@ def _skeleton(trial: Trial, folders: KeypointFolders, spec: str | None) -> str:
         return spec
     if trial.skeleton:
         return trial.skeleton
-    for frame in folders.frames:
-        for people in folders.detections(frame):
-            if people.size:
-                name = skeleton_from_count(people.shape[1])
-                if name is None:
-                    raise TrialError(
-                        f"{people.shape[1]} keypoints per person match no bundled skeleton; "
-                        "give --keypoint-map",
-                        trial.pose,
-                    )
-                say(f"{people.shape[1]} keypoints per person: skeleton {name}")
-                return name
-    raise TrialError("no person detected in any keypoint file", trial.pose)
+    name = folders.skeleton()
+    say(f"{folders.keypoint_count()} keypoints per person: skeleton {name}")
+    return name
 
 
 def _frame_count(source: Path) -> int:
@@ -283,14 +273,7 @@ def run_trial(
             write_bvh(out / "body.bvh", body, qs, fps)
             from kctrack.plots import plot_track_report
 
-            series = {}
-            for k, camera in enumerate(rig):
-                series[camera.name] = [
-                    float(np.median(r.keypoint_residuals[r.keypoint_camera == k]))
-                    if np.any(r.keypoint_camera == k)
-                    else float("nan")
-                    for r in results
-                ]
+            series = dict(zip(rig.names, keypoint_residual_series(results, len(rig)), strict=True))
             plot_track_report(
                 out / "report.png",
                 body.joint_names,
