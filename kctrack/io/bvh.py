@@ -20,7 +20,7 @@ import pinocchio as pin
 from scipy.spatial.transform import Rotation
 
 from kctrack.body.body import Body
-from kctrack.io.mot import WORLD_TO_TRC
+from kctrack.io.trc import WORLD_TO_TRC
 from kctrack.io_utils import atomic_write
 
 ROTATION = "Zrotation Xrotation Yrotation"

@@ -16,11 +16,8 @@ from scipy.spatial.transform import Rotation
 
 from kctrack.body.body import Body
 from kctrack.io.pose_table import PoseTable
-from kctrack.io.trc import world_to_trc
+from kctrack.io.trc import WORLD_TO_TRC, world_to_trc
 from kctrack.io_utils import atomic_write
-
-#: world -> TRC axes as a rotation matrix (rows: TRC axes in world coordinates)
-WORLD_TO_TRC = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
 
 
 def mot_columns(body: Body, table: PoseTable, fps: float) -> tuple[list[str], np.ndarray]:

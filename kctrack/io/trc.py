@@ -16,10 +16,13 @@ import numpy as np
 
 from kctrack.io_utils import atomic_write
 
+#: calibration world -> TRC (Y-up) axes: rows are the TRC axes in world coordinates
+WORLD_TO_TRC = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+
 
 def world_to_trc(points: np.ndarray) -> np.ndarray:
     """Calibration-world points (..., 3) in TRC axes: (X, Y, Z) = world (Y, Z, X)."""
-    return np.asarray(points)[..., [1, 2, 0]]
+    return np.asarray(points) @ WORLD_TO_TRC.T
 
 
 def write_trc(
