@@ -15,6 +15,11 @@ Gauss-Newton (Levenberg-Marquardt) on the robust (Cauchy) reprojection
 residuals, the Jacobian by central differences on the manifold, under a
 weak prior :math:`\log s_g \sim N(\overline{\log s}, 0.15^2)`
 that keeps segments no keypoint delimits (a lumbar split) with the rest.
+Each image's pose carries the start fit's rest-pose prior
+(:func:`kctrack.fitting.start_pose.rest_prior`, scaled by the keypoints'
+noise against its floor so that it vanishes on exact data): without it a
+longer spine bent in a zig-zag fits hips and shoulders as well as the true
+one held straight.
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ import pinocchio as pin
 from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.exceptions import KctrackError
-from kctrack.fitting.start_pose import fit_start_pose, view_rows
+from kctrack.fitting.start_pose import fit_start_pose, rest_prior, view_rows
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import projected_keypoints
 from kctrack.motion.fused_kernels import PackedRig
@@ -218,12 +223,18 @@ def fit_scale(
     log_s = np.zeros(n)
     C = np.eye(n) - 1.0 / n  # log s minus its mean, for the prior
     conf = np.concatenate([im.weight for im in images])
+    rest = rest_prior(body).gaussian
     h = 1e-5
     damping = 1e-6
     for _ in range(iterations):
         r2 = _residuals(body, scaling, kp, packed, log_s, poses, images)
         norms = np.linalg.norm(r2, axis=1)
-        sigma = max(np.median(norms) / 1.1774, MIN_SCALE)
+        raw = np.median(norms) / 1.1774
+        sigma = max(raw, MIN_SCALE)
+        k_rest = min(raw / sigma, 1.0) ** 2  # the rest prior's weight (module docstring)
+
+        def rest_cost(qs: list[np.ndarray], k: float = k_rest) -> float:
+            return k * sum(rest.cost(q) for q in qs)
         w = np.repeat(conf * robust_weights(norms, 4.0 * sigma, "cauchy"), 2) / sigma**2
         r = r2.ravel()
         # Jacobian by central differences: the factors, then each image's pose (manifold)
@@ -248,7 +259,12 @@ def fit_scale(
         b = -J.T @ (w * r)
         A[:n, :n] += C.T @ C / PRIOR_STD**2
         b[:n] -= C.T @ (C @ log_s) / PRIOR_STD**2
-        cost = _cost(norms, conf, sigma, log_s, C)
+        for i, q in enumerate(poses):
+            Hr, gr = rest.add_to(np.zeros((nv, nv)), np.zeros(nv), q)
+            block = slice(n + i * nv, n + (i + 1) * nv)
+            A[block, block] += k_rest * Hr
+            b[block] += k_rest * gr
+        cost = _cost(norms, conf, sigma, log_s, C) + rest_cost(poses)
         # Levenberg-Marquardt: raise the damping until the robust cost goes down
         for _ in range(12):
             step = np.linalg.solve(A + damping * np.diag(np.diag(A)) + 1e-9 * np.eye(len(A)), b)
@@ -259,6 +275,7 @@ def fit_scale(
             ]
             trial = _residuals(body, scaling, kp, packed, trial_s, trial_poses, images)
             trial_cost = _cost(np.linalg.norm(trial, axis=1), conf, sigma, trial_s, C)
+            trial_cost += rest_cost(trial_poses)
             if trial_cost <= cost:
                 break
             damping *= 10.0

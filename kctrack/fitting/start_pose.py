@@ -15,6 +15,16 @@ r"""The start pose from one image's keypoints in every camera, with no guess fro
    minimised with the joint limits by the tracker's own loop, from the
    neutral pose and from seeded random poses, each aligned as in 2; the fit
    with the lowest robust cost under a common scale wins.
+
+Keypoints leave some joints unseen: an upper arm's twist when the forearm
+is straight, how a bend splits between lumbar and thoracic joints, and a
+twist of the upper arm by pi undone by the elbow. Among poses that fit the
+keypoints equally, a weak rest-pose prior
+:math:`\tfrac12 \sum_j (q_j - \bar q_j)^2 / \sigma_r^2` over the joints
+(not the base; :math:`\bar q` the neutral pose, :math:`\sigma_r` =
+``REST_STD``) picks the one nearest rest. Where keypoints see a joint,
+their information is thousands of times the prior's, so its pull there is
+negligible.
 """
 
 from __future__ import annotations
@@ -34,13 +44,16 @@ from kctrack.keypoints.selection import MIN_KEYPOINTS, best_person
 from kctrack.keypoints.triangulation import reprojection_errors, triangulate
 from kctrack.motion.fused_kernels import PackedRig
 from kctrack.tracking.gauss_newton import LoopSettings, Objective, minimize
+from kctrack.tracking.motion_prior import MotionPrior
 from kctrack.tracking.pose_filter import UNKNOWN
 from kctrack.tracking.qp import LimitedStep
 from kctrack.tracking.robust import robust_cost
 from kctrack.tracking.spd_inverse import spd_inverse
-from kctrack.tracking.terms import KeypointTerm
+from kctrack.tracking.terms import GaussianTerm, KeypointTerm
 from kctrack.tracking.terms.keypoints import MIN_SCALE
 
+#: spread of each joint around the neutral pose in the start fit's rest prior [rad or m]
+REST_STD = 0.7
 #: names of the keypoints that fix the torso's placement, when the map has them
 TORSO = ("LHip", "RHip", "Hip", "LShoulder", "RShoulder", "Neck")
 
@@ -180,15 +193,28 @@ def keypoint_term(
     )
 
 
+def rest_prior(body: Body, std: float = REST_STD) -> GaussianTerm:
+    """The rest-pose prior of the module docstring: joints around neutral, the base free."""
+    W = np.eye(body.nv) / std**2
+    if not body.fixed_base:
+        W[:6, :6] = 0.0
+    return GaussianTerm(MotionPrior(body.model, body.neutral(), W), "rest pose", relative=False)
+
+
 def fit_keypoints(
     body: Body,
     term: KeypointTerm,
     q0: np.ndarray,
     rounds: int = 4,
     iterations: int = 40,
+    rest: float | None = REST_STD,
 ) -> tuple[np.ndarray, Objective, list]:
-    """Minimise the keypoint term alone from ``q0`` (robust scale re-estimated each round)."""
-    objective = Objective(body, [term])
+    """Minimise the keypoint term (and the rest prior of spread ``rest``) from ``q0``.
+
+    The keypoints' robust scale is re-estimated over each of ``rounds``.
+    """
+    terms = [term] if rest is None else [term, rest_prior(body, rest)]
+    objective = Objective(body, terms)
     solve = LimitedStep(body, 1e-6)
     settings = LoopSettings(max_iterations=iterations, scale_iterations=2, step_sigma_tolerance=0.0)
     q = body.clip(q0)
@@ -233,15 +259,21 @@ def fit_start_pose(
     for q0 in candidates:
         q0 = align_base(body, kp, q0, points)
         fits.append(fit_keypoints(body, term, q0))
-    sigma = min(t.sigma for _, obj, _ in fits for t in obj.terms)
+    sigma = min(obj.terms[0].sigma for _, obj, _ in fits)
     c = 4.0 * sigma
 
     def common_cost(fit: tuple[np.ndarray, Objective, list]) -> float:
         p = fit[2][0].points
-        return robust_cost(p.norm, c, "cauchy", term.weight * p.valid)
+        rest = fit[1].terms[1].cost(fit[2][1])
+        return robust_cost(p.norm, c, "cauchy", term.weight * p.valid) + rest
 
     q, objective, states = min(fits, key=common_cost)
-    H = objective.blocks(states)[0]
+    # the prior scaled by the keypoints' noise against its floor: it vanishes on exact data
+    ratio = objective.noise_ratio(states)
+    if ratio < 1.0:
+        rest = REST_STD / ratio if ratio > 0 else None
+        q, objective, states = fit_keypoints(body, term, q, rounds=1, rest=rest)
+    H = objective.terms[0].normal_equations(states[0])[0]  # the keypoints' information alone
     cov = spd_inverse(0.5 * (H + H.T) + np.eye(body.nv) / UNKNOWN)
     if cov is None:
         cov = np.eye(body.nv) * UNKNOWN

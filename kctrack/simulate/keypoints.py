@@ -68,10 +68,16 @@ def simulate_detections(
     rng: np.random.Generator,
     settings: DetectorSettings | None = None,
     fps: float = 30.0,
+    count: int | None = None,
 ) -> list[list[np.ndarray]]:
-    """Per image, per camera, the people detected ``(P, N, 3)`` (see module docstring)."""
+    """Per image, per camera, the people detected ``(P, N, 3)`` (see module docstring).
+
+    ``count`` is the detector's number of keypoints ``N`` (a whole-body
+    detector lists all 133 whether mapped or not); default: the map's
+    largest index + 1.
+    """
     settings = settings or DetectorSettings()
-    count = int(kmap.indices.max()) + 1
+    count = count or int(kmap.indices.max()) + 1
     others = None
     if settings.distractor:  # the same body, moving otherwise, standing apart
         others = smooth_motion(

@@ -1,0 +1,124 @@
+"""``kctrack run`` end to end on a rendered trial: scale, init, real flow and keypoints fused.
+
+A subject made from example-robot-data's human with every segment group
+scaled by a random factor in +-10 %, standing at a random heading and place,
+moves for ``--frames`` frames at 30 fps in front of 3 cameras on a 3.5 m
+ring (640x480, f = 800 px, mild barrel distortion). Each camera's images are
+ray-cast (textured body, textured background), blurred (0.7 px) and given
+3 grey levels of noise, and written as a Pose2Sim trial folder with the
+calibration one level up; the detections are a whole-body detector's
+(COCO-WholeBody: 3 px noise, 10 % missing, 2 % junk, a second person).
+
+``kctrack run`` is then called as a user would, once as it comes (the body
+scaled on the trial itself) and once with ``--no-scale``. Printed for each:
+the joint-centre error [mm] (the map's points on the fitted and on the true
+subject) over all frames, at the first image (init) and over the first and
+last 100 frames, the joint-angle RMS and the mean second difference of the
+joint centres (jitter, beside the truth's own), and the wall time.
+
+    python benchmarks/run_accuracy.py [--frames 300] [--seed 0] [--keep DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+from fusion import centres, cpu_name, upright
+
+from kctrack import Body, PoseTable, read_pose_csv, write_pose_csv
+from kctrack.association import RayCaster
+from kctrack.cli import main as kctrack
+from kctrack.data import body_urdf
+from kctrack.evaluation import pose_errors
+from kctrack.fitting.scale import BodyScaling
+from kctrack.io.calibration import write_calibration
+from kctrack.io.scaled_urdf import write_scaled_urdf
+from kctrack.keypoints.keypoint_map import named_map
+from kctrack.simulate.keypoints import DetectorSettings, simulate_detections, write_detections
+from kctrack.simulate.motion import smooth_motion
+from kctrack.simulate.render import render
+from kctrack.simulate.rig import ring_rig
+
+
+def write_trial(root: Path, frames: int, rng: np.random.Generator) -> tuple[Body, np.ndarray]:
+    """Render the subject's trial under ``root`` (module docstring); the subject and its poses."""
+    base = Body.from_urdf(body_urdf("erd_human"))
+    scaling = BodyScaling.of(base)
+    factors = rng.uniform(0.9, 1.1, len(scaling.names))
+    print("subject's factors: " + ", ".join(f"{n} {s:.3f}" for n, s in zip(scaling.names, factors, strict=True)))
+    write_scaled_urdf(base.urdf_path, root / "subject.urdf", *scaling.urdf_factors(base, factors))
+    subject = Body.from_urdf(root / "subject.urdf")
+    qs = smooth_motion(subject, frames + 1, 30.0, rng, amplitude=0.15, q_start=upright(subject, rng))
+    rig = ring_rig(
+        3, 3.5, np.array([*qs[0, :2], 0.9]), height=0.5, distortion=np.array([-0.05, 0.01, 0, 0, 0])
+    )
+    write_calibration(root / "session" / "calibration" / "calibration.toml", rig)
+    trial = root / "session" / "trial"
+    caster = RayCaster(subject)
+    for k, cam in enumerate(rig):
+        folder = trial / "videos" / cam.name
+        folder.mkdir(parents=True)
+        for f, q in enumerate(qs):
+            image = cv2.GaussianBlur(render(caster, subject, q, rig, k).astype(float), (0, 0), 0.7)
+            image += rng.normal(0.0, 3.0, image.shape)
+            cv2.imwrite(str(folder / f"{f:04d}.png"), np.clip(image, 0, 255).astype(np.uint8))
+    kmap = named_map("COCO_133", subject)
+    det = simulate_detections(subject, rig, qs, kmap, rng, DetectorSettings(), count=133)
+    write_detections(trial / "pose", rig, det)
+    write_pose_csv(root / "truth.csv", subject, PoseTable.from_configurations(subject, range(len(qs)), list(qs)))
+    return subject, qs
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=300)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--keep", help="write the trial and the outputs here instead of a temp dir")
+    args = parser.parse_args()
+    rng = np.random.default_rng(args.seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(args.keep or tmp)
+        root.mkdir(parents=True, exist_ok=True)
+        t0 = time.perf_counter()
+        subject, qs = write_trial(root, args.frames, rng)
+        print(f"rendered 3 x {len(qs)} images in {time.perf_counter() - t0:.0f} s")
+        truth = PoseTable.from_configurations(subject, range(len(qs)), list(qs))
+        true_c = centres(named_map("COCO_133", subject).on_body(subject), subject, truth)
+        jitter = np.linalg.norm(np.diff(true_c, 2, axis=0), axis=2).mean() * 1e3
+        print(f"truth's second difference {jitter:.2f} mm; CPU: {cpu_name()}")
+        for label, extra in (("kctrack run", []), ("kctrack run --no-scale", ["--no-scale"])):
+            out = root / label.replace(" ", "_")
+            command = ["run", str(root / "session" / "trial"), "--urdf", "erd_human"]
+            t0 = time.perf_counter()
+            with contextlib.redirect_stdout(io.StringIO()):
+                assert kctrack([*command, *extra, "--out", str(out), "--quiet"]) == 0
+            wall = time.perf_counter() - t0
+            model = Body.from_urdf(out / "subject.urdf" if not extra else body_urdf("erd_human"))
+            table = read_pose_csv(out / "poses.csv", model)
+            c = centres(named_map("COCO_133", model).on_body(model), model, table)
+            err = np.linalg.norm(c - true_c[table.frames], axis=2).mean(axis=1) * 1e3
+            jit = np.linalg.norm(np.diff(c, 2, axis=0), axis=2).mean() * 1e3
+            e = pose_errors(truth, table)
+            angles = np.degrees(e.joint_rms)
+            per_joint = np.degrees(np.sqrt(np.mean(e.joints**2, axis=0)))
+            worst = np.argsort(per_joint)[::-1][:3]
+            k = min(100, len(err) // 3)
+            print(
+                f"  {label:>22}: joint centres {err.mean():6.2f} mm (init {err[0]:5.2f}, "
+                f"first {k} {err[:k].mean():5.2f}, last {k} {err[-k:].mean():5.2f}, ratio "
+                f"{err[-k:].mean() / err[:k].mean():4.2f}), angles RMS {angles:5.2f} deg, "
+                f"second difference {jit:5.2f} mm, {wall:5.1f} s"
+            )
+            shown = ", ".join(f"{model.joint_names[j]} {per_joint[j]:.1f}" for j in worst)
+            print(f"  {'':>22}  worst joints' RMS [deg]: {shown}")
+
+
+if __name__ == "__main__":
+    main()
