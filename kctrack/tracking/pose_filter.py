@@ -21,10 +21,28 @@ defined for singular :math:`H` and :math:`P` too). With :math:`P = 0` the
 displacements keep their full weight.
 
 The posterior :math:`P_{f+1} = (H' + H_{kp})^{-1}` carries on, with a random
-walk of ``drift`` [rad or m per frame] added before each frame for what the
+walk :math:`Q = \mathrm{diag}(s_i^2)` added before each frame for what the
 model does not explain. This is an iterated extended Kalman filter whose
 prediction is the displacement step and whose update is the keypoints: the
 track holds where the keypoints say, as smooth as the displacements allow.
+
+**How far displacements drift is measured, not assumed.** Real optical
+flow errs in ways no per-pixel noise model holds: its errors are correlated
+over a part, biased at occlusions and on small fast parts (a hand), so
+:math:`H` overstates what it knows and a fixed :math:`Q` lets a biased part
+drift away from its keypoints. Each coordinate's :math:`s_i^2` is therefore
+matched to the corrections the keypoints actually make (covariance matching,
+Myers and Tapley 1976; Mehra 1972): with :math:`\Delta_i` the update's
+correction and :math:`P^-_{ii} - P_{ii}` the share of it the filter expects,
+
+.. math::
+
+    s_i^2 \leftarrow \mathrm{clip}\big(s_i^2 + \lambda\,
+    (\Delta_i^2 - (P^-_{ii} - P_{ii})),\; s_0^2,\; s_{max}^2\big)
+
+(``drift`` = :math:`s_0`, ``adapt`` = :math:`\lambda`). Where flow is
+right the corrections are as expected and :math:`s_i` stays at its floor;
+where keypoints keep pulling one way, :math:`s_i` grows until they win.
 """
 
 from __future__ import annotations
@@ -35,6 +53,8 @@ from kctrack.tracking.spd_inverse import spd_inverse
 
 #: variance [rad^2 or m^2] given to directions that nothing measures
 UNKNOWN = 1e2
+#: largest random walk per frame the covariance matching may reach [rad or m]
+MAX_DRIFT = 0.05
 
 
 def marginalize(H: np.ndarray, P: np.ndarray) -> np.ndarray:
@@ -48,16 +68,35 @@ def marginalize(H: np.ndarray, P: np.ndarray) -> np.ndarray:
 class PoseFilter:
     """:math:`P` of the current pose estimate (tangent, nv x nv), see the module docstring."""
 
-    def __init__(self, P0: np.ndarray, drift: float) -> None:
+    def __init__(self, P0: np.ndarray, drift: float, adapt: float = 0.0) -> None:
         self.P = np.array(P0, dtype=float)
-        self.drift = float(drift)
+        self.drift, self.adapt = float(drift), float(adapt)
+        self.q = np.full(len(self.P), self.drift**2)
 
     def predicted(self) -> np.ndarray:
-        """:math:`P + s^2 I` for the next frame."""
-        return self.P + self.drift**2 * np.eye(len(self.P))
+        """:math:`P + Q` for the next frame."""
+        return self.P + np.diag(self.q)
 
-    def update(self, H: np.ndarray, free: np.ndarray, P_pred: np.ndarray) -> None:
-        r""":math:`P \leftarrow (H' + H_{kp})^{-1}` on ``free`` coordinates, others predicted."""
+    def update(
+        self,
+        H: np.ndarray,
+        free: np.ndarray,
+        P_pred: np.ndarray,
+        correction: np.ndarray | None = None,
+    ) -> None:
+        r""":math:`P \leftarrow (H' + H_{kp})^{-1}` on ``free`` coordinates, others predicted.
+
+        ``correction`` (nv,), the update's step from the displacement-only
+        estimate, matches :math:`Q` (module docstring).
+        """
+        self._update_P(H, free, P_pred)
+        if correction is not None and self.adapt > 0.0:
+            expected = np.maximum(np.diag(P_pred) - np.diag(self.P), 0.0)
+            q = self.q + self.adapt * (correction**2 - expected)
+            q = np.clip(q, self.drift**2, MAX_DRIFT**2)
+            self.q = np.where(free, q, self.q)
+
+    def _update_P(self, H: np.ndarray, free: np.ndarray, P_pred: np.ndarray) -> None:
         if free.all():  # the common case: one inverse
             inv = spd_inverse(0.5 * (H + H.T) + np.eye(len(H)) / UNKNOWN)
             if inv is not None and np.all(np.isfinite(inv)):

@@ -72,7 +72,9 @@ class TrackerOptions(LoopSettings):
             :mod:`kctrack.tracking.motion_prior` (0 disables it).
         drift: standard deviation [rad or m] of the random walk a pose may make
             per frame beyond what the displacements measure, in the pose filter
-            that fuses keypoints (:mod:`kctrack.tracking.pose_filter`).
+            that fuses keypoints (:mod:`kctrack.tracking.pose_filter`), the floor
+            of the covariance matching.
+        adapt: rate of that covariance matching per frame (0: ``drift`` fixed).
         start_std: standard deviation [rad or m] of a given start pose, when
             keypoints can correct it.
     """
@@ -88,6 +90,7 @@ class TrackerOptions(LoopSettings):
     coast_decay: float = 0.8
     motion_prior: float = MOTION_PRIOR
     drift: float = 5e-4
+    adapt: float = 0.05
     start_std: float = 0.02
 
     def __post_init__(self) -> None:
@@ -220,7 +223,7 @@ class Tracker:
                 if start_covariance is None
                 else np.asarray(start_covariance, float)
             )
-            self._pose_filter = PoseFilter(P0, o.drift)
+            self._pose_filter = PoseFilter(P0, o.drift, o.adapt)
             self._joint_support = body.joint_support()
             self._keypoint_joints = np.unique(keypoints.joint)
 
@@ -419,7 +422,8 @@ class Tracker:
         # the posterior's information: the last linearisation (within a tenth of a sigma of
         # the estimate when the loop stopped there), else the blocks at the estimate
         H_post = sol.H if sol.H is not None else objective.blocks(sol.states)[0]
-        self._pose_filter.update(H_post, ~pinned, P_pred)
+        correction = pin.difference(body.model, q_r, sol.x.q)
+        self._pose_filter.update(H_post, ~pinned, P_pred, correction)
         result.q = body.clip(sol.x.q)
         result.iterations += sol.iterations
         result._posterior = self._pose_filter.P.copy()

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
@@ -55,6 +55,7 @@ class RunSettings:
     keypoint_map: str | None = None
     scale_images: int = 10
     flow: RegionFlowSettings = RegionFlowSettings()
+    tracker: TrackerOptions = field(default_factory=TrackerOptions)
     overlays: bool = True
 
 
@@ -220,7 +221,7 @@ def run_trial(
     if start is None:
         raise TrialError("no image has keypoints in two cameras", trial.pose)
     fit0 = fit_start_pose(body, rig, kp, folders.detections(start))
-    tracker = Tracker(body, rig, fit0.q, TrackerOptions(), kp, fit0.covariance)
+    tracker = Tracker(body, rig, fit0.q, settings.tracker, kp, fit0.covariance)
     regions = BodyRegions(body)
     readers = _frames(trial, rig)
     overlays: list[OverlayWriter] = []
