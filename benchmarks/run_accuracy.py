@@ -52,10 +52,15 @@ def write_trial(root: Path, frames: int, rng: np.random.Generator) -> tuple[Body
     base = Body.from_urdf(body_urdf("erd_human"))
     scaling = BodyScaling.of(base)
     factors = rng.uniform(0.9, 1.1, len(scaling.names))
-    print("subject's factors: " + ", ".join(f"{n} {s:.3f}" for n, s in zip(scaling.names, factors, strict=True)))
+    print(
+        "subject's factors: "
+        + ", ".join(f"{n} {s:.3f}" for n, s in zip(scaling.names, factors, strict=True))
+    )
     write_scaled_urdf(base.urdf_path, root / "subject.urdf", *scaling.urdf_factors(base, factors))
     subject = Body.from_urdf(root / "subject.urdf")
-    qs = smooth_motion(subject, frames + 1, 30.0, rng, amplitude=0.15, q_start=upright(subject, rng))
+    qs = smooth_motion(
+        subject, frames + 1, 30.0, rng, amplitude=0.15, q_start=upright(subject, rng)
+    )
     rig = ring_rig(
         3, 3.5, np.array([*qs[0, :2], 0.9]), height=0.5, distortion=np.array([-0.05, 0.01, 0, 0, 0])
     )
@@ -72,7 +77,11 @@ def write_trial(root: Path, frames: int, rng: np.random.Generator) -> tuple[Body
     kmap = named_map("COCO_133", subject)
     det = simulate_detections(subject, rig, qs, kmap, rng, DetectorSettings(), count=133)
     write_detections(trial / "pose", rig, det)
-    write_pose_csv(root / "truth.csv", subject, PoseTable.from_configurations(subject, range(len(qs)), list(qs)))
+    write_pose_csv(
+        root / "truth.csv",
+        subject,
+        PoseTable.from_configurations(subject, range(len(qs)), list(qs)),
+    )
     return subject, qs
 
 

@@ -235,6 +235,7 @@ def fit_scale(
 
         def rest_cost(qs: list[np.ndarray], k: float = k_rest) -> float:
             return k * sum(rest.cost(q) for q in qs)
+
         w = np.repeat(conf * robust_weights(norms, 4.0 * sigma, "cauchy"), 2) / sigma**2
         r = r2.ravel()
         # Jacobian by central differences: the factors, then each image's pose (manifold)
