@@ -11,6 +11,8 @@ r"""The start pose from one image's keypoints in every camera, with no guess fro
    keypoints (hips, shoulders, neck) at its neutral pose are rigidly aligned
    to theirs (Kabsch, ``scipy.spatial.transform.Rotation.align_vectors``):
    any place, any heading, lying down too.
+   Each camera's confidences are weighed by the person's size in it
+   (:mod:`kctrack.keypoints.selection`).
 3. **Refinement.** The keypoint term of :mod:`kctrack.tracking.terms`
    minimised with the joint limits by the tracker's own loop, from the
    neutral pose and from seeded random poses, each aligned as in 2; the fit
@@ -40,7 +42,13 @@ from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.exceptions import KctrackError
 from kctrack.keypoints.keypoint_map import BodyKeypoints
-from kctrack.keypoints.selection import MIN_KEYPOINTS, best_person
+from kctrack.keypoints.selection import (
+    MIN_KEYPOINTS,
+    best_person,
+    projected_keypoints,
+    projected_size,
+    size_weights,
+)
 from kctrack.keypoints.triangulation import reprojection_errors, triangulate
 from kctrack.motion.fused_kernels import PackedRig
 from kctrack.tracking.gauss_newton import LoopSettings, Objective, minimize
@@ -121,6 +129,25 @@ def choose_person(rig: Rig, mapped: list[np.ndarray]) -> list[np.ndarray | None]
             "keypoint map"
         )
     return best[1]
+
+
+def weighed_by_size(
+    rig: Rig, views: list[np.ndarray | None], points: np.ndarray
+) -> list[np.ndarray | None]:
+    """Views with each camera's confidences weighed by the person's size in it.
+
+    :func:`kctrack.keypoints.selection.size_weights` of the triangulated
+    ``points`` projected into each camera with a view.
+    """
+    seen = [c for c, v in enumerate(views) if v is not None]
+    uv = projected_keypoints(np.nan_to_num(points, nan=0.0), PackedRig.from_rig(rig))
+    uv[:, ~np.isfinite(points[:, 0])] = np.nan
+    factors = size_weights(np.array([projected_size(uv[c]) for c in seen]))
+    out = list(views)
+    for c, f in zip(seen, factors, strict=True):
+        out[c] = views[c].copy()
+        out[c][:, 2] *= f
+    return out
 
 
 def _look_at_centre(rig: Rig) -> np.ndarray:
@@ -250,6 +277,7 @@ def fit_start_pose(
             views[c] = view.copy()
             views[c][bad, 2] = 0.0
     points, count = triangulate(rig, views)
+    views = weighed_by_size(rig, views, points)
     rng = np.random.default_rng(seed)
     candidates = [body.neutral()] + [
         body.random_configuration(rng, 0.25) for _ in range(max(starts - 1, 0))

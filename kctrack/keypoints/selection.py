@@ -1,9 +1,18 @@
-"""Which detected person is the tracked body, per camera and image.
+r"""Which detected person is the tracked body, per camera and image.
 
 Detectors list everybody in view, in any order. For each camera the person
 whose keypoints lie nearest (median distance) to the body's keypoints
 projected at the predicted pose is taken, if that distance is within a gate
 proportional to the body's size in the image; the others are ignored.
+
+**Each camera's keypoints count by the person's size in it.** A detector's
+errors are a share of the person's size in the image (COCO's keypoint
+similarity normalises by the object's scale for this reason), so the same
+error in pixels means more in a camera that sees the person small. Each
+camera's confidences are multiplied by :math:`(\bar s / s_c)^2`, with
+:math:`s_c` the diagonal of the body's projected keypoints' box in camera
+c and :math:`\bar s` its median over the cameras: residuals then count as
+lengths at the body, and a far camera is not outweighed by near ones.
 """
 
 from __future__ import annotations
@@ -37,6 +46,20 @@ def projected_keypoints(world: np.ndarray, rig: PackedRig) -> np.ndarray:
     uv = -points.residual
     uv[~points.valid] = np.nan
     return uv.reshape(n_cam, n_kp, 2)
+
+
+def projected_size(uv: np.ndarray) -> float:
+    """Diagonal [px] of the box of projected points ``(K, 2)`` (NaN rows skipped; 0 if none)."""
+    finite = uv[np.isfinite(uv[:, 0])]
+    if not len(finite):
+        return 0.0
+    return float(np.linalg.norm(finite.max(axis=0) - finite.min(axis=0)))
+
+
+def size_weights(sizes: np.ndarray) -> np.ndarray:
+    r"""Per camera :math:`(\bar s / s_c)^2` for the person's sizes ``s_c`` [px] (module doc)."""
+    sizes = np.maximum(np.asarray(sizes, float), 1.0)
+    return (np.median(sizes) / sizes) ** 2
 
 
 def _medians(people: np.ndarray, predicted: np.ndarray) -> np.ndarray:
@@ -88,15 +111,14 @@ def select_people(
     mapped = keypoints.select(np.concatenate([p for _, p in with_people]))
     owner = np.concatenate([np.full(len(p), c) for c, p in with_people])
     median = _medians(mapped, predicted[owner])
-    cams, idx, uv, conf = [], [], [], []
+    cams, idx, uv, conf, sizes = [], [], [], [], []
     for c, _ in with_people:
         mine = np.flatnonzero(owner == c)
         k = mine[np.argmin(median[mine])]
         if not np.isfinite(median[k]):
             continue
         pred = predicted[c]
-        finite = pred[np.isfinite(pred[:, 0])]
-        size = float(np.linalg.norm(finite.max(axis=0) - finite.min(axis=0)))
+        size = projected_size(pred)
         if median[k] > max(GATE * size, MIN_GATE):
             continue
         person = mapped[k]
@@ -105,8 +127,10 @@ def select_people(
         idx.append(rows)
         uv.append(person[rows, :2])
         conf.append(person[rows, 2])
+        sizes.append(size)
     if not cams:
         return None
+    conf = [c * f for c, f in zip(conf, size_weights(np.array(sizes)), strict=True)]
     return (
         np.concatenate(cams).astype(np.int64),
         np.concatenate(idx).astype(np.int64),
