@@ -316,3 +316,33 @@ def test_observation_weights_change_the_estimate(body_cache):
     w = np.where(np.arange(rows.stop - rows.start) % 2 == 0, 1.0, 0.05)
     b = Tracker(body, sim.rig, sim.qs[0]).step(*args, weight=w)
     assert np.linalg.norm(pin.difference(body.model, a.q, b.q)) > 1e-5
+
+
+def test_a_part_losing_most_of_its_pixels_is_pinned_not_turned(body_cache):
+    """A part going behind another keeps a few edge pixels with the occluder's flow."""
+    body = load_body(body_cache, "paper_chain")
+    sim = simulate(body, SimulationSettings(frames=3, stride=5, seed=10))
+    obs = sim.observations
+    last = len(body.parts) - 1
+
+    def occluded(tracker: Tracker, f: int, share: float):
+        rows = obs.rows(f)
+        uv, duv, cam = obs.uv[rows], obs.duv[rows].copy(), obs.camera[rows]
+        hit, part, _ = tracker.associate(tracker.q, uv, cam)
+        on_last = hit[part == last]
+        keep_last = on_last[: max(int(share * len(on_last)), 4)]
+        duv[keep_last] = 0.0  # the occluder stands still
+        keep = np.union1d(np.setdiff1d(np.arange(len(uv)), on_last), keep_last)
+        return uv[keep], duv[keep], cam[keep]
+
+    outcomes = {}
+    for min_share in (0.25, 0.0):
+        tracker = Tracker(body, sim.rig, sim.qs[0], TrackerOptions(min_share=min_share))
+        rows = obs.rows(0)
+        tracker.step(0, obs.uv[rows], obs.duv[rows], obs.camera[rows])
+        r = tracker.step(1, *occluded(tracker, 1, 0.1))
+        outcomes[min_share] = (set(r.pinned), joint_error_deg(body, r.q, sim.qs[2]).max())
+    # pinned: the joints coast on their last velocity; not pinned, the few pixels hold them
+    assert outcomes[0.25][0] == {"j3_x", "j3_y"} and not outcomes[0.0][0]
+    # measured: 0.65 deg coasting against 4.6 deg held by the occluder's still pixels
+    assert outcomes[0.25][1] < 0.3 * outcomes[0.0][1]

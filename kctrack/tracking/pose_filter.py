@@ -83,18 +83,21 @@ class PoseFilter:
         free: np.ndarray,
         P_pred: np.ndarray,
         correction: np.ndarray | None = None,
+        measured: np.ndarray | None = None,
     ) -> None:
         r""":math:`P \leftarrow (H' + H_{kp})^{-1}` on ``free`` coordinates, others predicted.
 
         ``correction`` (nv,), the update's step from the displacement-only
-        estimate, matches :math:`Q` (module docstring).
+        estimate, matches :math:`Q` (module docstring) on the ``measured``
+        coordinates (default: the free ones), those the displacements estimated.
         """
         self._update_P(H, free, P_pred)
         if correction is not None and self.adapt > 0.0:
             expected = np.maximum(np.diag(P_pred) - np.diag(self.P), 0.0)
             q = self.q + self.adapt * (correction**2 - expected)
             q = np.clip(q, self.drift**2, MAX_DRIFT**2)
-            self.q = np.where(free, q, self.q)
+            matched = free if measured is None else free & measured
+            self.q = np.where(matched, q, self.q)
 
     def _update_P(self, H: np.ndarray, free: np.ndarray, P_pred: np.ndarray) -> None:
         if free.all():  # the common case: one inverse

@@ -62,6 +62,12 @@ class TrackerOptions(LoopSettings):
         damping: Levenberg-Marquardt factor on diag(H).
         min_pixels: a joint with fewer pixels on the parts it moves is pinned
             (not estimated this frame).
+        min_share: a joint whose parts show fewer than this share of the pixels
+            they usually show (a running mean over the frames it was estimated)
+            is pinned in the displacement step too: a part going behind another
+            keeps only its edge pixels, whose flow is the occluder's, and a few
+            such pixels can turn a hand by tens of degrees a frame. Where
+            keypoints see it, the keypoint update still estimates it.
         unobserved: what pinned joints do: ``"coast"`` (keep their last velocity,
             decaying by ``coast_decay`` per frame, so a briefly hidden hand
             follows its motion and a long-hidden one comes to rest) or
@@ -86,6 +92,7 @@ class TrackerOptions(LoopSettings):
     min_scale: float = 0.05
     damping: float = 1e-6
     min_pixels: int = 3
+    min_share: float = 0.25
     unobserved: Literal["coast", "hold"] = "coast"
     coast_decay: float = 0.8
     motion_prior: float = MOTION_PRIOR
@@ -204,6 +211,7 @@ class Tracker:
         self._solve = LimitedStep(body, self.options.damping)
         self.solver = self._solve.solver
         self._support = body.part_support()
+        self._pixel_ref: np.ndarray | None = None  # running mean pixel count per coordinate
         self._stages = self._root_first_stages()
         self._names = body.tangent_names()
         self._velocity = np.zeros(body.nv)  # last frame's tangent step, to predict the next
@@ -257,17 +265,29 @@ class Tracker:
             return rows, hits.part, hits.local
         return rows, hits.part[rows], np.take(hits.local, rows, axis=0)
 
-    def _pinned(self, pts: _Points, keypoints: list[np.ndarray] | None) -> np.ndarray:
-        """Coordinates moved by fewer than ``min_pixels`` pixels and by no detected keypoint."""
-        per_part = np.bincount(pts.part, minlength=len(self.body.parts))
-        pinned = per_part @ self._support < self.options.min_pixels
+    def _pinned(
+        self, pts: _Points, keypoints: list[np.ndarray] | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Coordinates the displacements cannot estimate, and those nothing estimates.
+
+        The first: moved by fewer than ``min_pixels`` pixels, or by fewer than
+        ``min_share`` of their running mean count. The second: those of the
+        first that no detected keypoint moves either.
+        """
+        count = np.bincount(pts.part, minlength=len(self.body.parts)) @ self._support
+        if self._pixel_ref is None:
+            self._pixel_ref = count.astype(float)
+        few = (count < self.options.min_pixels) | (count < self.options.min_share * self._pixel_ref)
+        # the reference follows the counts of the frames the coordinate is estimated in
+        self._pixel_ref = np.where(few, self._pixel_ref, 0.9 * self._pixel_ref + 0.1 * count)
+        pinned = few.copy()
         if pinned.any() and keypoints is not None and self.keypoints is not None:
             seen = np.zeros(len(self.keypoints), bool)
             for people in keypoints:
                 if people.size:
                     seen |= (self.keypoints.select(people)[:, :, 2] > 0).any(axis=0)
             pinned &= ~self._joint_support[self.keypoints.joint[seen]].any(axis=0)
-        return pinned
+        return few, pinned
 
     # ----------------------------------------------------------------- step
     def step(
@@ -311,13 +331,13 @@ class Tracker:
             camera, weight = camera[rows], weight[rows]
             uv, duv = np.take(uv, rows, axis=0), np.take(duv, rows, axis=0)  # fast 2-D gathers
         pts = _Points(camera, part, local, uv + duv, duv, weight)
-        pinned = self._pinned(pts, keypoints)
+        few, pinned = self._pinned(pts, keypoints)
         if self.options.method == "linear":
             if keypoints is not None:
                 raise ValueError("keypoints are fused by the iterative method only")
-            result = self._linear(frame, pts, pinned)
+            result = self._linear(frame, pts, few)
         else:
-            result = self._iterative(frame, pts, pinned, keypoints)
+            result = self._iterative(frame, pts, few, pinned, keypoints)
         result.n_pixels = n_pixels
         used = pts.camera[result._valid] if result._valid is not None else pts.camera[:0]
         result.used_per_camera = np.bincount(used, minlength=len(self.rig))
@@ -355,8 +375,14 @@ class Tracker:
         )
 
     def _iterative(
-        self, frame: int, pts: _Points, pinned: np.ndarray, keypoints: list[np.ndarray] | None
+        self,
+        frame: int,
+        pts: _Points,
+        pinned: np.ndarray,
+        free_pinned: np.ndarray,
+        keypoints: list[np.ndarray] | None,
     ) -> FrameResult:
+        """The displacement step with ``pinned`` held, then the keypoints' with ``free_pinned``."""
         opt, body = self.options, self.body
         # start Gauss-Newton from a constant-velocity prediction (last frame's step);
         # pinned coordinates keep that prediction, their velocity decaying (coast) or zero
@@ -400,13 +426,27 @@ class Tracker:
             _valid=state.points.valid,
         )
         if keypoints is not None:
-            self._fuse_keypoints(result, objective.blocks(sol.states)[0], pinned, keypoints)
+            H = objective.blocks(sol.states)[0]
+            # what the displacements say of the coordinates they could not estimate: nothing
+            H[pinned, :] = 0.0
+            H[:, pinned] = 0.0
+            self._fuse_keypoints(result, H, pinned, free_pinned, keypoints)
         return result
 
     def _fuse_keypoints(
-        self, result: FrameResult, H: np.ndarray, pinned: np.ndarray, keypoints: list[np.ndarray]
+        self,
+        result: FrameResult,
+        H: np.ndarray,
+        unmeasured: np.ndarray,
+        pinned: np.ndarray,
+        keypoints: list[np.ndarray],
     ) -> None:
-        """Correct ``result`` with the keypoints (:mod:`kctrack.tracking.pose_filter`)."""
+        """Correct ``result`` with the keypoints (:mod:`kctrack.tracking.pose_filter`).
+
+        ``unmeasured`` coordinates had no say from the displacements (``H`` is
+        zero there), so their corrections do not tell how far displacements
+        drift; ``pinned`` ones stay where they are.
+        """
         assert self._pose_filter is not None
         body = self.body
         P_pred = self._pose_filter.predicted()
@@ -423,7 +463,7 @@ class Tracker:
         # the estimate when the loop stopped there), else the blocks at the estimate
         H_post = sol.H if sol.H is not None else objective.blocks(sol.states)[0]
         correction = pin.difference(body.model, q_r, sol.x.q)
-        self._pose_filter.update(H_post, ~pinned, P_pred, correction)
+        self._pose_filter.update(H_post, ~pinned, P_pred, correction, ~unmeasured)
         result.q = body.clip(sol.x.q)
         result.iterations += sol.iterations
         result._posterior = self._pose_filter.P.copy()
