@@ -108,6 +108,43 @@ def test_region_flow_returns_full_image_pixels():
     np.testing.assert_allclose(np.median(duv, axis=0), [4.0, -2.0], atol=0.1)
 
 
+def test_region_flow_keeps_only_pixels_inside_the_eroded_silhouette():
+    from kctrack import Body
+    from kctrack.association import RayCaster
+    from kctrack.data import bundled_urdf
+    from kctrack.simulate.render import render
+    from kctrack.simulate.rig import body_center, ring_rig
+    from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
+
+    body = Body.from_urdf(bundled_urdf("human"))
+    q = body.neutral()
+    q[2] = 1.0
+    rig = ring_rig(1, 3.0, body_center(body, q))
+    cam, caster, regions = rig.cameras[0], RayCaster(body), BodyRegions(body)
+    image = render(caster, body, q, rig, 0)
+    box = regions.box(q, cam, 0.15)
+    x0, y0, x1, y1 = box
+    mask = regions.silhouette(q, cam, box, (y1 - y0, x1 - x0))  # unscaled crop
+    v, u = np.nonzero(np.ones_like(mask))
+    pixels = np.column_stack([u + x0, v + y0]).astype(float)
+    hit = caster.cast_pixels(body.part_placements(q), rig, np.zeros(len(pixels), int), pixels).hit
+    inside = mask[v, u] > 0
+    # the hulls hold the body and little more (measured: all of it, 1.03 times its area)
+    assert np.all(inside[hit]) and inside.sum() < 1.1 * hit.sum()
+
+    def flow(edge: int) -> np.ndarray:
+        settings = RegionFlowSettings(edge=edge)
+        uv, _, _ = region_flow(
+            image, image, box, settings, lambda s: regions.silhouette(q, cam, box, s)
+        )
+        return uv
+
+    everything, outline, eroded = flow(-1), flow(0), flow(4)
+    assert len(eroded) < len(outline) < len(everything)
+    rows = np.rint(eroded).astype(int) - [x0, y0]
+    assert np.all(mask[rows[:, 1], rows[:, 0]] > 0)  # an eroded pixel is inside
+
+
 def test_run_on_a_rendered_trial_tracks_the_body(tmp_path):
     """A rendered trial (3 cameras, image folders, keypoints, calibration): run recovers it."""
     import cv2

@@ -4,13 +4,21 @@ The body's meshes, projected at the current pose, give each camera a box;
 DIS flow runs on that crop only (with a margin for the motion to the next
 image), scaled so that its longer side is at most ``max_side`` px, and is
 sampled on a grid of ``stride`` px of the scaled crop. Positions and
-displacements come back in the full image's pixels. Pixels off the body
-stay in: the tracker's association drops every pixel whose ray misses the
-body, and so the background and other people carry no weight.
+displacements come back in the full image's pixels.
+
+Only pixels inside the body's silhouette at that pose, eroded by ``edge``
+px of the scaled crop, are kept: the background and other people carry no
+weight, and neither do the pixels next to the body's outline, whose DIS
+patches straddle the background. Measured on rendered frames
+(``benchmarks/body_flow.py``), a pixel within 4 px of the outline errs
+about 2.5 times as much as one inside (mean 0.43 against 0.17 px). The
+silhouette is the union of each part's convex hull, projected (the 2D hull
+of its projected vertices), so it costs one polygon fill per part.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import cv2
@@ -23,12 +31,17 @@ from kctrack.flow import grid_flow
 
 @dataclass(frozen=True)
 class RegionFlowSettings:
-    """``margin`` (share of the box added on each side), ``max_side`` [px], ``stride`` [px]."""
+    """``margin`` (share of the box added on each side), ``max_side`` [px], ``stride`` [px].
+
+    ``edge`` [px of the scaled crop]: pixels nearer than this to the body's
+    outline are dropped (module docstring); -1 keeps every pixel of the box.
+    """
 
     margin: float = 0.15
     max_side: int = 480
     stride: float = 3.0
     max_fb_error: float = 1.0
+    edge: int = 4
 
 
 class BodyRegions:
@@ -37,10 +50,42 @@ class BodyRegions:
     def __init__(self, body: Body, per_part: int = 200) -> None:
         self.body = body
         self.vertices = []
+        self.hulls = []
         for part in body.parts:
             v = part.mesh.vertices
             step = max(1, len(v) // per_part)
             self.vertices.append(np.asarray(v[::step], float))
+            self.hulls.append(np.asarray(part.mesh.convex_hull.vertices, float))
+
+    def silhouette(
+        self,
+        q: np.ndarray,
+        camera: Camera,
+        box: tuple[int, int, int, int],
+        shape: tuple[int, int],
+    ) -> np.ndarray:
+        """The body's silhouette in ``box`` of ``camera`` at ``q``, as a mask of ``shape`` (h, w).
+
+        The union of the parts' projected convex hulls (uint8, 255 on the body),
+        the box scaled to ``shape``.
+        """
+        x0, y0, x1, y1 = box
+        h, w = shape
+        sx, sy = w / (x1 - x0), h / (y1 - y0)
+        mask = np.zeros(shape, np.uint8)
+        for hull, M in zip(self.hulls, self.body.part_placements(q), strict=True):
+            world = hull @ M.rotation.T + M.translation
+            front = camera.in_front(world)
+            if front.sum() < 3:
+                continue
+            uv = camera.project(world[front])
+            # pixel centres: x_small + 0.5 = (x_full + 0.5 - x0) * s; 4 bits of subpixel
+            px = np.column_stack(
+                [(uv[:, 0] + 0.5 - x0) * sx - 0.5, (uv[:, 1] + 0.5 - y0) * sy - 0.5]
+            )
+            hull2d = cv2.convexHull(np.round(px * 16).astype(np.int32))
+            cv2.fillConvexPoly(mask, hull2d, 255, lineType=cv2.LINE_8, shift=4)
+        return mask
 
     def box(self, q: np.ndarray, camera: Camera, margin: float) -> tuple[int, int, int, int] | None:
         """``(x0, y0, x1, y1)`` of the body in ``camera``, with ``margin``; None if unseen."""
@@ -68,8 +113,14 @@ def region_flow(
     second: np.ndarray,
     box: tuple[int, int, int, int],
     settings: RegionFlowSettings,
+    silhouette: Callable[[tuple[int, int]], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """DIS flow of the crop ``box`` of two grey images, in full-image pixels (module doc)."""
+    """DIS flow of the crop ``box`` of two grey images, in full-image pixels (module doc).
+
+    ``silhouette(shape)`` gives the body's mask in the scaled crop; with it
+    (and ``settings.edge`` >= 0) only pixels at least ``edge`` px inside it
+    are returned.
+    """
     x0, y0, x1, y1 = box
     h, w = first.shape[:2]
     x1, y1 = min(x1, w), min(y1, h)
@@ -83,6 +134,14 @@ def region_flow(
         b = cv2.resize(b, size, interpolation=cv2.INTER_AREA)
     sx, sy = a.shape[1] / (x1 - x0), a.shape[0] / (y1 - y0)
     uv, duv, weight = grid_flow(a, b, settings.stride, settings.max_fb_error * min(sx, sy))
+    if silhouette is not None and settings.edge >= 0:
+        mask = silhouette(a.shape[:2])
+        if settings.edge > 0:
+            size = 2 * settings.edge + 1
+            kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+            mask = cv2.erode(mask, kernel)
+        inside = mask[uv[:, 1].astype(int), uv[:, 0].astype(int)] > 0
+        uv, duv, weight = uv[inside], duv[inside], weight[inside]
     # pixel centres: x_full + 0.5 = (x_small + 0.5) / s + x0
     full = np.column_stack([(uv[:, 0] + 0.5) / sx - 0.5 + x0, (uv[:, 1] + 0.5) / sy - 0.5 + y0])
     return full, duv / np.array([sx, sy]), weight

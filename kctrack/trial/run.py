@@ -156,7 +156,15 @@ def _track(
             box = regions.box(tracker.q, camera, settings.flow.margin)
             if box is None:
                 continue
-            a, b, c = region_flow(previous[k], grey[k], box, settings.flow)
+            a, b, c = region_flow(
+                previous[k],
+                grey[k],
+                box,
+                settings.flow,
+                lambda shape, k=k, box=box: regions.silhouette(
+                    tracker.q, rig.cameras[k], box, shape
+                ),
+            )
             uv += [a]
             duv += [b]
             w += [c]
