@@ -10,7 +10,9 @@ and the time per image pair [ms], all in the same run.
 
 * whole image: ``kctrack flow``'s grid flow on the full frame (stride 4);
 * body box: :func:`kctrack.trial.body_flow.region_flow` on the body's
-  projected box (15 % margin), the crop scaled to at most ``max_side`` px.
+  projected box (15 % margin), the crop scaled to at most ``max_side`` px,
+  every pixel of the box kept or only those inside the body's silhouette
+  eroded by ``edge`` px (``kctrack run``'s default: 480 px, edge 4).
 
     python benchmarks/body_flow.py [--frames 6]
 """
@@ -54,14 +56,16 @@ def main() -> None:
         images.append(frames)
     regions = BodyRegions(body)
     settings = {
-        "whole image, stride 4, finest scale 0": ("whole", 0, None),
-        "whole image, stride 4, finest scale 1": ("whole", 1, None),
-        "body box, at most 960 px": ("box", 0, 960),
-        "body box, at most 480 px (run's default)": ("box", 0, 480),
-        "body box, at most 240 px": ("box", 0, 240),
+        "whole image, stride 4, finest scale 0": ("whole", 0, None, -1),
+        "whole image, stride 4, finest scale 1": ("whole", 1, None, -1),
+        "body box, at most 960 px": ("box", 0, 960, -1),
+        "body box, at most 480 px": ("box", 0, 480, -1),
+        "body box, at most 240 px": ("box", 0, 240, -1),
+        "body box, 480 px, silhouette": ("box", 0, 480, 0),
+        "body box, 480 px, silhouette - 4 px (run's)": ("box", 0, 480, 4),
     }
     print(f"bundled human, {args.frames} image pairs, 2 cameras 1088 x 1920, 3 grey levels noise")
-    for label, (kind, finest, side) in settings.items():
+    for label, (kind, finest, side, edge) in settings.items():
         errors, counts, seconds = [], [], []
         for k, cam in enumerate(rig):
             for f in range(args.frames):
@@ -71,7 +75,15 @@ def main() -> None:
                     uv, duv, _ = grid_flow(a, b, 4.0, finest_scale=finest)
                 else:
                     box = regions.box(qs[f], cam, 0.15)
-                    uv, duv, _ = region_flow(a, b, box, RegionFlowSettings(max_side=side))
+                    uv, duv, _ = region_flow(
+                        a,
+                        b,
+                        box,
+                        RegionFlowSettings(max_side=side, edge=edge),
+                        lambda shape, q=qs[f], cam=cam, box=box: regions.silhouette(
+                            q, cam, box, shape
+                        ),
+                    )
                 seconds.append(time.perf_counter() - t0)
                 rows, uv1 = displaced_pixels(caster, rig, qs[f], qs[f + 1], np.full(len(uv), k), uv)
                 errors.append(np.linalg.norm(duv[rows] - (uv1 - uv[rows]), axis=1))

@@ -83,3 +83,31 @@ def test_mot_holds_degrees_and_the_base_in_opensims_axes(tmp_path, body_cache):
     for row, quat in zip(e, table.base[:, 3:7], strict=True):
         R = P.T @ Rotation.from_euler("ZXY", row).as_matrix() @ P
         np.testing.assert_allclose(R, pin.Quaternion(quat).toRotationMatrix(), atol=1e-6)
+
+
+def test_streamed_rows_match_the_whole_table_writers(tmp_path, body_cache):
+    """``kctrack run`` writes rows as they come; the files equal the whole-table writers'."""
+    from kctrack.io.pose_table import write_pose_csv
+    from kctrack.io.track_stream import TrackWriter
+    from kctrack.io_utils import outputs
+
+    body = load_body(body_cache, "human")
+    rng = np.random.default_rng(3)
+    qs = [body.random_configuration(rng) for _ in range(5)]
+    for q in qs:
+        q[:3] = rng.normal(size=3)
+    frames = list(range(7, 12))
+    points = rng.normal(size=(5, 2, 3))
+    table = PoseTable.from_configurations(body, frames, qs)
+    whole = tmp_path / "whole"
+    write_pose_csv(whole / "poses.csv", body, table)
+    write_trc(whole / "keypoints.trc", ["A", "B"], np.array(frames), points, 30.0)
+    write_mot(whole / "angles.mot", body, table, 30.0)
+    for expected in (5, 9):  # 9: the headers first announce too many rows, then are rewritten
+        streamed = tmp_path / f"streamed{expected}"
+        with outputs(), TrackWriter(streamed, body, ["A", "B"], 30.0, expected) as rows:
+            for f, q, p in zip(frames, qs, points, strict=True):
+                rows.add(f, q, p)
+            assert not (streamed / "poses.csv").exists()  # staged until the block ends
+        for name in ("poses.csv", "keypoints.trc", "angles.mot"):
+            assert (streamed / name).read_text() == (whole / name).read_text(), name

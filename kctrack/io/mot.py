@@ -39,20 +39,29 @@ def mot_columns(body: Body, table: PoseTable, fps: float) -> tuple[list[str], np
     return names, np.column_stack(cols)
 
 
-def write_mot(path: str | Path, body: Body, table: PoseTable, fps: float) -> None:
-    """Write ``table`` as OpenSim storage at ``fps`` [Hz] (module docstring)."""
-    path = Path(path)
-    names, values = mot_columns(body, table, fps)
-    header = [
-        path.stem,
+def mot_header(stem: str, names: list[str], count: int) -> str:
+    """The storage header up to and with the column names, for ``count`` rows."""
+    lines = [
+        stem,
         "version=1",
-        f"nRows={len(values)}",
+        f"nRows={count}",
         f"nColumns={len(names)}",
         "inDegrees=yes",
         "endheader",
         "\t".join(names),
     ]
+    return "\n".join(lines) + "\n"
+
+
+def mot_rows(values: np.ndarray) -> str:
+    """Rows of values (F, C), tab-separated."""
+    return "".join("\t".join(f"{v:.8f}" for v in row) + "\n" for row in values)
+
+
+def write_mot(path: str | Path, body: Body, table: PoseTable, fps: float) -> None:
+    """Write ``table`` as OpenSim storage at ``fps`` [Hz] (module docstring)."""
+    path = Path(path)
+    names, values = mot_columns(body, table, fps)
     with atomic_write(path) as handle:
-        handle.write("\n".join(header) + "\n")
-        for row in values:
-            handle.write("\t".join(f"{v:.8f}" for v in row) + "\n")
+        handle.write(mot_header(path.stem, names, len(values)))
+        handle.write(mot_rows(values))

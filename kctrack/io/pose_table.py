@@ -143,12 +143,23 @@ def _numeric_columns(
     return out
 
 
+def pose_csv_header(body: Body, table: PoseTable) -> list[str]:
+    """The pose CSV's columns for ``table`` (contract section 3)."""
+    return ["frame", *BASE_COLUMNS, *body.joint_names, *table.extra]
+
+
+def pose_csv_rows(table: PoseTable) -> list[list[str]]:
+    """``table``'s rows as pose CSV cells (every float exactly, by ``repr``)."""
+    rows = []
+    for r, frame in enumerate(table.frames):
+        values = [*table.base[r], *table.joints[r], *(col[r] for col in table.extra.values())]
+        rows.append([str(int(frame)), *(repr(float(v)) for v in values)])
+    return rows
+
+
 def write_pose_csv(path: str | Path, body: Body, table: PoseTable) -> None:
     """Write ``table`` atomically (the file appears only once complete)."""
-    header = ["frame", *BASE_COLUMNS, *body.joint_names, *table.extra]
     with atomic_write(path) as handle:
         writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow(header)
-        for r, frame in enumerate(table.frames):
-            values = [*table.base[r], *table.joints[r], *(col[r] for col in table.extra.values())]
-            writer.writerow([int(frame), *(repr(float(v)) for v in values)])
+        writer.writerow(pose_csv_header(body, table))
+        writer.writerows(pose_csv_rows(table))

@@ -9,7 +9,10 @@
    inside the body's box only (:mod:`kctrack.trial.body_flow`), and the
    tracker fuses those displacements with the next image's keypoints. Two
    images per camera are in memory at a time.
-5. The outputs of contract section 7, written together at the end.
+5. The outputs of contract section 7: overlay videos, pose CSV, TRC and MOT
+   written frame by frame as the track goes (:mod:`kctrack.io.track_stream`),
+   the BVH, the viewer and the report at the end; all staged, and published
+   together only when the run succeeds.
 """
 
 from __future__ import annotations
@@ -31,11 +34,10 @@ from kctrack.flow import IMAGE_SUFFIXES, check_size, read_frames
 from kctrack.io.bvh import write_bvh
 from kctrack.io.calibration import read_calibration
 from kctrack.io.keypoint_map import load_keypoint_map
-from kctrack.io.mot import write_mot
 from kctrack.io.openpose import KeypointFolders
-from kctrack.io.pose_table import PoseTable, write_pose_csv
+from kctrack.io.pose_table import PoseTable
 from kctrack.io.scaled_urdf import write_scaled_urdf
-from kctrack.io.trc import write_trc
+from kctrack.io.track_stream import TrackWriter
 from kctrack.io.viewer import write_viewer
 from kctrack.io_utils import outputs, silenced_stderr
 from kctrack.tracking.sequence import keypoint_residual_series
@@ -88,8 +90,8 @@ def _frame_count(source: Path) -> int:
     return count
 
 
-def _frames(trial: Trial, rig: Rig) -> list[Iterator[np.ndarray]]:
-    """One BGR-image iterator per camera; sizes and image counts checked."""
+def _frames(trial: Trial, rig: Rig) -> tuple[list[Iterator[np.ndarray]], int]:
+    """One BGR-image iterator per camera and their image count; sizes and counts checked."""
     counts = {rig.cameras[k].name: _frame_count(s) for k, s in trial.videos.items()}
     if len(set(counts.values())) > 1:
         shown = ", ".join(f"{n} {c}" for n, c in counts.items())
@@ -114,7 +116,7 @@ def _frames(trial: Trial, rig: Rig) -> list[Iterator[np.ndarray]]:
             yield from rest
 
         readers.append(chain())
-    return readers
+    return readers, next(iter(counts.values()))
 
 
 def _fps(trial: Trial) -> float:
@@ -140,7 +142,7 @@ def _track(
     settings: RunSettings,
     start: int,
     progress: Callable[[int, int, FrameResult], None] | None,
-    draw: Callable[[list[np.ndarray], np.ndarray, list[np.ndarray]], None],
+    each: Callable[[list[np.ndarray], int, np.ndarray, list[np.ndarray]], None],
 ) -> list[FrameResult]:
     """Decode, measure flow in the body's box, fuse with the keypoints, frame after frame."""
     results: list[FrameResult] = []
@@ -179,7 +181,7 @@ def _track(
             keypoints=detections,
         )
         results.append(result)
-        draw(current, result.q, detections)
+        each(current, f + 1, result.q, detections)
         if progress is not None:
             progress(len(results), total, result)
         previous = grey
@@ -231,7 +233,7 @@ def run_trial(
     fit0 = fit_start_pose(body, rig, kp, folders.detections(start))
     tracker = Tracker(body, rig, fit0.q, settings.tracker, kp, fit0.covariance)
     regions = BodyRegions(body)
-    readers = _frames(trial, rig)
+    readers, images = _frames(trial, rig)
     overlays: list[OverlayWriter] = []
     previous = []
     for reader in readers:  # skip to the start image
@@ -248,36 +250,30 @@ def run_trial(
             overlays.append(OverlayWriter(out / "overlay" / f"{camera.name}.mp4", fps, (w, h)))
     detections = folders.detections(start)
 
-    def draw(images: list[np.ndarray], q: np.ndarray, people: list[np.ndarray]) -> None:
+    names = list(kp.map.names)
+    expected = min(folders.last_frame, images - 1) - start + 1
+
+    def each(frames: list[np.ndarray], frame: int, q: np.ndarray, people: list[np.ndarray]) -> None:
+        """One tracked image: its rows written, its overlays drawn."""
         points = kp.world_points(body, q)
+        rows.add(frame, q, points)
         for k, (writer, camera) in enumerate(zip(overlays, rig, strict=False)):
             shown = people[k].reshape(-1, 3) if people[k].size else None
-            writer.write(draw_body(images[k], regions, q, camera, points, shown))
+            writer.write(draw_body(frames[k], regions, q, camera, points, shown))
 
     q_start = tracker.q.copy()
     try:
-        draw(previous, q_start, detections)
-        results = _track(
-            tracker, readers, grey, folders, regions, rig, settings, start, progress, draw
-        )
-    except BaseException:
-        for writer in overlays:
-            writer.discard()
-        raise
-    frames = [start] + [r.frame + 1 for r in results]
-    qs = [q_start] + [r.q for r in results]
-    if not results:
-        for writer in overlays:
-            writer.discard()
-        raise TrialError("fewer than two images to track", trial.root)
-    table = PoseTable.from_configurations(body, frames, qs)
-    names = list(kp.map.names)
-    points = np.array([kp.world_points(body, q) for q in qs])
-    try:
         with outputs():
-            write_pose_csv(out / "poses.csv", body, table)
-            write_trc(out / "keypoints.trc", names, np.array(frames), points, fps)
-            write_mot(out / "angles.mot", body, table, fps)
+            with TrackWriter(out, body, names, fps, expected) as rows:
+                each(previous, start, q_start, detections)
+                results = _track(
+                    tracker, readers, grey, folders, regions, rig, settings, start, progress, each
+                )
+                if not results:
+                    raise TrialError("fewer than two images to track", trial.root)
+            frames = [start] + [r.frame + 1 for r in results]
+            qs = [q_start] + [r.q for r in results]
+            table = PoseTable.from_configurations(body, frames, qs)
             write_viewer(out / "viewer.html", body, rig, frames, qs, fps, trial.root.name)
             write_bvh(out / "body.bvh", body, qs, fps)
             from kctrack.plots import plot_track_report
