@@ -17,6 +17,9 @@ lengths at the body, and a far camera is not outweighed by near ones.
 
 from __future__ import annotations
 
+import statistics
+from collections.abc import Sequence
+
 import numpy as np
 
 from kctrack.keypoints.keypoint_map import BodyKeypoints
@@ -56,10 +59,11 @@ def projected_size(uv: np.ndarray) -> float:
     return float(np.linalg.norm(finite.max(axis=0) - finite.min(axis=0)))
 
 
-def size_weights(sizes: np.ndarray) -> np.ndarray:
+def size_weights(sizes: Sequence[float]) -> list[float]:
     r"""Per camera :math:`(\bar s / s_c)^2` for the person's sizes ``s_c`` [px] (module doc)."""
-    sizes = np.maximum(np.asarray(sizes, float), 1.0)
-    return (np.median(sizes) / sizes) ** 2
+    sizes = [max(float(v), 1.0) for v in sizes]
+    ref = statistics.median(sizes)  # a handful of cameras: no array needed
+    return [(ref / v) ** 2 for v in sizes]
 
 
 def _medians(people: np.ndarray, predicted: np.ndarray) -> np.ndarray:
@@ -130,7 +134,7 @@ def select_people(
         sizes.append(size)
     if not cams:
         return None
-    conf = [c * f for c, f in zip(conf, size_weights(np.array(sizes)), strict=True)]
+    conf = [c * f for c, f in zip(conf, size_weights(sizes), strict=True)]
     return (
         np.concatenate(cams).astype(np.int64),
         np.concatenate(idx).astype(np.int64),

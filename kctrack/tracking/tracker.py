@@ -46,6 +46,12 @@ from kctrack.tracking.robust import DEFAULT_K, Loss, median_and_scale, scale_fro
 from kctrack.tracking.terms import GaussianTerm, KeypointTerm, PixelTerm
 from kctrack.tracking.terms.keypoints import MIN_SCALE as KEYPOINT_MIN_SCALE
 
+#: the keypoint update relinearises only while its step exceeds this many standard
+#: deviations: it starts at the displacement estimate, next to its optimum, where one
+#: Gauss-Newton step of a near-linear update is within a tenth of that step of the end
+#: (measured: 59 of 60 frames take one step, and the fused error is unchanged)
+KEYPOINT_STEP_SIGMA = 1.0
+
 
 @dataclass
 class TrackerOptions(LoopSettings):
@@ -222,6 +228,9 @@ class Tracker:
         self._loop = LoopSettings(**{f.name: getattr(o, f.name) for f in fields(LoopSettings)})
         # the keypoint stage starts next to its optimum: one scale estimate is enough
         self._keypoint_loop = dataclasses.replace(self._loop, scale_iterations=1)
+        self._update_loop = dataclasses.replace(
+            self._keypoint_loop, step_sigma_tolerance=KEYPOINT_STEP_SIGMA
+        )
         #: the keypoint map on this body (None: displacements only)
         self.keypoints = keypoints
         self._pose_filter = None
@@ -458,7 +467,9 @@ class Tracker:
         if kp_term is not None:
             terms.append(kp_term)
         objective = Objective(body, terms)
-        sol = minimize(objective, q_r, self._solve, self._keypoint_loop, pinned, start=x0)
+        # next to its optimum when the displacements said where the body went; else a fit
+        loop = self._update_loop if result.n_used else self._keypoint_loop
+        sol = minimize(objective, q_r, self._solve, loop, pinned, start=x0)
         # the posterior's information: the last linearisation (within a tenth of a sigma of
         # the estimate when the loop stopped there), else the blocks at the estimate
         H_post = sol.H if sol.H is not None else objective.blocks(sol.states)[0]
