@@ -388,10 +388,14 @@ class Tracker:
         frame: int,
         pts: _Points,
         pinned: np.ndarray,
-        free_pinned: np.ndarray,
+        unseen: np.ndarray,
         keypoints: list[np.ndarray] | None,
     ) -> FrameResult:
-        """The displacement step with ``pinned`` held, then the keypoints' with ``free_pinned``."""
+        """The displacement step with ``pinned`` held, then the keypoints' with ``unseen`` held.
+
+        ``pinned``: what the displacements cannot estimate (:meth:`_pinned`);
+        ``unseen``: those of them no keypoint sees either.
+        """
         opt, body = self.options, self.body
         # start Gauss-Newton from a constant-velocity prediction (last frame's step);
         # pinned coordinates keep that prediction, their velocity decaying (coast) or zero
@@ -439,7 +443,7 @@ class Tracker:
             # what the displacements say of the coordinates they could not estimate: nothing
             H[pinned, :] = 0.0
             H[:, pinned] = 0.0
-            self._fuse_keypoints(result, H, pinned, free_pinned, keypoints)
+            self._fuse_keypoints(result, H, pinned, unseen, keypoints)
         return result
 
     def _fuse_keypoints(
