@@ -66,11 +66,14 @@ def plot_track_report(
     residuals: Sequence[float],
     title: str = "",
     keypoint_residuals: dict[str, Sequence[float]] | None = None,
+    pixel_residuals: dict[str, Sequence[float]] | None = None,
 ) -> Path:
     """What a run did, without a truth: joint angles, pixels used and residuals per frame.
 
     ``keypoint_residuals`` maps a camera name to its median keypoint residual
     [px] per step (NaN where it had none): drawn in a fourth panel.
+    ``pixel_residuals``, the same for the pixels, replaces the median over all
+    cameras (``residuals``) in the third.
     """
     path = Path(path)
     rows = 4 if keypoint_residuals else 3
@@ -97,7 +100,14 @@ def plot_track_report(
     axes[1].plot(steps, pixels_used, "k.-", lw=1)
     axes[1].set_ylabel("pixels used")
     axes[1].grid(alpha=0.3)
-    axes[2].semilogy(steps, np.maximum(np.asarray(residuals, float), 1e-9), "k.-", lw=1)
+    if pixel_residuals:
+        for name, values in pixel_residuals.items():
+            axes[2].semilogy(
+                steps, np.maximum(np.asarray(values, float), 1e-9), ".-", lw=1, label=name
+            )
+        axes[2].legend(fontsize=7, ncol=4)
+    else:
+        axes[2].semilogy(steps, np.maximum(np.asarray(residuals, float), 1e-9), "k.-", lw=1)
     axes[2].set_ylabel("median pixel\nresidual [px]")
     axes[2].grid(alpha=0.3, which="both")
     if keypoint_residuals:

@@ -346,3 +346,19 @@ def test_a_part_losing_most_of_its_pixels_is_pinned_not_turned(body_cache):
     assert outcomes[0.25][0] == {"j3_x", "j3_y"} and not outcomes[0.0][0]
     # measured: 0.65 deg coasting against 4.6 deg held by the occluder's still pixels
     assert outcomes[0.25][1] < 0.3 * outcomes[0.0][1]
+
+
+def test_pixel_residuals_are_reported_per_camera(body_cache):
+    body = load_body(body_cache, "paper_chain")
+    sim = simulate(body, SimulationSettings(frames=1, stride=5, seed=4, noise=0.5))
+    obs = sim.observations
+    rows = obs.rows(0)
+    keep = np.arange(rows.start, rows.stop)
+    keep = keep[obs.camera[keep] != 1]  # camera 1 sends nothing this frame
+    r = Tracker(body, sim.rig, sim.qs[0]).step(0, obs.uv[keep], obs.duv[keep], obs.camera[keep])
+    per_camera = r.pixel_residual_per_camera
+    assert per_camera.shape == (len(sim.rig),) and np.isnan(per_camera[1])
+    seen = np.delete(per_camera, 1)
+    # 0.5 px noise per axis: the median norm of a 2-D Gaussian is 0.5 * 1.1774 px
+    assert np.all((seen > 0.4) & (seen < 0.8))
+    assert np.min(seen) <= r.residual_median <= np.max(seen)

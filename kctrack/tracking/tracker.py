@@ -139,7 +139,9 @@ class FrameResult:
     ``q`` is the estimate at image ``frame + 1``; ``n_pixels`` the rows given,
     ``n_used`` those associated with the body and in front of their camera;
     ``covariance`` (nv, nv) that of the tangent step (the paper's R_phi);
-    ``used_per_camera`` those of each rig camera;
+    ``used_per_camera`` those of each rig camera and
+    ``pixel_residual_per_camera`` their median residual [px] at the estimate
+    (NaN for a camera without any);
     ``costs`` the robust objective under the frame's final scale, before and
     after each step taken with it; ``pinned`` the joints not estimated;
     ``keypoint_residuals`` [px] and ``keypoint_camera`` the keypoints used
@@ -156,6 +158,7 @@ class FrameResult:
     costs: list[float] = field(default_factory=list)
     pinned: list[str] = field(default_factory=list)
     used_per_camera: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    pixel_residual_per_camera: np.ndarray = field(default_factory=lambda: np.zeros(0))
     keypoint_camera: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     keypoint_residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))
     keypoint_scale: float = float("nan")
@@ -176,6 +179,18 @@ class FrameResult:
         if c is None:
             return np.zeros((0, 0))
         return motion_covariance(c.normal.H, c.normal.H_squared, c.noise_variance, c.free)
+
+
+def _camera_medians(norms: np.ndarray, camera: np.ndarray, n_cameras: int) -> np.ndarray:
+    """Median of ``norms`` per camera index (NaN for a camera without any)."""
+    out = np.full(n_cameras, np.nan)
+    order = np.argsort(camera, kind="stable")
+    sorted_cam = camera[order]
+    bounds = np.searchsorted(sorted_cam, np.arange(n_cameras + 1))
+    for c in range(n_cameras):
+        if bounds[c + 1] > bounds[c]:
+            out[c] = np.median(norms[order[bounds[c] : bounds[c + 1]]])
+    return out
 
 
 @dataclass
@@ -372,6 +387,7 @@ class Tracker:
         residual = pts.displacement - np.einsum("nij,nj->ni", B, twist[pts.part])
         norms = np.sqrt(np.einsum("ni,ni->n", residual, residual))[valid]
         med, sigma = median_and_scale(norms, 1e-12)
+        per_camera = _camera_medians(norms, pts.camera[valid], len(self.rig))
         return FrameResult(
             frame,
             q_next,
@@ -379,6 +395,7 @@ class Tracker:
             residual_median=med,
             iterations=1,
             scale=sigma,
+            pixel_residual_per_camera=per_camera,
             _covariance_inputs=_CovarianceInputs(ne, sigma**2, ~pinned),
             _valid=valid,
         )
@@ -424,6 +441,8 @@ class Tracker:
         state = sol.states[0]
         ne = pixels.raw_normal_equations(state, with_squared=True)
         median = state.median
+        valid = state.points.valid
+        per_camera = _camera_medians(state.points.norm[valid], pts.camera[valid], len(self.rig))
         self._filter.update(ne.H, scale_from_median(median, 0.0), ~pinned)
         result = FrameResult(
             frame,
@@ -433,6 +452,7 @@ class Tracker:
             iterations=sol.iterations,
             scale=pixels.sigma,
             costs=sol.costs,
+            pixel_residual_per_camera=per_camera,
             _covariance_inputs=_CovarianceInputs(
                 ne, scale_from_median(median, 1e-12) ** 2, ~pinned
             ),

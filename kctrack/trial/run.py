@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import cv2
@@ -180,8 +180,9 @@ def _track(
             np.concatenate(w) if w else np.zeros(0),
             keypoints=detections,
         )
-        results.append(result)
         each(current, f + 1, result.q, detections)
+        # what the report needs, not the frame's normal equations: memory stays flat
+        results.append(replace(result, _covariance_inputs=None, _posterior=None, _valid=None))
         if progress is not None:
             progress(len(results), total, result)
         previous = grey
@@ -287,6 +288,13 @@ def run_trial(
                 [r.residual_median for r in results],
                 title=f"kctrack run: {trial.root.name}",
                 keypoint_residuals=series,
+                pixel_residuals=dict(
+                    zip(
+                        rig.names,
+                        np.array([r.pixel_residual_per_camera for r in results]).T,
+                        strict=True,
+                    )
+                ),
             )
         for tmp, final in staged:
             tmp.replace(final)
