@@ -189,3 +189,25 @@ def test_run_on_a_rendered_trial_tracks_the_body(tmp_path):
     assert list(est.frames) == list(range(9))
     # measured: 3.3 mm at the start (init from one image), 1.4-1.5 mm once fused
     assert max(errors) < 0.005 and np.mean(errors[-4:]) < 0.0025
+
+
+@needs_trial
+def test_a_run_failing_midway_leaves_no_output(tmp_path, monkeypatch, capsys):
+    """Rows are streamed to staged files: a failure at image 4 publishes nothing."""
+    from kctrack.tracking.tracker import Tracker
+
+    step, calls = Tracker.step, []
+
+    def failing(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 4:
+            raise MemoryError("simulated")
+        return step(self, *args, **kwargs)
+
+    monkeypatch.setattr(Tracker, "step", failing)
+    out = tmp_path / "out"
+    assert main(["run", str(TRIAL), "--no-scale", "--out", str(out), "--quiet"]) != 0
+    assert len(calls) == 4
+    left = [p for p in out.rglob("*") if p.is_file()] if out.exists() else []
+    assert left == []
+    assert "MemoryError" in capsys.readouterr().err
