@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     from kctrack.io.observations import read_observations
     from kctrack.io.pose_table import PoseTable, read_pose_csv, write_pose_csv
     from kctrack.io_utils import check_outputs, outputs
-    from kctrack.tracking.sequence import fit_columns, track_sequence
+    from kctrack.tracking.sequence import fit_columns, pixel_residual_series, track_sequence
 
     if args.observations is None and args.keypoints is None:
         raise KctrackError("give --observations, --keypoints or both")
@@ -125,6 +125,9 @@ def run(args: argparse.Namespace) -> int:
                 [r.residual_median for r in seq.results],
                 title=f"kctrack track: {args.observations or args.keypoints}",
                 keypoint_residuals=_keypoint_series(seq, rig) if kp is not None else None,
+                pixel_residuals=dict(
+                    zip(rig.names, pixel_residual_series(seq.results, len(rig)), strict=True)
+                ),
             )
     print(_summary(seq, Path(args.out), rig))
     if kp is not None:

@@ -75,6 +75,15 @@ def keypoint_residual_series(results: list[FrameResult], n_cameras: int) -> np.n
     return out
 
 
+def pixel_residual_series(results: list[FrameResult], n_cameras: int) -> np.ndarray:
+    """Per camera and step, the median pixel residual [px] ``(C, F)``; NaN where none."""
+    out = np.full((n_cameras, len(results)), np.nan)
+    for f, r in enumerate(results):
+        if len(r.pixel_residual_per_camera) == n_cameras:
+            out[:, f] = r.pixel_residual_per_camera
+    return out
+
+
 def fit_columns(seq: TrackedSequence, camera_names: list[str]) -> dict[str, np.ndarray]:
     """Per-frame columns of the fit, for the pose CSV (NaN on the start row and where unused).
 

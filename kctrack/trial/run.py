@@ -40,7 +40,7 @@ from kctrack.io.scaled_urdf import write_scaled_urdf
 from kctrack.io.track_stream import TrackWriter
 from kctrack.io.viewer import write_viewer
 from kctrack.io_utils import outputs, silenced_stderr
-from kctrack.tracking.sequence import keypoint_residual_series
+from kctrack.tracking.sequence import keypoint_residual_series, pixel_residual_series
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
 from kctrack.trial.layout import Trial, TrialError
@@ -289,11 +289,7 @@ def run_trial(
                 title=f"kctrack run: {trial.root.name}",
                 keypoint_residuals=series,
                 pixel_residuals=dict(
-                    zip(
-                        rig.names,
-                        np.array([r.pixel_residual_per_camera for r in results]).T,
-                        strict=True,
-                    )
+                    zip(rig.names, pixel_residual_series(results, len(rig)), strict=True)
                 ),
             )
         for tmp, final in staged:
