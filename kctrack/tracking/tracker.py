@@ -249,6 +249,8 @@ class Tracker:
         #: the keypoint map on this body (None: displacements only)
         self.keypoints = keypoints
         self._pose_filter = None
+        #: the last keypoint update's displacement-only estimate and RTS gain (None before)
+        self.smoother_inputs: tuple[np.ndarray, np.ndarray] | None = None
         if keypoints is not None:
             P0 = (
                 o.start_std**2 * np.eye(body.nv)
@@ -335,6 +337,7 @@ class Tracker:
                 as ``(P, N, 3)`` arrays (u, v, c) in the detector's order; needs
                 the tracker's keypoint map.
         """
+        self.smoother_inputs = None
         uv = np.asarray(uv, float).reshape(-1, 2)
         duv = np.asarray(duv, float).reshape(-1, 2)
         camera = np.asarray(camera, int).ravel()
@@ -487,6 +490,9 @@ class Tracker:
         x0 = Configuration(body, q_r, parts=False, joints=self._keypoint_joints)
         kp_term = self._keypoint_term(x0, keypoints)
         H_rel = marginalize(H, P_pred)
+        # what a smoother needs of this frame (kctrack.tracking.smoother): the prediction and
+        # C = P_prev H', before the update replaces P
+        self.smoother_inputs = (q_r.copy(), self._pose_filter.P @ H_rel)
         terms: list = [GaussianTerm(MotionPrior(body.model, q_r, H_rel), "displacements")]
         if kp_term is not None:
             terms.append(kp_term)

@@ -41,6 +41,7 @@ from kctrack.io.track_stream import TrackWriter
 from kctrack.io.viewer import write_viewer
 from kctrack.io_utils import outputs, silenced_stderr
 from kctrack.tracking.sequence import keypoint_residual_series, pixel_residual_series
+from kctrack.tracking.smoother import FixedLagSmoother
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
 from kctrack.trial.layout import Trial, TrialError
@@ -49,7 +50,13 @@ from kctrack.trial.overlay import OverlayWriter, draw_body
 
 @dataclass
 class RunSettings:
-    """What ``kctrack run`` does beyond the defaults."""
+    """What ``kctrack run`` does beyond the defaults.
+
+    ``smooth_seconds``: each pose is smoothed by the images of the next
+    seconds (:mod:`kctrack.tracking.smoother`; 0: the filter's poses as they
+    come). The overlay videos show the filter's poses, drawn as the images
+    stream by.
+    """
 
     urdf: str = "human"
     static: Path | None = None
@@ -58,6 +65,7 @@ class RunSettings:
     scale_images: int = 10
     flow: RegionFlowSettings = RegionFlowSettings()
     tracker: TrackerOptions = field(default_factory=TrackerOptions)
+    smooth_seconds: float = 2.0
     overlays: bool = True
 
 
@@ -142,7 +150,7 @@ def _track(
     settings: RunSettings,
     start: int,
     progress: Callable[[int, int, FrameResult], None] | None,
-    each: Callable[[list[np.ndarray], int, np.ndarray, list[np.ndarray]], None],
+    each: Callable[..., None],
 ) -> list[FrameResult]:
     """Decode, measure flow in the body's box, fuse with the keypoints, frame after frame."""
     results: list[FrameResult] = []
@@ -180,7 +188,7 @@ def _track(
             np.concatenate(w) if w else np.zeros(0),
             keypoints=detections,
         )
-        each(current, f + 1, result.q, detections)
+        each(current, f + 1, result.q, detections, tracker.smoother_inputs)
         # what the report needs, not the frame's normal equations: memory stays flat
         results.append(replace(result, _covariance_inputs=None, _posterior=None, _valid=None))
         if progress is not None:
@@ -254,13 +262,27 @@ def run_trial(
     names = list(kp.map.names)
     expected = min(folders.last_frame, images - 1) - start + 1
 
-    def each(frames: list[np.ndarray], frame: int, q: np.ndarray, people: list[np.ndarray]) -> None:
-        """One tracked image: its rows written, its overlays drawn."""
+    smoother = FixedLagSmoother(body, round(settings.smooth_seconds * fps))
+    smoothed: list[tuple[int, np.ndarray]] = []
+
+    def write(frame: int, q: np.ndarray) -> None:
+        rows.add(frame, q, kp.world_points(body, q))
+        smoothed.append((frame, q))
+
+    def each(
+        frames: list[np.ndarray],
+        frame: int,
+        q: np.ndarray,
+        people: list[np.ndarray],
+        inputs: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        """One tracked image: its overlays drawn, the rows that leave the smoother written."""
         points = kp.world_points(body, q)
-        rows.add(frame, q, points)
         for k, (writer, camera) in enumerate(zip(overlays, rig, strict=False)):
             shown = people[k].reshape(-1, 3) if people[k].size else None
             writer.write(draw_body(frames[k], regions, q, camera, points, shown))
+        for f, q_s in smoother.push(frame, q, *(inputs or (None, None))):
+            write(f, q_s)
 
     q_start = tracker.q.copy()
     try:
@@ -272,8 +294,10 @@ def run_trial(
                 )
                 if not results:
                     raise TrialError("fewer than two images to track", trial.root)
-            frames = [start] + [r.frame + 1 for r in results]
-            qs = [q_start] + [r.q for r in results]
+                for f, q_s in smoother.flush():
+                    write(f, q_s)
+            frames = [f for f, _ in smoothed]
+            qs = [q for _, q in smoothed]
             table = PoseTable.from_configurations(body, frames, qs)
             write_viewer(out / "viewer.html", body, rig, frames, qs, fps, trial.root.name)
             write_bvh(out / "body.bvh", body, qs, fps)
