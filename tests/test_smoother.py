@@ -31,7 +31,7 @@ def filtered_run(body, frames: int = 200, seed: int = 0):
         H_rel = marginalize(H, P + Q)
         z = x + rng.normal(0, 0.02, len(u)) * u
         P_new = np.linalg.inv(H_rel + I_kp)
-        inputs.append((q_r, P @ H_rel))
+        inputs.append((q_r, P, H_rel))
         x_hat = P_new @ (H_rel @ q_r + I_kp @ z)
         P = P_new
         truth.append(x.copy())
@@ -43,7 +43,7 @@ def smooth(body, est, inputs, lag):
     smoother = FixedLagSmoother(body, lag)
     out = []
     for f, (q, inp) in enumerate(zip(est, inputs, strict=True)):
-        out += smoother.push(f, q, *(inp or (None, None)))
+        out += smoother.push(f, q, inp)
     out += smoother.flush()
     assert [f for f, _ in out] == list(range(len(est)))
     return np.array([q for _, q in out])

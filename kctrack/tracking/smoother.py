@@ -50,15 +50,20 @@ class FixedLagSmoother:
         self,
         frame: int,
         q: np.ndarray,
-        prediction: np.ndarray | None = None,
-        gain: np.ndarray | None = None,
+        inputs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> list[tuple[int, np.ndarray]]:
         """Add image ``frame``'s filtered pose; return the frames that leave the window.
 
-        ``prediction`` is this pose's displacement-only estimate and ``gain``
-        :math:`C_{f-1} = P_{f-1} H'_f` (None: the track restarts here, nothing
-        flows back across).
+        ``inputs`` (:attr:`Tracker.smoother_inputs`): this pose's
+        displacement-only estimate :math:`q_{r,f}`, the previous pose's
+        :math:`P_{f-1}` and the update's :math:`H'_f`. None: the track
+        restarts here, and nothing flows back across.
         """
+        if inputs is None:
+            prediction, gain = None, None
+        else:
+            prediction, P_before, H_rel = inputs
+            gain = P_before @ H_rel  # C_{f-1}
         self._window.append(_Entry(frame, np.asarray(q, float), prediction, gain))
         if len(self._window) <= self.lag:
             return []

@@ -184,12 +184,13 @@ class FrameResult:
 def _camera_medians(norms: np.ndarray, camera: np.ndarray, n_cameras: int) -> np.ndarray:
     """Median of ``norms`` per camera index (NaN for a camera without any)."""
     out = np.full(n_cameras, np.nan)
-    order = np.argsort(camera, kind="stable")
-    sorted_cam = camera[order]
-    bounds = np.searchsorted(sorted_cam, np.arange(n_cameras + 1))
+    if len(camera) > 1 and np.any(camera[1:] < camera[:-1]):  # rows come grouped by camera
+        order = np.argsort(camera, kind="stable")
+        norms, camera = norms[order], camera[order]
+    bounds = np.searchsorted(camera, np.arange(n_cameras + 1))
     for c in range(n_cameras):
         if bounds[c + 1] > bounds[c]:
-            out[c] = np.median(norms[order[bounds[c] : bounds[c + 1]]])
+            out[c] = np.median(norms[bounds[c] : bounds[c + 1]])
     return out
 
 
@@ -249,8 +250,9 @@ class Tracker:
         #: the keypoint map on this body (None: displacements only)
         self.keypoints = keypoints
         self._pose_filter = None
-        #: the last keypoint update's displacement-only estimate and RTS gain (None before)
-        self.smoother_inputs: tuple[np.ndarray, np.ndarray] | None = None
+        #: the last keypoint update's displacement-only estimate, the previous pose's P and
+        #: the marginalised information H' (None: no update this step)
+        self.smoother_inputs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         if keypoints is not None:
             P0 = (
                 o.start_std**2 * np.eye(body.nv)
@@ -490,9 +492,9 @@ class Tracker:
         x0 = Configuration(body, q_r, parts=False, joints=self._keypoint_joints)
         kp_term = self._keypoint_term(x0, keypoints)
         H_rel = marginalize(H, P_pred)
-        # what a smoother needs of this frame (kctrack.tracking.smoother): the prediction and
-        # C = P_prev H', before the update replaces P
-        self.smoother_inputs = (q_r.copy(), self._pose_filter.P @ H_rel)
+        # what a smoother needs of this frame (kctrack.tracking.smoother); the update
+        # replaces P with a new array, so the one held here stays the pose's before it
+        self.smoother_inputs = (q_r.copy(), self._pose_filter.P, H_rel)
         terms: list = [GaussianTerm(MotionPrior(body.model, q_r, H_rel), "displacements")]
         if kp_term is not None:
             terms.append(kp_term)

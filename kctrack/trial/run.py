@@ -274,14 +274,14 @@ def run_trial(
         frame: int,
         q: np.ndarray,
         people: list[np.ndarray],
-        inputs: tuple[np.ndarray, np.ndarray] | None = None,
+        inputs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> None:
         """One tracked image: its overlays drawn, the rows that leave the smoother written."""
         points = kp.world_points(body, q)
         for k, (writer, camera) in enumerate(zip(overlays, rig, strict=False)):
             shown = people[k].reshape(-1, 3) if people[k].size else None
             writer.write(draw_body(frames[k], regions, q, camera, points, shown))
-        for f, q_s in smoother.push(frame, q, *(inputs or (None, None))):
+        for f, q_s in smoother.push(frame, q, inputs):
             write(f, q_s)
 
     q_start = tracker.q.copy()
