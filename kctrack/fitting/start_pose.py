@@ -24,9 +24,11 @@ twist of the upper arm by pi undone by the elbow. Among poses that fit the
 keypoints equally, a weak rest-pose prior
 :math:`\tfrac12 \sum_j (q_j - \bar q_j)^2 / \sigma_r^2` over the joints
 (not the base; :math:`\bar q` the neutral pose, :math:`\sigma_r` =
-``REST_STD``) picks the one nearest rest. Where keypoints see a joint,
-their information is thousands of times the prior's, so its pull there is
-negligible.
+``REST_STD``) picks the one nearest rest. It is not free where keypoints
+see a joint: on the erd human, 3 cameras, 3 px noise, the keypoints'
+marginal information is a median 23 times the prior's (so a joint 0.5 rad
+from rest starts about 0.02 rad short of it) and below it for the twists and
+the lumbar bend; the tracker, which has no such prior, takes it from there.
 """
 
 from __future__ import annotations

@@ -9,9 +9,9 @@ displacements come back in the full image's pixels.
 Only pixels inside the body's silhouette at that pose, eroded by ``edge``
 px of the scaled crop, are kept: the background and other people carry no
 weight, and neither do the pixels next to the body's outline, whose DIS
-patches straddle the background. Measured on rendered frames
-(``benchmarks/body_flow.py``), a pixel within 4 px of the outline errs
-about 2.5 times as much as one inside (mean 0.43 against 0.17 px). The
+patches straddle the background. On rendered HD frames
+(``benchmarks/body_flow.py``) this cuts the flow error's 90th percentile
+from 0.620 to 0.359 px (median 0.187 to 0.157) for 10 ms per image pair. The
 silhouette is the union of each part's convex hull, projected (the 2D hull
 of its projected vertices), so it costs one polygon fill per part.
 """
