@@ -234,24 +234,10 @@ def _read_csv(path: Path) -> dict[str, np.ndarray | list[str]]:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("error")  # a short or empty row is for the careful path
-                values = np.loadtxt(
-                    path,
-                    delimiter=",",
-                    skiprows=1,
-                    usecols=numeric,
-                    ndmin=2,
-                    quotechar='"',
-                    encoding="utf-8-sig",
-                )
+                table = {"delimiter": ",", "skiprows": 1, "quotechar": '"', "encoding": "utf-8-sig"}
+                values = np.loadtxt(path, usecols=numeric, ndmin=2, **table)
                 cameras = np.loadtxt(
-                    path,
-                    delimiter=",",
-                    skiprows=1,
-                    dtype=str,
-                    ndmin=1,
-                    usecols=[header.index("camera")],
-                    quotechar='"',
-                    encoding="utf-8-sig",
+                    path, dtype=str, ndmin=1, usecols=[header.index("camera")], **table
                 )
             columns: dict[str, np.ndarray | list[str]] = {
                 header[k]: values[:, j] for j, k in enumerate(numeric)
