@@ -33,7 +33,7 @@ import pinocchio as pin
 from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.exceptions import KctrackError
-from kctrack.fitting.start_pose import fit_start_pose, rest_prior, view_rows
+from kctrack.fitting.start_pose import fit_start_pose, rest_prior, rest_weight, view_rows
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import projected_keypoints
 from kctrack.motion.fused_kernels import PackedRig
@@ -231,7 +231,7 @@ def fit_scale(
         norms = np.linalg.norm(r2, axis=1)
         raw = np.median(norms) / 1.1774
         sigma = max(raw, MIN_SCALE)
-        k_rest = min(raw / sigma, 1.0) ** 2  # the rest prior's weight (module docstring)
+        k_rest = rest_weight(raw / sigma)
 
         def rest_cost(qs: list[np.ndarray], k: float = k_rest) -> float:
             return k * sum(rest.cost(q) for q in qs)

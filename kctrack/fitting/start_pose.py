@@ -222,9 +222,18 @@ def keypoint_term(
     )
 
 
-def rest_prior(body: Body, std: float = REST_STD) -> GaussianTerm:
+def rest_weight(noise_ratio: float) -> float:
+    """The rest prior's weight: the keypoints' unfloored-to-used scale ratio squared, at most 1.
+
+    Noisy keypoints (scale above its 1 px floor) give 1; exact ones drive it
+    to 0, so exact keypoints still give the exact pose.
+    """
+    return min(noise_ratio, 1.0) ** 2
+
+
+def rest_prior(body: Body, weight: float = 1.0, std: float = REST_STD) -> GaussianTerm:
     """The rest-pose prior of the module docstring: joints around neutral, the base free."""
-    W = np.eye(body.nv) / std**2
+    W = np.eye(body.nv) * weight / std**2
     if not body.fixed_base:
         W[:6, :6] = 0.0
     return GaussianTerm(MotionPrior(body.model, body.neutral(), W), "rest pose", relative=False)
@@ -236,21 +245,22 @@ def fit_keypoints(
     q0: np.ndarray,
     rounds: int = 4,
     iterations: int = 40,
-    rest: float | None = REST_STD,
 ) -> tuple[np.ndarray, Objective, list]:
-    """Minimise the keypoint term (and the rest prior of spread ``rest``) from ``q0``.
+    """Minimise the keypoint term and the rest prior from ``q0``.
 
-    The keypoints' robust scale is re-estimated over each of ``rounds``.
+    Each of ``rounds`` re-estimates the keypoints' robust scale and, from it,
+    the prior's weight (:func:`rest_weight`).
     """
-    terms = [term] if rest is None else [term, rest_prior(body, rest)]
-    objective = Objective(body, terms)
     solve = LimitedStep(body, 1e-6)
     settings = LoopSettings(max_iterations=iterations, scale_iterations=2, step_sigma_tolerance=0.0)
     q = body.clip(q0)
     pinned = np.zeros(body.nv, bool)
+    weight = 1.0
     for _ in range(rounds):
+        objective = Objective(body, [term, rest_prior(body, weight)])
         sol = minimize(objective, q, solve, settings, pinned)
         q = body.clip(sol.x.q)
+        weight = rest_weight(objective.noise_ratio(sol.states))
     _, states = objective.evaluate(q)
     objective.rescale(states)
     return q, objective, states
@@ -298,11 +308,6 @@ def fit_start_pose(
         return robust_cost(p.norm, c, "cauchy", term.weight * p.valid) + rest
 
     q, objective, states = min(fits, key=common_cost)
-    # the prior scaled by the keypoints' noise against its floor: it vanishes on exact data
-    ratio = objective.noise_ratio(states)
-    if ratio < 1.0:
-        rest = REST_STD / ratio if ratio > 0 else None
-        q, objective, states = fit_keypoints(body, term, q, rounds=1, rest=rest)
     H = objective.terms[0].normal_equations(states[0])[0]  # the keypoints' information alone
     cov = spd_inverse(0.5 * (H + H.T) + np.eye(body.nv) / UNKNOWN)
     if cov is None:
