@@ -37,7 +37,7 @@ from kctrack.fitting.start_pose import fit_start_pose, rest_prior, rest_weight, 
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import projected_keypoints
 from kctrack.motion.fused_kernels import PackedRig
-from kctrack.tracking.robust import robust_weights
+from kctrack.tracking.robust import robust_weights, scale_from_median
 from kctrack.tracking.terms.keypoints import MIN_SCALE
 
 #: a fitted factor outside this range is refused
@@ -229,9 +229,9 @@ def fit_scale(
     for _ in range(iterations):
         r2 = _residuals(body, scaling, kp, packed, log_s, poses, images)
         norms = np.linalg.norm(r2, axis=1)
-        raw = np.median(norms) / 1.1774
+        raw = scale_from_median(float(np.median(norms)), 0.0)
         sigma = max(raw, MIN_SCALE)
-        k_rest = rest_weight(raw / sigma)
+        k_rest = rest_weight(raw)
 
         def rest_cost(qs: list[np.ndarray], k: float = k_rest) -> float:
             return k * sum(rest.cost(q) for q in qs)

@@ -57,7 +57,7 @@ from kctrack.tracking.gauss_newton import LoopSettings, Objective, minimize
 from kctrack.tracking.motion_prior import MotionPrior
 from kctrack.tracking.pose_filter import UNKNOWN
 from kctrack.tracking.qp import LimitedStep
-from kctrack.tracking.robust import robust_cost
+from kctrack.tracking.robust import robust_cost, scale_from_median
 from kctrack.tracking.spd_inverse import spd_inverse
 from kctrack.tracking.terms import GaussianTerm, KeypointTerm
 from kctrack.tracking.terms.keypoints import MIN_SCALE
@@ -222,13 +222,13 @@ def keypoint_term(
     )
 
 
-def rest_weight(noise_ratio: float) -> float:
-    """The rest prior's weight: the keypoints' unfloored-to-used scale ratio squared, at most 1.
+def rest_weight(scale: float) -> float:
+    """The rest prior's weight for the keypoints' unfloored robust scale ``scale`` [px].
 
-    Noisy keypoints (scale above its 1 px floor) give 1; exact ones drive it
-    to 0, so exact keypoints still give the exact pose.
+    ``(scale / MIN_SCALE)^2``, at most 1: keypoints noisier than the 1 px
+    floor give 1; exact ones drive it to 0, so they still give the exact pose.
     """
-    return min(noise_ratio, 1.0) ** 2
+    return min(scale / MIN_SCALE, 1.0) ** 2
 
 
 def rest_prior(body: Body, weight: float = 1.0, std: float = REST_STD) -> GaussianTerm:
@@ -260,7 +260,7 @@ def fit_keypoints(
         objective = Objective(body, [term, rest_prior(body, weight)])
         sol = minimize(objective, q, solve, settings, pinned)
         q = body.clip(sol.x.q)
-        weight = rest_weight(objective.noise_ratio(sol.states))
+        weight = rest_weight(scale_from_median(sol.states[0].median, 0.0))
     _, states = objective.evaluate(q)
     objective.rescale(states)
     return q, objective, states
