@@ -362,3 +362,47 @@ def test_pixel_residuals_are_reported_per_camera(body_cache):
     # 0.5 px noise per axis: the median norm of a 2-D Gaussian is 0.5 * 1.1774 px
     assert np.all((seen > 0.4) & (seen < 0.8))
     assert np.min(seen) <= r.residual_median <= np.max(seen)
+
+
+def test_rest_prior_decides_what_no_keypoint_sees_and_leaves_the_rest(body_cache):
+    """A forearm's pronation, which COCO_17 does not see, starts 0.4 rad off and unknown.
+
+    Without the rest prior (``rest`` 0) the track keeps the offset; with it
+    the pronation is taken to the pose nearest rest over the frames, as in
+    the start fit (the truth moves around rest). The joints the keypoints
+    see are tracked as well either way.
+    """
+    from kctrack.keypoints.keypoint_map import named_map
+    from kctrack.simulate.keypoints import DetectorSettings, simulate_detections
+
+    body = load_body(body_cache, "human")
+    sim = simulate(body, SimulationSettings(frames=20, seed=2, amplitude=0.1))
+    kp = named_map("COCO_17", body)
+    rng = np.random.default_rng(0)
+    detections = simulate_detections(
+        body, sim.rig, sim.qs, kp, rng, DetectorSettings(noise=2.0, missing=0.0, junk=0.0)
+    )
+    names = body.joint_names
+    j = names.index("pro_sup_l")
+    v = body.model.joints[body.model.getJointId("pro_sup_l")].idx_v
+    q0 = sim.qs[0].copy()
+    q0[body.model.joints[body.model.getJointId("pro_sup_l")].idx_q] += 0.4
+    P0 = np.eye(body.nv) * 0.02**2
+    P0[v, v] = 1.0  # what a start fit on COCO_17 knows of it: nothing
+    errors = {}
+    for rest in (0.0, 1.0):
+        tracker = Tracker(body, sim.rig, q0, TrackerOptions(rest=rest), kp.on_body(body), P0)
+        obs = sim.observations
+        est = []
+        for f in range(len(sim.qs) - 1):
+            rows = obs.rows(f)
+            r = tracker.step(
+                f, obs.uv[rows], obs.duv[rows], obs.camera[rows], None, detections[f + 1]
+            )
+            est.append(joint_error_deg(body, r.q, sim.qs[f + 1]))
+        errors[rest] = np.array(est)
+    seen = [names.index(n) for n in ("elbow_flex_l", "knee_angle_r", "hip_flexion_l")]
+    truth_pronation = np.degrees(np.abs([body.joint_values(q)[j] for q in sim.qs[1:]]))
+    assert errors[0.0][-1, j] > 20.0  # 0.4 rad = 23 deg kept
+    assert errors[1.0][-1, j] < truth_pronation.max() + 1.0
+    np.testing.assert_allclose(errors[1.0][:, seen].mean(), errors[0.0][:, seen].mean(), atol=0.05)

@@ -16,7 +16,7 @@ residuals, the Jacobian by central differences on the manifold, under a
 weak prior :math:`\log s_g \sim N(\overline{\log s}, 0.15^2)`
 that keeps segments no keypoint delimits (a lumbar split) with the rest.
 Each image's pose carries the start fit's rest-pose prior
-(:func:`kctrack.fitting.start_pose.rest_prior`, scaled by the keypoints'
+(:mod:`kctrack.tracking.terms.rest_pose`, scaled by the keypoints'
 noise against its floor so that it vanishes on exact data): without it a
 longer spine bent in a zig-zag fits hips and shoulders as well as the true
 one held straight.
@@ -33,12 +33,13 @@ import pinocchio as pin
 from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.exceptions import KctrackError
-from kctrack.fitting.start_pose import fit_start_pose, rest_prior, rest_weight, view_rows
+from kctrack.fitting.start_pose import fit_start_pose, view_rows
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import projected_keypoints
 from kctrack.motion.fused_kernels import PackedRig
 from kctrack.tracking.robust import robust_weights, scale_from_median
 from kctrack.tracking.terms.keypoints import MIN_SCALE
+from kctrack.tracking.terms.rest_pose import rest_prior, rest_weight
 
 #: a fitted factor outside this range is refused
 PLAUSIBLE = (0.6, 1.6)

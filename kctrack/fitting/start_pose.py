@@ -22,13 +22,11 @@ Keypoints leave some joints unseen: an upper arm's twist when the forearm
 is straight, how a bend splits between lumbar and thoracic joints, and a
 twist of the upper arm by pi undone by the elbow. Among poses that fit the
 keypoints equally, a weak rest-pose prior
-:math:`\tfrac12 \sum_j (q_j - \bar q_j)^2 / \sigma_r^2` over the joints
-(not the base; :math:`\bar q` the neutral pose, :math:`\sigma_r` =
-``REST_STD``) picks the one nearest rest. It is not free where keypoints
-see a joint: on the erd human, 3 cameras, 3 px noise, the keypoints'
-marginal information is a median 23 times the prior's (so a joint 0.5 rad
-from rest starts about 0.02 rad short of it) and below it for the twists and
-the lumbar bend; the tracker, which has no such prior, takes it from there.
+(:mod:`kctrack.tracking.terms.rest_pose`) picks the one nearest rest. It
+is not free where keypoints see a joint: on the erd human, 3 cameras, 3 px
+noise, the keypoints' marginal information is a median 23 times the
+prior's (so a joint 0.5 rad from rest starts about 0.02 rad short of it)
+and below it for the twists and the lumbar bend.
 """
 
 from __future__ import annotations
@@ -54,16 +52,14 @@ from kctrack.keypoints.selection import (
 from kctrack.keypoints.triangulation import reprojection_errors, triangulate
 from kctrack.motion.fused_kernels import PackedRig
 from kctrack.tracking.gauss_newton import LoopSettings, Objective, minimize
-from kctrack.tracking.motion_prior import MotionPrior
 from kctrack.tracking.pose_filter import UNKNOWN
 from kctrack.tracking.qp import LimitedStep
 from kctrack.tracking.robust import robust_cost, scale_from_median
 from kctrack.tracking.spd_inverse import spd_inverse
-from kctrack.tracking.terms import GaussianTerm, KeypointTerm
+from kctrack.tracking.terms import KeypointTerm
 from kctrack.tracking.terms.keypoints import MIN_SCALE
+from kctrack.tracking.terms.rest_pose import rest_prior, rest_weight
 
-#: spread of each joint around the neutral pose in the start fit's rest prior [rad or m]
-REST_STD = 0.7
 #: names of the keypoints that fix the torso's placement, when the map has them
 TORSO = ("LHip", "RHip", "Hip", "LShoulder", "RShoulder", "Neck")
 
@@ -220,23 +216,6 @@ def keypoint_term(
         4.0,
         MIN_SCALE,
     )
-
-
-def rest_weight(scale: float) -> float:
-    """The rest prior's weight for the keypoints' unfloored robust scale ``scale`` [px].
-
-    ``(scale / MIN_SCALE)^2``, at most 1: keypoints noisier than the 1 px
-    floor give 1; exact ones drive it to 0, so they still give the exact pose.
-    """
-    return min(scale / MIN_SCALE, 1.0) ** 2
-
-
-def rest_prior(body: Body, weight: float = 1.0, std: float = REST_STD) -> GaussianTerm:
-    """The rest-pose prior of the module docstring: joints around neutral, the base free."""
-    W = np.eye(body.nv) * weight / std**2
-    if not body.fixed_base:
-        W[:6, :6] = 0.0
-    return GaussianTerm(MotionPrior(body.model, body.neutral(), W), "rest pose", relative=False)
 
 
 def fit_keypoints(

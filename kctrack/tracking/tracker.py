@@ -45,6 +45,7 @@ from kctrack.tracking.qp import LimitedStep
 from kctrack.tracking.robust import DEFAULT_K, Loss, median_and_scale, scale_from_median
 from kctrack.tracking.terms import GaussianTerm, KeypointTerm, PixelTerm
 from kctrack.tracking.terms.keypoints import MIN_SCALE as KEYPOINT_MIN_SCALE
+from kctrack.tracking.terms.rest_pose import rest_prior, rest_weight
 
 #: the keypoint update relinearises only while its step exceeds this many standard
 #: deviations: it starts at the displacement estimate, next to its optimum, where one
@@ -87,6 +88,11 @@ class TrackerOptions(LoopSettings):
             that fuses keypoints (:mod:`kctrack.tracking.pose_filter`), the floor
             of the covariance matching.
         adapt: rate of that covariance matching per frame (0: ``drift`` fixed).
+        rest: weight of the rest-pose prior (:mod:`kctrack.tracking.terms.rest_pose`)
+            in each keypoint update, times the weight the previous frame's keypoint
+            noise gives it (0: none). What no keypoint sees (a pelvis tilt, a
+            forearm's twist) is then the pose nearest rest averaged over the
+            frames the pose filter remembers, not one image's guess from the start fit.
         start_std: standard deviation [rad or m] of a given start pose, when
             keypoints can correct it.
     """
@@ -104,6 +110,7 @@ class TrackerOptions(LoopSettings):
     motion_prior: float = MOTION_PRIOR
     drift: float = 5e-4
     adapt: float = 0.05
+    rest: float = 1.0
     start_std: float = 0.02
 
     def __post_init__(self) -> None:
@@ -262,6 +269,8 @@ class Tracker:
             self._pose_filter = PoseFilter(P0, o.drift, o.adapt)
             self._joint_support = body.joint_support()
             self._keypoint_joints = np.unique(keypoints.joint)
+            #: the rest prior's weight from the last keypoint noise (none before any)
+            self._rest_weight = 0.0
 
     # ----------------------------------------------------------- structure
     def _root_first_stages(self) -> list[np.ndarray]:
@@ -498,6 +507,8 @@ class Tracker:
         terms: list = [GaussianTerm(MotionPrior(body.model, q_r, H_rel), "displacements")]
         if kp_term is not None:
             terms.append(kp_term)
+        if self.options.rest * self._rest_weight > 0.0:
+            terms.append(rest_prior(body, self.options.rest * self._rest_weight))
         objective = Objective(body, terms)
         # next to its optimum when the displacements said where the body went; else a fit
         loop = self._update_loop if result.n_used else self._keypoint_loop
@@ -516,6 +527,7 @@ class Tracker:
             result.keypoint_camera = kp_term.camera[valid]
             result.keypoint_residuals = kstate.points.norm[valid]
             result.keypoint_scale = kp_term.sigma
+            self._rest_weight = rest_weight(scale_from_median(kstate.median, 0.0))
 
     # ------------------------------------------------------------ keypoints
     def _keypoint_term(self, x: Configuration, detections: list[np.ndarray]) -> KeypointTerm | None:

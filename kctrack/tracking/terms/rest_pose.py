@@ -1,0 +1,50 @@
+r"""The rest-pose prior: among poses that fit the cues equally, the one nearest rest.
+
+:math:`F = \tfrac{w}{2} \sum_j (q_j - \bar q_j)^2 / \sigma_r^2` over the
+joints (not the base), :math:`\bar q` the neutral pose and :math:`\sigma_r`
+= :data:`REST_STD`, a :class:`~kctrack.tracking.terms.gaussian.GaussianTerm`.
+Keypoints leave some directions unseen: an upper arm's twist when the
+forearm is straight, how a bend splits between lumbar and thoracic joints, a
+pelvis tilt that the hips and the lumbar joint undo. The prior decides those
+and is weak elsewhere: its weight :func:`rest_weight` follows the keypoints'
+noise, so exact keypoints still give the exact pose.
+
+The start fit (:mod:`kctrack.fitting.start_pose`) and the scale fit use it
+on single images. The tracker adds it to every keypoint update
+(``TrackerOptions.rest``): the pose filter's posterior keeps what each
+frame's prior said, so after k frames an unseen direction sits at the
+average over those frames of the pose nearest rest, with variance about
+:math:`\sigma_r^2 / k`, until the filter's random walk (``drift`` per frame)
+forgets as fast as it learns, near :math:`k = \sigma_r / \text{drift}`
+(1400 frames at the defaults). Where a cue sees a joint, its information is
+many times the prior's and the pull is small.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kctrack.body.body import Body
+from kctrack.tracking.motion_prior import MotionPrior
+from kctrack.tracking.terms.gaussian import GaussianTerm
+from kctrack.tracking.terms.keypoints import MIN_SCALE
+
+#: spread of each joint around the neutral pose [rad or m]
+REST_STD = 0.7
+
+
+def rest_weight(scale: float) -> float:
+    """The prior's weight for the keypoints' unfloored robust scale ``scale`` [px].
+
+    ``(scale / MIN_SCALE)^2``, at most 1: keypoints noisier than the 1 px
+    floor give 1; exact ones drive it to 0, so they still give the exact pose.
+    """
+    return min(scale / MIN_SCALE, 1.0) ** 2
+
+
+def rest_prior(body: Body, weight: float = 1.0, std: float = REST_STD) -> GaussianTerm:
+    """The prior of the module docstring: joints around neutral, the base free."""
+    W = np.eye(body.nv) * weight / std**2
+    if not body.fixed_base:
+        W[:6, :6] = 0.0
+    return GaussianTerm(MotionPrior(body.model, body.neutral(), W), "rest pose", relative=False)
