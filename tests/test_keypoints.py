@@ -286,11 +286,12 @@ def keypoint_track_args(seq, paths, out, *extra: str) -> list[str]:
     ]
 
 
-def test_fused_tracking_of_exact_data_stays_exact(tmp_path, keypoint_sequence, capsys):
+@pytest.mark.parametrize("smooth", [[], ["--smooth", "4"]])
+def test_fused_tracking_of_exact_data_stays_exact(tmp_path, keypoint_sequence, capsys, smooth):
     seq, paths = keypoint_sequence
     out = tmp_path / "poses.csv"
     extra = ["--observations", str(paths["observations"]), "--initial", str(paths["start"])]
-    assert main(keypoint_track_args(seq, paths, out, *extra, "--fit")) == 0
+    assert main(keypoint_track_args(seq, paths, out, *extra, "--fit", *smooth)) == 0
     assert "keypoint residuals" in capsys.readouterr().out
     body = Body.from_urdf(body_urdf("human"))
     err = pose_errors(read_pose_csv(paths["truth"], body), read_pose_csv(out, body))

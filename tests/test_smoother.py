@@ -64,3 +64,46 @@ def test_smoothing_uses_the_frames_after_each_pose(body_cache):
     assert rms["full"] < 0.8 * rms["filtered"]
     # 30 frames after a pose carry nearly all that the rest of the track says of it
     assert np.abs((windowed - full) / u).max() < 1e-3 and rms["windowed"] < 1.02 * rms["full"]
+
+
+def test_track_sequence_smoothing_lowers_the_error_of_a_noisy_fused_track(body_cache):
+    """``kctrack track --smooth``'s path: 0.5 px displacements, 3 px keypoints, 40 frames."""
+    from kctrack.evaluation import pose_errors
+    from kctrack.io.pose_table import PoseTable
+    from kctrack.keypoints.keypoint_map import named_map
+    from kctrack.simulate.keypoints import DetectorSettings, simulate_detections
+    from kctrack.simulate.sequence import SimulationSettings, simulate
+    from kctrack.tracking.sequence import track_sequence
+
+    body = load_body(body_cache, "human")
+    sim = simulate(body, SimulationSettings(frames=40, noise=0.5, seed=4))
+    kmap = named_map("COCO_17", body)
+    det = simulate_detections(
+        body, sim.rig, sim.qs, kmap, np.random.default_rng(1), DetectorSettings(distractor=False)
+    )
+
+    class Folders:  # the detections as KeypointFolders serve them
+        last_frame = len(det) - 1
+
+        @staticmethod
+        def detections(frame):
+            return det[frame]
+
+    truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))
+    start = PoseTable.from_configurations(body, [0], [sim.qs[0]])
+    rms = {}
+    for lag in (0, 15):
+        seq = track_sequence(
+            body,
+            sim.rig,
+            sim.observations,
+            start,
+            keypoints=Folders(),
+            keypoint_map=kmap.on_body(body),
+            smooth=lag,
+        )
+        assert list(seq.table.frames) == list(range(len(sim.qs)))
+        e = pose_errors(truth, seq.table)
+        rms[lag] = (e.joint_rms, e.base_position.mean())
+    # the base is placed by keypoints and displacements alike: smoothing helps it most
+    assert rms[15][0] < 0.97 * rms[0][0] and rms[15][1] < 0.8 * rms[0][1]

@@ -54,6 +54,17 @@ def non_negative(text: str) -> float:
     return value
 
 
+def frame_count(text: str) -> int:
+    """An argparse type: a whole number of frames >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number of frames, got {text}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
+
+
 @contextmanager
 def blas_threads() -> Iterator[None]:
     """BLAS on one thread (``KCTRACK_BLAS_THREADS`` to change) inside the block.

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kctrack.commands.common import Progress, body_args, load_body, non_negative
+from kctrack.commands.common import Progress, body_args, frame_count, load_body, non_negative
 from kctrack.commands.keypoint_inputs import add_keypoint_args
 from kctrack.settings import MOTION_PRIOR
 
@@ -44,6 +44,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "filtered motion prior that steadies weakly seen joints (0: off; default %(default)s)",
     )
     p.add_argument(
+        "--smooth",
+        type=frame_count,
+        default=0,
+        metavar="FRAMES",
+        help="with --keypoints, correct each pose by the FRAMES images after it (fixed-lag "
+        "Rauch-Tung-Striebel, as kctrack run does over 2 s; 0: off, the default)",
+    )
+    p.add_argument(
         "--std",
         action="store_true",
         help="add <name>_std columns (the paper's covariance, per frame step)",
@@ -72,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
         raise KctrackError("give --observations, --keypoints or both")
     if args.initial is None and args.keypoints is None:
         raise KctrackError("without --initial, --keypoints is needed to fit the start pose")
+    if args.smooth and args.keypoints is None:
+        raise KctrackError("--smooth needs --keypoints: it smooths the keypoint filter's poses")
     if args.keypoints is not None and args.method == "linear":
         raise KctrackError("keypoints are fused by --method iterative only")
     inputs = [args.cameras, args.observations, args.initial, args.urdf, args.keypoint_map]
@@ -108,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
         keypoints=folders,
         keypoint_map=kp,
         start_covariance=start_covariance,
+        smooth=args.smooth,
     )
     _warn_after(seq, options, rig)
     if args.fit:

@@ -15,6 +15,7 @@ from kctrack.io.observations import Observations
 from kctrack.io.openpose import KeypointFolders
 from kctrack.io.pose_table import PoseTable
 from kctrack.keypoints.keypoint_map import BodyKeypoints
+from kctrack.tracking.smoother import FixedLagSmoother
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
 
 
@@ -116,14 +117,18 @@ def track_sequence(
     keypoints: KeypointFolders | None = None,
     keypoint_map: BodyKeypoints | None = None,
     start_covariance: np.ndarray | None = None,
+    smooth: int = 0,
 ) -> TrackedSequence:
     """Track from the first row of ``initial`` through the last observed frame.
 
     Returns one pose per frame from the start frame to the last frame with
-    observations + 1 (or the last frame with keypoints). Step f uses the
+    observations + 1 (or the last frame with keypoints), and each frame's
+    :meth:`~kctrack.tracking.tracker.FrameResult.summary`. Step f uses the
     displacements of image f and the keypoints of image f + 1, fused
     (``keypoints`` with ``keypoint_map``). ``progress(done, total, result)``
-    is called per frame.
+    is called per frame. With keypoints, ``smooth`` > 0 smooths each pose by
+    the ``smooth`` frames after it (:mod:`kctrack.tracking.smoother`); the
+    standard deviation columns stay the filter's.
     """
     if (keypoints is None) != (keypoint_map is None):
         raise ValueError("keypoints and keypoint_map go together")
@@ -141,6 +146,10 @@ def track_sequence(
     P0 = np.zeros((body.nv, body.nv)) if start_covariance is None else start_covariance
     std_rows = [pose_std_columns(body, qs[0], P0)]
     results = []
+    smoother = FixedLagSmoother(body, smooth) if smooth > 0 and keypoints is not None else None
+    row = {start: 0}  # a frame's row in qs, for the smoother's poses
+    if smoother is not None:
+        smoother.push(start, qs[0])
     empty2, empty = np.zeros((0, 2)), np.zeros(0)
     t0 = time.perf_counter()
     for done, f in enumerate(range(start, last + 1), start=1):
@@ -156,13 +165,20 @@ def track_sequence(
             pixels = (empty2, empty2, empty.astype(int), empty)
         detections = keypoints.detections(f + 1) if keypoints is not None else None
         result = tracker.step(f, *pixels, keypoints=detections)
-        results.append(result)
         frames.append(f + 1)
         qs.append(result.q.copy())
+        if smoother is not None:
+            row[f + 1] = len(qs) - 1
+            for frame, q_s in smoother.push(f + 1, result.q, tracker.smoother_inputs):
+                qs[row.pop(frame)] = q_s
         if with_std:
             std_rows.append(pose_std_columns(body, result.q, result.covariance))
+        results.append(result.summary())
         if progress is not None:
             progress(done, total, result)
+    if smoother is not None:
+        for frame, q_s in smoother.flush():
+            qs[row.pop(frame)] = q_s
     seconds = time.perf_counter() - t0
     table = PoseTable.from_configurations(body, frames, qs, like=initial)
     if with_std:

@@ -173,6 +173,14 @@ class FrameResult:
     _posterior: np.ndarray | None = field(default=None, repr=False)
     _valid: np.ndarray | None = field(default=None, repr=False)
 
+    def summary(self) -> FrameResult:
+        """The result without what its covariance is computed from (tens of KB a frame).
+
+        What a long track keeps of each frame for its report: the pose, the
+        counts and the residuals; ``covariance`` is then empty.
+        """
+        return dataclasses.replace(self, _covariance_inputs=None, _posterior=None, _valid=None)
+
     @cached_property
     def covariance(self) -> np.ndarray:
         """Covariance (nv, nv) of the estimate, computed on demand.

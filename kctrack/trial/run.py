@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
@@ -190,7 +190,7 @@ def _track(
         )
         each(current, f + 1, result.q, detections, tracker.smoother_inputs)
         # what the report needs, not the frame's normal equations: memory stays flat
-        results.append(replace(result, _covariance_inputs=None, _posterior=None, _valid=None))
+        results.append(result.summary())
         if progress is not None:
             progress(len(results), total, result)
         previous = grey
