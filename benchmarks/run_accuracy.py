@@ -7,7 +7,8 @@ ring (640x480, f = 800 px, mild barrel distortion). Each camera's images are
 ray-cast (textured body, textured background), blurred (0.7 px) and given
 3 grey levels of noise, and written as a Pose2Sim trial folder with the
 calibration one level up; the detections are a whole-body detector's
-(COCO-WholeBody: 3 px noise, 10 % missing, 2 % junk, a second person).
+(COCO-WholeBody by default, ``--skeleton`` another: 3 px noise, 10 %
+missing, 2 % junk, a second person).
 
 ``kctrack run`` is then called as a user would, once as it comes (the body
 scaled on the trial itself) and once with ``--no-scale``. Printed for each:
@@ -16,7 +17,7 @@ subject) over all frames, at the first image (init) and over the first and
 last 100 frames, the joint-angle RMS and the mean second difference of the
 joint centres (jitter, beside the truth's own), and the wall time.
 
-    python benchmarks/run_accuracy.py [--frames 300] [--seed 0] [--keep DIR]
+    python benchmarks/run_accuracy.py [--frames 300] [--seed 0] [--keep DIR] [--skeleton S]
 """
 
 from __future__ import annotations
@@ -41,13 +42,16 @@ from kctrack.fitting.scale import BodyScaling
 from kctrack.io.calibration import write_calibration
 from kctrack.io.scaled_urdf import write_scaled_urdf
 from kctrack.keypoints.keypoint_map import named_map
+from kctrack.keypoints.skeletons import SKELETONS
 from kctrack.simulate.keypoints import DetectorSettings, simulate_detections, write_detections
 from kctrack.simulate.motion import smooth_motion
 from kctrack.simulate.render import render
 from kctrack.simulate.rig import ring_rig
 
 
-def write_trial(root: Path, frames: int, rng: np.random.Generator) -> tuple[Body, np.ndarray]:
+def write_trial(
+    root: Path, frames: int, rng: np.random.Generator, skeleton: str
+) -> tuple[Body, np.ndarray]:
     """Render the subject's trial under ``root`` (module docstring); the subject and its poses."""
     base = Body.from_urdf(body_urdf("erd_human"))
     scaling = BodyScaling.of(base)
@@ -74,8 +78,9 @@ def write_trial(root: Path, frames: int, rng: np.random.Generator) -> tuple[Body
             image = cv2.GaussianBlur(render(caster, subject, q, rig, k).astype(float), (0, 0), 0.7)
             image += rng.normal(0.0, 3.0, image.shape)
             cv2.imwrite(str(folder / f"{f:04d}.png"), np.clip(image, 0, 255).astype(np.uint8))
-    kmap = named_map("COCO_133", subject)
-    det = simulate_detections(subject, rig, qs, kmap, rng, DetectorSettings(), count=133)
+    kmap = named_map(skeleton, subject)
+    count = max(SKELETONS[skeleton]) + 1
+    det = simulate_detections(subject, rig, qs, kmap, rng, DetectorSettings(), count=count)
     write_detections(trial / "pose", rig, det)
     write_pose_csv(
         root / "truth.csv",
@@ -90,28 +95,35 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--keep", help="write the trial and the outputs here instead of a temp dir")
+    parser.add_argument(
+        "--skeleton",
+        default="COCO_133",
+        choices=sorted(SKELETONS),
+        help="the detector's skeleton (default %(default)s: whole-body, with knuckles)",
+    )
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(args.keep or tmp)
         root.mkdir(parents=True, exist_ok=True)
         t0 = time.perf_counter()
-        subject, qs = write_trial(root, args.frames, rng)
+        subject, qs = write_trial(root, args.frames, rng, args.skeleton)
         print(f"rendered 3 x {len(qs)} images in {time.perf_counter() - t0:.0f} s")
         truth = PoseTable.from_configurations(subject, range(len(qs)), list(qs))
-        true_c = centres(named_map("COCO_133", subject).on_body(subject), subject, truth)
+        true_c = centres(named_map(args.skeleton, subject).on_body(subject), subject, truth)
         jitter = np.linalg.norm(np.diff(true_c, 2, axis=0), axis=2).mean() * 1e3
         print(f"truth's second difference {jitter:.2f} mm; CPU: {cpu_name()}")
         for label, extra in (("kctrack run", []), ("kctrack run --no-scale", ["--no-scale"])):
             out = root / label.replace(" ", "_")
             command = ["run", str(root / "session" / "trial"), "--urdf", "erd_human"]
+            command += ["--keypoint-map", args.skeleton]
             t0 = time.perf_counter()
             with contextlib.redirect_stdout(io.StringIO()):
                 assert kctrack([*command, *extra, "--out", str(out), "--quiet"]) == 0
             wall = time.perf_counter() - t0
             model = Body.from_urdf(out / "subject.urdf" if not extra else body_urdf("erd_human"))
             table = read_pose_csv(out / "poses.csv", model)
-            c = centres(named_map("COCO_133", model).on_body(model), model, table)
+            c = centres(named_map(args.skeleton, model).on_body(model), model, table)
             err = np.linalg.norm(c - true_c[table.frames], axis=2).mean(axis=1) * 1e3
             jit = np.linalg.norm(np.diff(c, 2, axis=0), axis=2).mean() * 1e3
             e = pose_errors(truth, table)
