@@ -389,7 +389,7 @@ def test_rest_prior_decides_what_no_keypoint_sees_and_leaves_the_rest(body_cache
     q0[body.model.joints[body.model.getJointId("pro_sup_l")].idx_q] += 0.4
     P0 = np.eye(body.nv) * 0.02**2
     P0[v, v] = 1.0  # what a start fit on COCO_17 knows of it: nothing
-    errors = {}
+    errors, stds = {}, {}
     for rest in (0.0, 1.0):
         tracker = Tracker(body, sim.rig, q0, TrackerOptions(rest=rest), kp.on_body(body), P0)
         obs = sim.observations
@@ -401,8 +401,13 @@ def test_rest_prior_decides_what_no_keypoint_sees_and_leaves_the_rest(body_cache
             )
             est.append(joint_error_deg(body, r.q, sim.qs[f + 1]))
         errors[rest] = np.array(est)
+        stds[rest] = np.sqrt(np.diag(r.covariance))
     seen = [names.index(n) for n in ("elbow_flex_l", "knee_angle_r", "hip_flexion_l")]
     truth_pronation = np.degrees(np.abs([body.joint_values(q)[j] for q in sim.qs[1:]]))
     assert errors[0.0][-1, j] > 20.0  # 0.4 rad = 23 deg kept
     assert errors[1.0][-1, j] < truth_pronation.max() + 1.0
     np.testing.assert_allclose(errors[1.0][:, seen].mean(), errors[0.0][:, seen].mean(), atol=0.05)
+    # the prior decides the pronation but is no measurement: its reported std stays that of
+    # the cues alone, as without the prior, and so do the others'
+    np.testing.assert_allclose(stds[1.0], stds[0.0], rtol=0.02)
+    assert stds[1.0][v] > 0.5

@@ -43,6 +43,15 @@ correction and :math:`P^-_{ii} - P_{ii}` the share of it the filter expects,
 (``drift`` = :math:`s_0`, ``adapt`` = :math:`\lambda`). Where flow is
 right the corrections are as expected and :math:`s_i` stays at its floor;
 where keypoints keep pulling one way, :math:`s_i` grows until they win.
+
+**What is reported.** A prior that every update adds (the rest pose,
+:mod:`kctrack.tracking.terms.rest_pose`) steers the estimate where no cue
+sees, but its information is not a measurement: counted each frame, it would
+shrink :math:`P` of a joint nobody sees as if it were measured. Beside
+:math:`P`, which the estimate and the smoother use, the filter carries
+:math:`P_d`, the same recursion with the cues' information only (the
+posterior's less the prior's, and the displacements marginalised over
+:math:`P_d`). :math:`P_d` is the covariance reported.
 """
 
 from __future__ import annotations
@@ -70,12 +79,18 @@ class PoseFilter:
 
     def __init__(self, P0: np.ndarray, drift: float, adapt: float = 0.0) -> None:
         self.P = np.array(P0, dtype=float)
+        #: :math:`P_d`, the cues' own covariance (module docstring)
+        self.P_data = self.P.copy()
         self.drift, self.adapt = float(drift), float(adapt)
         self.q = np.full(len(self.P), self.drift**2)
 
     def predicted(self) -> np.ndarray:
         """:math:`P + Q` for the next frame."""
         return self.P + np.diag(self.q)
+
+    def predicted_data(self) -> np.ndarray:
+        """:math:`P_d + Q` for the next frame."""
+        return self.P_data + np.diag(self.q)
 
     def update(
         self,
@@ -84,14 +99,19 @@ class PoseFilter:
         P_pred: np.ndarray,
         correction: np.ndarray | None = None,
         measured: np.ndarray | None = None,
+        H_data: np.ndarray | None = None,
     ) -> None:
         r""":math:`P \leftarrow (H' + H_{kp})^{-1}` on ``free`` coordinates, others predicted.
 
         ``correction`` (nv,), the update's step from the displacement-only
         estimate, matches :math:`Q` (module docstring) on the ``measured``
         coordinates (default: the free ones), those the displacements estimated.
+        ``H_data`` is the cues' information alone, for :math:`P_d` (None: ``H``,
+        nothing but cues).
         """
-        self._update_P(H, free, P_pred)
+        P_data_pred = self.predicted_data()
+        self.P = _posterior(H, free, P_pred)
+        self.P_data = self.P if H_data is None else _posterior(H_data, free, P_data_pred)
         if correction is not None and self.adapt > 0.0:
             expected = np.maximum(np.diag(P_pred) - np.diag(self.P), 0.0)
             q = self.q + self.adapt * (correction**2 - expected)
@@ -99,19 +119,20 @@ class PoseFilter:
             matched = free if measured is None else free & measured
             self.q = np.where(matched, q, self.q)
 
-    def _update_P(self, H: np.ndarray, free: np.ndarray, P_pred: np.ndarray) -> None:
-        if free.all():  # the common case: one inverse
-            inv = spd_inverse(0.5 * (H + H.T) + np.eye(len(H)) / UNKNOWN)
-            if inv is not None and np.all(np.isfinite(inv)):
-                self.P = np.clip(inv, -UNKNOWN, UNKNOWN)
-                return
-        P = P_pred.copy()
-        if free.any():
-            Hf = H[np.ix_(free, free)]
-            Hf = 0.5 * (Hf + Hf.T) + np.eye(int(free.sum())) / UNKNOWN
-            inv = spd_inverse(Hf)
-            if inv is not None and np.all(np.isfinite(inv)):
-                P[np.ix_(free, free)] = inv
-                P[np.ix_(free, ~free)] = 0.0
-                P[np.ix_(~free, free)] = 0.0
-        self.P = np.clip(P, -UNKNOWN, UNKNOWN)
+
+def _posterior(H: np.ndarray, free: np.ndarray, P_pred: np.ndarray) -> np.ndarray:
+    """:math:`H^{-1}` on ``free`` coordinates (``P_pred`` elsewhere), clipped to ``UNKNOWN``."""
+    if free.all():  # the common case: one inverse
+        inv = spd_inverse(0.5 * (H + H.T) + np.eye(len(H)) / UNKNOWN)
+        if inv is not None and np.all(np.isfinite(inv)):
+            return np.clip(inv, -UNKNOWN, UNKNOWN)
+    P = P_pred.copy()
+    if free.any():
+        Hf = H[np.ix_(free, free)]
+        Hf = 0.5 * (Hf + Hf.T) + np.eye(int(free.sum())) / UNKNOWN
+        inv = spd_inverse(Hf)
+        if inv is not None and np.all(np.isfinite(inv)):
+            P[np.ix_(free, free)] = inv
+            P[np.ix_(free, ~free)] = 0.0
+            P[np.ix_(~free, free)] = 0.0
+    return np.clip(P, -UNKNOWN, UNKNOWN)

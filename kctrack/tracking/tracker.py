@@ -515,7 +515,8 @@ class Tracker:
         terms: list = [GaussianTerm(MotionPrior(body.model, q_r, H_rel), "displacements")]
         if kp_term is not None:
             terms.append(kp_term)
-        if self.options.rest * self._rest_weight > 0.0:
+        with_rest = self.options.rest * self._rest_weight > 0.0
+        if with_rest:
             terms.append(rest_prior(body, self.options.rest * self._rest_weight))
         objective = Objective(body, terms)
         # next to its optimum when the displacements said where the body went; else a fit
@@ -525,10 +526,15 @@ class Tracker:
         # the estimate when the loop stopped there), else the blocks at the estimate
         H_post = sol.H if sol.H is not None else objective.blocks(sol.states)[0]
         correction = pin.difference(body.model, q_r, sol.x.q)
-        self._pose_filter.update(H_post, ~pinned, P_pred, correction, ~unmeasured)
+        H_data = None
+        if with_rest:  # what the cues alone say, for the covariance reported
+            H_data = marginalize(H, self._pose_filter.predicted_data())
+            if kp_term is not None:
+                H_data += kp_term.normal_equations(sol.states[1])[0]
+        self._pose_filter.update(H_post, ~pinned, P_pred, correction, ~unmeasured, H_data)
         result.q = body.clip(sol.x.q)
         result.iterations += sol.iterations
-        result._posterior = self._pose_filter.P.copy()
+        result._posterior = self._pose_filter.P_data.copy()
         if kp_term is not None:
             kstate = sol.states[1]
             valid = kstate.points.valid
