@@ -57,6 +57,7 @@ posterior's less the prior's, and the displacements marginalised over
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack
 
 from kctrack.tracking.spd_inverse import spd_inverse
 
@@ -67,10 +68,15 @@ MAX_DRIFT = 0.05
 
 
 def marginalize(H: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """:math:`H' = H - H M H`, the information ``H`` once a start error ``N(0, P)`` is out."""
-    n = len(H)
-    M = P @ np.linalg.solve(np.eye(n) + H @ P, np.eye(n))
-    H_out = H - H @ M @ H
+    r""":math:`H' = H - H M H`, the information ``H`` once a start error ``N(0, P)`` is out.
+
+    As :math:`H - (HP)\,X` with :math:`(I + HP)\,X = H` (one LAPACK solve).
+    """
+    HP = H @ P
+    _, _, X, info = lapack.dgesv(np.eye(len(H)) + HP, H)
+    if info != 0:
+        raise np.linalg.LinAlgError("I + H P is singular")
+    H_out = H - HP @ X
     return 0.5 * (H_out + H_out.T)
 
 
