@@ -352,3 +352,42 @@ def test_pose2sims_model_names_select_the_bundled_skeletons(name, canonical):
     from kctrack.keypoints.keypoint_map import skeleton_name
 
     assert skeleton_name(name) == canonical
+
+
+def test_a_body_nobody_agrees_with_is_fitted_afresh(body_cache):
+    """A track started 1 m from the person: no keypoint agrees, so after ``PATIENCE``
+    images the start fit is run again and the track holds the person from there."""
+    from kctrack.io.pose_table import PoseTable
+    from kctrack.simulate.sequence import SimulationSettings, simulate
+    from kctrack.tracking.reacquire import PATIENCE
+    from kctrack.tracking.sequence import track_sequence
+
+    body = load_body(body_cache, "human")
+    sim = simulate(body, SimulationSettings(frames=24, noise=0.5, seed=4))
+    kmap = named_map("COCO_17", body)
+    det = simulate_detections(
+        body, sim.rig, sim.qs, kmap, np.random.default_rng(1), DetectorSettings(distractor=False)
+    )
+
+    class Folders:  # the detections as KeypointFolders serve them
+        last_frame = len(det) - 1
+
+        @staticmethod
+        def detections(frame):
+            return det[frame]
+
+    q0 = sim.qs[0].copy()
+    q0[0] += 1.0
+    seq = track_sequence(
+        body,
+        sim.rig,
+        sim.observations,
+        PoseTable.from_configurations(body, [0], [q0]),
+        keypoints=Folders(),
+        keypoint_map=kmap.on_body(body),
+    )
+    truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))
+    err = pose_errors(truth, seq.table).base_position
+    assert seq.restarts == [PATIENCE]
+    assert err[:PATIENCE].min() > 0.5  # nobody agreed: the keypoints could not pull it back
+    assert err[PATIENCE:].max() < 0.02

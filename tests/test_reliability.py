@@ -243,14 +243,17 @@ def test_after_run_warnings_name_joints_frames_and_solves(capsys):
         )
 
     seq = SimpleNamespace(
-        results=[frame(0, ["j3_x"]), frame(1, ["j3_x"]), frame(2, n_used=0)], inexact_solves=2
+        results=[frame(0, ["j3_x"]), frame(1, ["j3_x"]), frame(2, n_used=0)],
+        inexact_solves=2,
+        restarts=[2],
     )
     _warn_after(seq, SimpleNamespace(unobserved="coast"), None)
     err = errors_and_warnings(capsys)
-    assert len(err) == 3
+    assert len(err) == 4
     assert "too few pixels" in err[0] and "coasting" in err[0] and "j3_x (2)" in err[0]
     assert "lost" in err[1] and "(2)" in err[1]
-    assert "2 step QP(s)" in err[2]
+    assert "fitted afresh" in err[2] and "image(s) 2" in err[2]
+    assert "2 step QP(s)" in err[3]
 
 
 def test_a_skewed_calibration_warns_in_one_line(tmp_path, sequence, capsys):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -54,4 +55,11 @@ def run(args: argparse.Namespace) -> int:
         f"{figures['keypoint_residual']:.1f} px (median); wrote {out}/"
         + "{poses.csv, keypoints.trc, angles.mot, body.bvh, viewer.html, report.png, overlay/}"
     )
+    if figures["restarts"]:
+        shown = ", ".join(map(str, figures["restarts"][:10]))
+        print(
+            f"kctrack: warning: the body was fitted afresh at image(s) {shown}: nobody agreed "
+            "with it before (see report.png)",
+            file=sys.stderr,
+        )
     return 0

@@ -209,6 +209,13 @@ def _warn_after(seq, options, rig) -> None:  # noqa: ANN001
             f"({shown}); their poses only coast",
             file=sys.stderr,
         )
+    if seq.restarts:
+        shown = ", ".join(map(str, seq.restarts[:10])) + (" ..." if len(seq.restarts) > 10 else "")
+        print(
+            f"kctrack: warning: nobody agreed with the body for a while; it was fitted afresh to "
+            f"the keypoints at image(s) {shown}",
+            file=sys.stderr,
+        )
     if seq.inexact_solves:
         print(
             f"kctrack: warning: {seq.inexact_solves} step QP(s) stopped at proxsuite's iteration "

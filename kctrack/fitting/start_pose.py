@@ -84,14 +84,14 @@ class StartFit:
     scale: float
 
 
-def _gate(rig: Rig) -> float:
+def inlier_gate(rig: Rig) -> float:
     """Inlier distance [px]: 3 % of the largest image diagonal, at least 15 px."""
     return max(15.0, 0.03 * max(float(np.hypot(*c.size)) for c in rig))
 
 
 def choose_person(rig: Rig, mapped: list[np.ndarray]) -> list[np.ndarray | None]:
     """Per camera, the detections ``(K, 3)`` of the person consistent across cameras."""
-    gate = _gate(rig)
+    gate = inlier_gate(rig)
     cams = [c for c, people in enumerate(mapped) if people.shape[0]]
     best: tuple[tuple[int, float], list[np.ndarray | None]] | None = None
     centre = _look_at_centre(rig)
@@ -261,7 +261,7 @@ def fit_start_pose(
     points, count = triangulate(rig, views)
     # drop detections far from the triangulation, then triangulate again
     err = reprojection_errors(rig, points, views)
-    gate = _gate(rig)
+    gate = inlier_gate(rig)
     for c, view in enumerate(views):
         if view is not None:
             bad = np.isfinite(err[c]) & (err[c] > gate)

@@ -15,6 +15,7 @@ from kctrack.io.observations import Observations
 from kctrack.io.openpose import KeypointFolders
 from kctrack.io.pose_table import PoseTable
 from kctrack.keypoints.keypoint_map import BodyKeypoints
+from kctrack.tracking.reacquire import Reacquire
 from kctrack.tracking.smoother import FixedLagSmoother
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
 
@@ -27,6 +28,8 @@ class TrackedSequence:
     results: list[FrameResult] = field(default_factory=list)
     seconds: float = 0.0
     inexact_solves: int = 0
+    #: images where the lost body was fitted afresh (:mod:`kctrack.tracking.reacquire`)
+    restarts: list[int] = field(default_factory=list)
 
 
 def pose_std_columns(body: Body, q: np.ndarray, covariance: np.ndarray) -> dict[str, float]:
@@ -126,7 +129,8 @@ def track_sequence(
     :meth:`~kctrack.tracking.tracker.FrameResult.summary`. Step f uses the
     displacements of image f and the keypoints of image f + 1, fused
     (``keypoints`` with ``keypoint_map``). ``progress(done, total, result)``
-    is called per frame. With keypoints, ``smooth`` > 0 smooths each pose by
+    is called per frame. With keypoints, a body the keypoints stop agreeing
+    with is fitted afresh (:mod:`kctrack.tracking.reacquire`); ``smooth`` > 0 smooths each pose by
     the ``smooth`` frames after it (:mod:`kctrack.tracking.smoother`); the
     standard deviation columns stay the filter's.
     """
@@ -147,6 +151,7 @@ def track_sequence(
     std_rows = [pose_std_columns(body, qs[0], P0)]
     results = []
     smoother = FixedLagSmoother(body, smooth) if smooth > 0 and keypoints is not None else None
+    watch = Reacquire(body, rig, keypoint_map) if keypoint_map is not None else None
     row = {start: 0}  # a frame's row in qs, for the smoother's poses
     if smoother is not None:
         smoother.push(start, qs[0])
@@ -165,6 +170,8 @@ def track_sequence(
             pixels = (empty2, empty2, empty.astype(int), empty)
         detections = keypoints.detections(f + 1) if keypoints is not None else None
         result = tracker.step(f, *pixels, keypoints=detections)
+        if watch is not None and detections is not None:
+            watch.after(tracker, f + 1, result, detections)
         frames.append(f + 1)
         qs.append(result.q.copy())
         if smoother is not None:
@@ -183,4 +190,5 @@ def track_sequence(
     table = PoseTable.from_configurations(body, frames, qs, like=initial)
     if with_std:
         table.extra = {name: np.array([row[name] for row in std_rows]) for name in std_rows[0]}
-    return TrackedSequence(table, results, seconds, tracker.solver.inexact_solves)
+    restarts = watch.restarts if watch is not None else []
+    return TrackedSequence(table, results, seconds, tracker.solver.inexact_solves, restarts)

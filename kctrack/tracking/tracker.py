@@ -242,19 +242,13 @@ class Tracker:
         q0 = np.asarray(q0, dtype=float)
         if q0.shape != (body.model.nq,):
             raise ValueError(f"q0 must have shape ({body.model.nq},), got {q0.shape}")
-        self.q = body.clip(q0)
         self.caster = RayCaster(body)
         self._packed_rig = PackedRig.from_rig(rig)
         self._solve = LimitedStep(body, self.options.damping)
         self.solver = self._solve.solver
         self._support = body.part_support()
-        self._pixel_ref: np.ndarray | None = None  # running mean pixel count per coordinate
         self._stages = self._root_first_stages()
         self._names = body.tangent_names()
-        self._velocity = np.zeros(body.nv)  # last frame's tangent step, to predict the next
-        self._filter = StepFilter(
-            body.nv, self.options.motion_prior, exact=self.options.residual_tolerance
-        )
         o = self.options
         self._loop = LoopSettings(**{f.name: getattr(o, f.name) for f in fields(LoopSettings)})
         # the keypoint stage starts next to its optimum: one scale estimate is enough
@@ -264,19 +258,33 @@ class Tracker:
         )
         #: the keypoint map on this body (None: displacements only)
         self.keypoints = keypoints
-        self._pose_filter = None
+        if keypoints is not None:
+            self._joint_support = body.joint_support()
+            self._keypoint_joints = np.unique(keypoints.joint)
+        self.restart(q0, start_covariance)
+
+    def restart(self, q0: np.ndarray, start_covariance: np.ndarray | None = None) -> None:
+        """Start again from ``q0`` as from a first frame: no velocity, no memory of the track.
+
+        What a track lost and fitted afresh needs (:mod:`kctrack.tracking.reacquire`);
+        ``start_covariance`` as in the constructor.
+        """
+        body, o = self.body, self.options
+        self.q = body.clip(np.asarray(q0, dtype=float))
+        self._pixel_ref: np.ndarray | None = None  # running mean pixel count per coordinate
+        self._velocity = np.zeros(body.nv)  # last frame's tangent step, to predict the next
+        self._filter = StepFilter(body.nv, o.motion_prior, exact=o.residual_tolerance)
         #: the last keypoint update's displacement-only estimate, the previous pose's P and
         #: the marginalised information H' (None: no update this step)
         self.smoother_inputs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        if keypoints is not None:
+        self._pose_filter: PoseFilter | None = None
+        if self.keypoints is not None:
             P0 = (
                 o.start_std**2 * np.eye(body.nv)
                 if start_covariance is None
                 else np.asarray(start_covariance, float)
             )
             self._pose_filter = PoseFilter(P0, o.drift, o.adapt)
-            self._joint_support = body.joint_support()
-            self._keypoint_joints = np.unique(keypoints.joint)
             #: the rest prior's weight from the last keypoint noise (none before any)
             self._rest_weight = 0.0
 

@@ -40,6 +40,7 @@ from kctrack.io.scaled_urdf import write_scaled_urdf
 from kctrack.io.track_stream import TrackWriter
 from kctrack.io.viewer import write_viewer
 from kctrack.io_utils import outputs, silenced_stderr
+from kctrack.tracking.reacquire import Reacquire
 from kctrack.tracking.sequence import keypoint_residual_series, pixel_residual_series
 from kctrack.tracking.smoother import FixedLagSmoother
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
@@ -151,8 +152,12 @@ def _track(
     start: int,
     progress: Callable[[int, int, FrameResult], None] | None,
     each: Callable[..., None],
+    watch: Reacquire,
 ) -> list[FrameResult]:
-    """Decode, measure flow in the body's box, fuse with the keypoints, frame after frame."""
+    """Decode, measure flow in the body's box, fuse with the keypoints, frame after frame.
+
+    A body the keypoints stop agreeing with is fitted afresh (``watch``).
+    """
     results: list[FrameResult] = []
     total = max(folders.last_frame - start, 0)
     f = start
@@ -188,6 +193,8 @@ def _track(
             np.concatenate(w) if w else np.zeros(0),
             keypoints=detections,
         )
+        if watch.after(tracker, f + 1, result, detections):
+            say(f"image {f + 1}: nobody agreed with the body for {watch.patience} images: refitted")
         each(current, f + 1, result.q, detections, tracker.smoother_inputs)
         # what the report needs, not the frame's normal equations: memory stays flat
         results.append(result.summary())
@@ -289,8 +296,19 @@ def run_trial(
         with outputs():
             with TrackWriter(out, body, names, fps, expected) as rows:
                 each(previous, start, q_start, detections)
+                watch = Reacquire(body, rig, kp)
                 results = _track(
-                    tracker, readers, grey, folders, regions, rig, settings, start, progress, each
+                    tracker,
+                    readers,
+                    grey,
+                    folders,
+                    regions,
+                    rig,
+                    settings,
+                    start,
+                    progress,
+                    each,
+                    watch,
                 )
                 if not results:
                     raise TrialError("fewer than two images to track", trial.root)
@@ -329,4 +347,5 @@ def run_trial(
         "frames": len(frames),
         "pixels": int(np.median([r.n_used for r in results])),
         "keypoint_residual": float(np.median(residuals)) if len(residuals) else float("nan"),
+        "restarts": watch.restarts,
     }
