@@ -51,12 +51,18 @@ def projected_keypoints(world: np.ndarray, rig: PackedRig) -> np.ndarray:
     return uv.reshape(n_cam, n_kp, 2)
 
 
+def projected_sizes(uv: np.ndarray) -> np.ndarray:
+    """Diagonal [px] of the box of each camera's projected points ``(C, K, 2)`` (NaN skipped).
+
+    0 for a camera where every point is NaN.
+    """
+    hi, lo = np.fmax.reduce(uv, axis=1), np.fmin.reduce(uv, axis=1)
+    return np.nan_to_num(np.hypot(*(hi - lo).T), nan=0.0)
+
+
 def projected_size(uv: np.ndarray) -> float:
     """Diagonal [px] of the box of projected points ``(K, 2)`` (NaN rows skipped; 0 if none)."""
-    finite = uv[np.isfinite(uv[:, 0])]
-    if not len(finite):
-        return 0.0
-    return float(np.linalg.norm(finite.max(axis=0) - finite.min(axis=0)))
+    return float(projected_sizes(uv[None])[0])
 
 
 def size_weights(sizes: Sequence[float]) -> list[float]:
@@ -115,6 +121,7 @@ def select_people(
     mapped = keypoints.select(np.concatenate([p for _, p in with_people]))
     owner = np.concatenate([np.full(len(p), c) for c, p in with_people])
     median = _medians(mapped, predicted[owner])
+    all_sizes = projected_sizes(predicted)
     cams, idx, uv, conf, sizes = [], [], [], [], []
     for c, _ in with_people:
         mine = np.flatnonzero(owner == c)
@@ -122,7 +129,7 @@ def select_people(
         if not np.isfinite(median[k]):
             continue
         pred = predicted[c]
-        size = projected_size(pred)
+        size = float(all_sizes[c])
         if median[k] > max(GATE * size, MIN_GATE):
             continue
         person = mapped[k]

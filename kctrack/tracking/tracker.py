@@ -261,6 +261,7 @@ class Tracker:
         if keypoints is not None:
             self._joint_support = body.joint_support()
             self._keypoint_joints = np.unique(keypoints.joint)
+            self._rest = rest_prior(body)  # at weight 1, scaled each frame
         self.restart(q0, start_covariance)
 
     def restart(self, q0: np.ndarray, start_covariance: np.ndarray | None = None) -> None:
@@ -525,7 +526,7 @@ class Tracker:
             terms.append(kp_term)
         with_rest = self.options.rest * self._rest_weight > 0.0
         if with_rest:
-            terms.append(rest_prior(body, self.options.rest * self._rest_weight))
+            terms.append(self._rest.scaled(self.options.rest * self._rest_weight))
         objective = Objective(body, terms)
         # next to its optimum when the displacements said where the body went; else a fit
         loop = self._update_loop if result.n_used else self._keypoint_loop

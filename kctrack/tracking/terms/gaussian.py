@@ -29,6 +29,12 @@ class GaussianTerm:
     def __init__(self, gaussian: MotionPrior, name: str = "motion prior", relative: bool = True):
         self.gaussian, self.name, self.relative = gaussian, name, relative
 
+    def scaled(self, weight: float) -> GaussianTerm:
+        """The term with :math:`W` times ``weight`` (a new term)."""
+        g = self.gaussian
+        W = None if g.W is None else g.W * weight
+        return GaussianTerm(MotionPrior(g.model, g.q_pred, W), self.name, self.relative)
+
     def evaluate(self, x: Configuration) -> Configuration:
         """Nothing to evaluate beyond ``x``."""
         return x
