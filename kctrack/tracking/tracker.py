@@ -185,7 +185,8 @@ class FrameResult:
     def covariance(self) -> np.ndarray:
         """Covariance (nv, nv) of the estimate, computed on demand.
 
-        With keypoints fused, the pose's posterior (:mod:`kctrack.tracking.pose_filter`);
+        With keypoints fused, the pose's posterior from the cues alone, without the
+        rest prior's information (``P_d`` of :mod:`kctrack.tracking.pose_filter`);
         otherwise the paper's error covariance R_phi of this frame's step.
         """
         if self._posterior is not None:
