@@ -36,3 +36,33 @@ def load_body(cache: dict[str, Body], name: str) -> Body:
 @pytest.fixture(params=sorted(BODIES))
 def any_body(request, body_cache) -> Body:
     return load_body(body_cache, request.param)
+
+
+class DetectionFolders:
+    """Simulated detections served as :class:`kctrack.io.openpose.KeypointFolders` serve them."""
+
+    def __init__(self, detections: list) -> None:
+        self._detections = detections
+        self.last_frame = len(detections) - 1
+
+    def detections(self, frame: int) -> list:
+        return self._detections[frame]
+
+
+def fused_sequence(body: Body, frames: int, seed: int = 4):
+    """``frames`` images of the bundled human: 0.5 px displacements, COCO_17 at 3 px.
+
+    Returns the simulation, the map on the body and the detections as folders.
+    """
+    import numpy as np
+
+    from kctrack.keypoints.keypoint_map import named_map
+    from kctrack.simulate.keypoints import DetectorSettings, simulate_detections
+    from kctrack.simulate.sequence import SimulationSettings, simulate
+
+    sim = simulate(body, SimulationSettings(frames=frames, noise=0.5, seed=seed))
+    kmap = named_map("COCO_17", body)
+    det = simulate_detections(
+        body, sim.rig, sim.qs, kmap, np.random.default_rng(1), DetectorSettings(distractor=False)
+    )
+    return sim, kmap.on_body(body), DetectionFolders(det)

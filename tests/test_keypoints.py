@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import load_body
+from conftest import fused_sequence, load_body
 
 from kctrack import Body, read_pose_csv
 from kctrack.cli import main
@@ -358,24 +358,11 @@ def test_a_body_nobody_agrees_with_is_fitted_afresh(body_cache):
     """A track started 1 m from the person: no keypoint agrees, so after ``PATIENCE``
     images the start fit is run again and the track holds the person from there."""
     from kctrack.io.pose_table import PoseTable
-    from kctrack.simulate.sequence import SimulationSettings, simulate
     from kctrack.tracking.reacquire import PATIENCE
     from kctrack.tracking.sequence import track_sequence
 
     body = load_body(body_cache, "human")
-    sim = simulate(body, SimulationSettings(frames=24, noise=0.5, seed=4))
-    kmap = named_map("COCO_17", body)
-    det = simulate_detections(
-        body, sim.rig, sim.qs, kmap, np.random.default_rng(1), DetectorSettings(distractor=False)
-    )
-
-    class Folders:  # the detections as KeypointFolders serve them
-        last_frame = len(det) - 1
-
-        @staticmethod
-        def detections(frame):
-            return det[frame]
-
+    sim, kp, folders = fused_sequence(body, 24)
     q0 = sim.qs[0].copy()
     q0[0] += 1.0
     seq = track_sequence(
@@ -383,8 +370,8 @@ def test_a_body_nobody_agrees_with_is_fitted_afresh(body_cache):
         sim.rig,
         sim.observations,
         PoseTable.from_configurations(body, [0], [q0]),
-        keypoints=Folders(),
-        keypoint_map=kmap.on_body(body),
+        keypoints=folders,
+        keypoint_map=kp,
     )
     truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))
     err = pose_errors(truth, seq.table).base_position

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from conftest import load_body
+from conftest import fused_sequence, load_body
 
 from kctrack.tracking.pose_filter import marginalize
 from kctrack.tracking.smoother import FixedLagSmoother
@@ -70,24 +70,10 @@ def test_track_sequence_smoothing_lowers_the_error_of_a_noisy_fused_track(body_c
     """``kctrack track --smooth``'s path: 0.5 px displacements, 3 px keypoints, 40 frames."""
     from kctrack.evaluation import pose_errors
     from kctrack.io.pose_table import PoseTable
-    from kctrack.keypoints.keypoint_map import named_map
-    from kctrack.simulate.keypoints import DetectorSettings, simulate_detections
-    from kctrack.simulate.sequence import SimulationSettings, simulate
     from kctrack.tracking.sequence import track_sequence
 
     body = load_body(body_cache, "human")
-    sim = simulate(body, SimulationSettings(frames=40, noise=0.5, seed=4))
-    kmap = named_map("COCO_17", body)
-    det = simulate_detections(
-        body, sim.rig, sim.qs, kmap, np.random.default_rng(1), DetectorSettings(distractor=False)
-    )
-
-    class Folders:  # the detections as KeypointFolders serve them
-        last_frame = len(det) - 1
-
-        @staticmethod
-        def detections(frame):
-            return det[frame]
+    sim, kp, folders = fused_sequence(body, 40)
 
     truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))
     start = PoseTable.from_configurations(body, [0], [sim.qs[0]])
@@ -98,8 +84,8 @@ def test_track_sequence_smoothing_lowers_the_error_of_a_noisy_fused_track(body_c
             sim.rig,
             sim.observations,
             start,
-            keypoints=Folders(),
-            keypoint_map=kmap.on_body(body),
+            keypoints=folders,
+            keypoint_map=kp,
             smooth=lag,
         )
         assert list(seq.table.frames) == list(range(len(sim.qs)))
