@@ -42,7 +42,7 @@ from kctrack.fitting.scale import BodyScaling
 from kctrack.io.calibration import write_calibration
 from kctrack.io.scaled_urdf import write_scaled_urdf
 from kctrack.keypoints.keypoint_map import named_map
-from kctrack.keypoints.skeletons import SKELETONS
+from kctrack.keypoints.skeletons import KEYPOINT_COUNTS
 from kctrack.simulate.keypoints import DetectorSettings, simulate_detections, write_detections
 from kctrack.simulate.motion import smooth_motion
 from kctrack.simulate.render import render
@@ -79,7 +79,7 @@ def write_trial(
             image += rng.normal(0.0, 3.0, image.shape)
             cv2.imwrite(str(folder / f"{f:04d}.png"), np.clip(image, 0, 255).astype(np.uint8))
     kmap = named_map(skeleton, subject)
-    count = max(SKELETONS[skeleton]) + 1
+    count = KEYPOINT_COUNTS[skeleton]
     det = simulate_detections(subject, rig, qs, kmap, rng, DetectorSettings(), count=count)
     write_detections(trial / "pose", rig, det)
     write_pose_csv(
@@ -98,7 +98,7 @@ def main() -> None:
     parser.add_argument(
         "--skeleton",
         default="COCO_133",
-        choices=sorted(SKELETONS),
+        choices=sorted(KEYPOINT_COUNTS),
         help="the detector's skeleton (default %(default)s: whole-body, with knuckles)",
     )
     args = parser.parse_args()

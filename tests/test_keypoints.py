@@ -378,3 +378,12 @@ def test_a_body_nobody_agrees_with_is_fitted_afresh(body_cache):
     assert seq.restarts == [PATIENCE]
     assert err[:PATIENCE].min() > 0.5  # nobody agreed: the keypoints could not pull it back
     assert err[PATIENCE:].max() < 0.02
+
+
+def test_each_skeletons_keypoint_count_names_it_back():
+    from kctrack.keypoints.skeletons import KEYPOINT_COUNTS, SKELETONS, skeleton_from_count
+
+    for name, count in KEYPOINT_COUNTS.items():
+        assert max(SKELETONS[name]) < count
+        # 25 is BODY_25B's and BODY_25's: the count names one of those sharing it
+        assert skeleton_from_count(count) in {n for n, c in KEYPOINT_COUNTS.items() if c == count}

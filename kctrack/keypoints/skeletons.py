@@ -116,8 +116,23 @@ ALIASES = {
 }
 
 
+#: how many keypoints each skeleton's detector lists per person
+KEYPOINT_COUNTS = {
+    "HALPE_26": 26,
+    "BODY_25B": 25,
+    "BODY_25": 25,
+    "COCO_17": 17,
+    "COCO": 17,
+    "COCO_133": 133,
+    "HALPE_136": 136,
+}
+
+
 def skeleton_from_count(count: int) -> str | None:
-    """The skeleton implied by a keypoint count (contract section 7), None if none is."""
+    """The skeleton implied by a keypoint count (contract section 7), None if none is.
+
+    25 is taken for BODY_25B, Pose2Sim's OpenPose model; 17 for COCO_17.
+    """
     return {26: "HALPE_26", 25: "BODY_25B", 17: "COCO_17", 133: "COCO_133", 136: "HALPE_136"}.get(
         count
     )
