@@ -46,7 +46,7 @@ from kctrack.keypoints.selection import (
     MIN_KEYPOINTS,
     best_person,
     projected_keypoints,
-    projected_size,
+    projected_sizes,
     size_weights,
 )
 from kctrack.keypoints.triangulation import reprojection_errors, triangulate
@@ -140,7 +140,7 @@ def weighed_by_size(
     seen = [c for c, v in enumerate(views) if v is not None]
     uv = projected_keypoints(np.nan_to_num(points, nan=0.0), PackedRig.from_rig(rig))
     uv[:, ~np.isfinite(points[:, 0])] = np.nan
-    factors = size_weights([projected_size(uv[c]) for c in seen])
+    factors = size_weights(projected_sizes(uv[seen]))
     out = list(views)
     for c, f in zip(seen, factors, strict=True):
         out[c] = views[c].copy()

@@ -60,11 +60,6 @@ def projected_sizes(uv: np.ndarray) -> np.ndarray:
     return np.nan_to_num(np.hypot(*(hi - lo).T), nan=0.0)
 
 
-def projected_size(uv: np.ndarray) -> float:
-    """Diagonal [px] of the box of projected points ``(K, 2)`` (NaN rows skipped; 0 if none)."""
-    return float(projected_sizes(uv[None])[0])
-
-
 def size_weights(sizes: Sequence[float]) -> list[float]:
     r"""Per camera :math:`(\bar s / s_c)^2` for the person's sizes ``s_c`` [px] (module doc)."""
     sizes = [max(float(v), 1.0) for v in sizes]

@@ -109,6 +109,56 @@ def fit_columns(seq: TrackedSequence, camera_names: list[str]) -> dict[str, np.n
     return out
 
 
+class FusedSteps:
+    """A track's steps as ``track`` and ``run`` take them, frame after frame.
+
+    Each :meth:`step` runs the tracker, fits a lost body afresh
+    (:mod:`kctrack.tracking.reacquire`, with a keypoint map), passes the pose
+    through the fixed-lag smoother (:mod:`kctrack.tracking.smoother`; ``lag``
+    0 passes poses on as they come) and keeps the frame's
+    :meth:`~kctrack.tracking.tracker.FrameResult.summary` in ``results``.
+    """
+
+    def __init__(self, tracker: Tracker, lag: int = 0) -> None:
+        self.tracker = tracker
+        kp = tracker.keypoints
+        self.watch = Reacquire(tracker.body, tracker.rig, kp) if kp is not None else None
+        self.smoother = FixedLagSmoother(tracker.body, lag)
+        self.results: list[FrameResult] = []
+
+    @property
+    def restarts(self) -> list[int]:
+        """The images where the lost body was fitted afresh."""
+        return self.watch.restarts if self.watch is not None else []
+
+    def begin(self, frame: int) -> list[tuple[int, np.ndarray]]:
+        """The start pose at image ``frame``; the smoothed poses that are ready."""
+        return self.smoother.push(frame, self.tracker.q.copy())
+
+    def step(
+        self,
+        frame: int,
+        pixels: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        detections: list[np.ndarray] | None,
+    ) -> tuple[FrameResult, list[tuple[int, np.ndarray]]]:
+        """Image ``frame``'s ``(uv, duv, camera, weight)`` and image ``frame + 1``'s detections.
+
+        Returns the step's whole result (its covariance still computable) and
+        the smoothed poses that left the smoother's window.
+        """
+        tracker = self.tracker
+        result = tracker.step(frame, *pixels, keypoints=detections)
+        if self.watch is not None and detections is not None:
+            self.watch.after(tracker, frame + 1, result, detections)
+        ready = self.smoother.push(frame + 1, result.q.copy(), tracker.smoother_inputs)
+        self.results.append(result.summary())
+        return result, ready
+
+    def finish(self) -> list[tuple[int, np.ndarray]]:
+        """The poses still in the smoother's window."""
+        return self.smoother.flush()
+
+
 def track_sequence(
     body: Body,
     rig: Rig,
@@ -129,10 +179,10 @@ def track_sequence(
     :meth:`~kctrack.tracking.tracker.FrameResult.summary`. Step f uses the
     displacements of image f and the keypoints of image f + 1, fused
     (``keypoints`` with ``keypoint_map``). ``progress(done, total, result)``
-    is called per frame. With keypoints, a body the keypoints stop agreeing
-    with is fitted afresh (:mod:`kctrack.tracking.reacquire`); ``smooth`` > 0 smooths each pose by
-    the ``smooth`` frames after it (:mod:`kctrack.tracking.smoother`); the
-    standard deviation columns stay the filter's.
+    is called per frame. The steps are :class:`FusedSteps`'s: with keypoints
+    a lost body is fitted afresh, and ``smooth`` > 0 smooths each pose by the
+    ``smooth`` frames after it (the standard deviation columns stay the
+    filter's).
     """
     if (keypoints is None) != (keypoint_map is None):
         raise ValueError("keypoints and keypoint_map go together")
@@ -141,20 +191,15 @@ def track_sequence(
     tracker = Tracker(body, rig, q, options, keypoint_map, start_covariance)
     if observations is not None and keypoints is None:
         _check_start_seen(tracker, observations, start)
-    frames, qs = [start], [tracker.q.copy()]
     last = observations.last_frame if observations is not None else -1
     if keypoints is not None:
         last = max(last, keypoints.last_frame - 1)
     total = max(last - start + 1, 0)
     # the start pose is given: its standard deviations are those it came with
     P0 = np.zeros((body.nv, body.nv)) if start_covariance is None else start_covariance
-    std_rows = [pose_std_columns(body, qs[0], P0)]
-    results = []
-    smoother = FixedLagSmoother(body, smooth) if smooth > 0 and keypoints is not None else None
-    watch = Reacquire(body, rig, keypoint_map) if keypoint_map is not None else None
-    row = {start: 0}  # a frame's row in qs, for the smoother's poses
-    if smoother is not None:
-        smoother.push(start, qs[0])
+    std_rows = [pose_std_columns(body, tracker.q, P0)]
+    steps = FusedSteps(tracker, smooth)
+    smoothed = steps.begin(start)
     empty2, empty = np.zeros((0, 2)), np.zeros(0)
     t0 = time.perf_counter()
     for done, f in enumerate(range(start, last + 1), start=1):
@@ -169,26 +214,18 @@ def track_sequence(
         else:
             pixels = (empty2, empty2, empty.astype(int), empty)
         detections = keypoints.detections(f + 1) if keypoints is not None else None
-        result = tracker.step(f, *pixels, keypoints=detections)
-        if watch is not None and detections is not None:
-            watch.after(tracker, f + 1, result, detections)
-        frames.append(f + 1)
-        qs.append(result.q.copy())
-        if smoother is not None:
-            row[f + 1] = len(qs) - 1
-            for frame, q_s in smoother.push(f + 1, result.q, tracker.smoother_inputs):
-                qs[row.pop(frame)] = q_s
+        result, ready = steps.step(f, pixels, detections)
+        smoothed += ready
         if with_std:
             std_rows.append(pose_std_columns(body, result.q, result.covariance))
-        results.append(result.summary())
         if progress is not None:
             progress(done, total, result)
-    if smoother is not None:
-        for frame, q_s in smoother.flush():
-            qs[row.pop(frame)] = q_s
+    smoothed += steps.finish()
     seconds = time.perf_counter() - t0
+    frames, qs = [f for f, _ in smoothed], [q for _, q in smoothed]
     table = PoseTable.from_configurations(body, frames, qs, like=initial)
     if with_std:
         table.extra = {name: np.array([row[name] for row in std_rows]) for name in std_rows[0]}
-    restarts = watch.restarts if watch is not None else []
-    return TrackedSequence(table, results, seconds, tracker.solver.inexact_solves, restarts)
+    return TrackedSequence(
+        table, steps.results, seconds, tracker.solver.inexact_solves, steps.restarts
+    )

@@ -335,14 +335,14 @@ class Tracker:
         few = (count < self.options.min_pixels) | (count < self.options.min_share * self._pixel_ref)
         # the reference follows the counts of the frames the coordinate is estimated in
         self._pixel_ref = np.where(few, self._pixel_ref, 0.9 * self._pixel_ref + 0.1 * count)
-        pinned = few.copy()
-        if pinned.any() and keypoints is not None and self.keypoints is not None:
+        unseen = few.copy()
+        if unseen.any() and keypoints is not None and self.keypoints is not None:
             seen = np.zeros(len(self.keypoints), bool)
             for people in keypoints:
                 if people.size:
                     seen |= (self.keypoints.select(people)[:, :, 2] > 0).any(axis=0)
-            pinned &= ~self._joint_support[self.keypoints.joint[seen]].any(axis=0)
-        return few, pinned
+            unseen &= ~self._joint_support[self.keypoints.joint[seen]].any(axis=0)
+        return few, unseen
 
     # ----------------------------------------------------------------- step
     def step(
@@ -387,19 +387,19 @@ class Tracker:
             camera, weight = camera[rows], weight[rows]
             uv, duv = np.take(uv, rows, axis=0), np.take(duv, rows, axis=0)  # fast 2-D gathers
         pts = _Points(camera, part, local, uv + duv, duv, weight)
-        few, pinned = self._pinned(pts, keypoints)
+        few, unseen = self._pinned(pts, keypoints)
         if self.options.method == "linear":
             if keypoints is not None:
                 raise ValueError("keypoints are fused by the iterative method only")
             result = self._linear(frame, pts, few)
         else:
-            result = self._iterative(frame, pts, few, pinned, keypoints)
+            result = self._iterative(frame, pts, few, unseen, keypoints)
         result.n_pixels = n_pixels
         used = pts.camera[result._valid] if result._valid is not None else pts.camera[:0]
         result.used_per_camera = np.bincount(used, minlength=len(self.rig))
         # coordinates that move no part (mimic-derived, or without geometry below) are
         # never estimated; only the ones that lack pixels this frame are news
-        result.pinned = [self._names[v] for v in np.flatnonzero(pinned & self._support.any(0))]
+        result.pinned = [self._names[v] for v in np.flatnonzero(unseen & self._support.any(0))]
         self._velocity = pin.difference(self.body.model, self.q, result.q)
         self.q = result.q
         return result
@@ -502,15 +502,15 @@ class Tracker:
         self,
         result: FrameResult,
         H: np.ndarray,
-        unmeasured: np.ndarray,
         pinned: np.ndarray,
+        unseen: np.ndarray,
         keypoints: list[np.ndarray],
     ) -> None:
         """Correct ``result`` with the keypoints (:mod:`kctrack.tracking.pose_filter`).
 
-        ``unmeasured`` coordinates had no say from the displacements (``H`` is
-        zero there), so their corrections do not tell how far displacements
-        drift; ``pinned`` ones stay where they are.
+        ``pinned`` coordinates had no say from the displacements (``H`` is zero
+        there), so their corrections do not tell how far displacements drift;
+        ``unseen`` ones (no keypoint sees them either) stay where they are.
         """
         assert self._pose_filter is not None
         body = self.body
@@ -531,7 +531,7 @@ class Tracker:
         objective = Objective(body, terms)
         # next to its optimum when the displacements said where the body went; else a fit
         loop = self._update_loop if result.n_used else self._keypoint_loop
-        sol = minimize(objective, q_r, self._solve, loop, pinned, start=x0)
+        sol = minimize(objective, q_r, self._solve, loop, unseen, start=x0)
         # the posterior's information: the last linearisation (within a tenth of a sigma of
         # the estimate when the loop stopped there), else the blocks at the estimate
         H_post = sol.H if sol.H is not None else objective.blocks(sol.states)[0]
@@ -541,7 +541,7 @@ class Tracker:
             H_data = marginalize(H, self._pose_filter.predicted_data())
             if kp_term is not None:
                 H_data += kp_term.normal_equations(sol.states[1])[0]
-        self._pose_filter.update(H_post, ~pinned, P_pred, correction, ~unmeasured, H_data)
+        self._pose_filter.update(H_post, ~unseen, P_pred, correction, ~pinned, H_data)
         result.q = body.clip(sol.x.q)
         result.iterations += sol.iterations
         result._posterior = self._pose_filter.P_data.copy()

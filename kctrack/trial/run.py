@@ -40,9 +40,12 @@ from kctrack.io.scaled_urdf import write_scaled_urdf
 from kctrack.io.track_stream import TrackWriter
 from kctrack.io.viewer import write_viewer
 from kctrack.io_utils import outputs, silenced_stderr
-from kctrack.tracking.reacquire import Reacquire
-from kctrack.tracking.sequence import keypoint_residual_series, pixel_residual_series
-from kctrack.tracking.smoother import FixedLagSmoother
+from kctrack.tracking.reacquire import PATIENCE
+from kctrack.tracking.sequence import (
+    FusedSteps,
+    keypoint_residual_series,
+    pixel_residual_series,
+)
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
 from kctrack.trial.layout import Trial, TrialError
@@ -142,7 +145,7 @@ def _fps(trial: Trial) -> float:
 
 
 def _track(
-    tracker: Tracker,
+    steps: FusedSteps,
     readers: list[Iterator[np.ndarray]],
     previous: list[np.ndarray],
     folders: KeypointFolders,
@@ -151,14 +154,14 @@ def _track(
     settings: RunSettings,
     start: int,
     progress: Callable[[int, int, FrameResult], None] | None,
-    each: Callable[..., None],
-    watch: Reacquire,
-) -> list[FrameResult]:
+    each: Callable[[list[np.ndarray], np.ndarray, list[np.ndarray], list], None],
+) -> None:
     """Decode, measure flow in the body's box, fuse with the keypoints, frame after frame.
 
-    A body the keypoints stop agreeing with is fitted afresh (``watch``).
+    ``each(images, q, detections, ready)`` gets every tracked image, its pose,
+    its detections and the smoothed poses that became ready.
     """
-    results: list[FrameResult] = []
+    tracker = steps.tracker
     total = max(folders.last_frame - start, 0)
     f = start
     while f + 1 <= folders.last_frame:
@@ -185,24 +188,20 @@ def _track(
             w += [c]
             cam += [np.full(len(a), k)]
         detections = folders.detections(f + 1)
-        result = tracker.step(
-            f,
+        pixels = (
             np.concatenate(uv) if uv else np.zeros((0, 2)),
             np.concatenate(duv) if duv else np.zeros((0, 2)),
             np.concatenate(cam).astype(int) if cam else np.zeros(0, int),
             np.concatenate(w) if w else np.zeros(0),
-            keypoints=detections,
         )
-        if watch.after(tracker, f + 1, result, detections):
-            say(f"image {f + 1}: nobody agreed with the body for {watch.patience} images: refitted")
-        each(current, f + 1, result.q, detections, tracker.smoother_inputs)
-        # what the report needs, not the frame's normal equations: memory stays flat
-        results.append(result.summary())
+        result, ready = steps.step(f, pixels, detections)
+        if steps.restarts[-1:] == [f + 1]:
+            say(f"image {f + 1}: nobody agreed with the body for {PATIENCE} images: refitted")
+        each(current, result.q, detections, ready)
         if progress is not None:
-            progress(len(results), total, result)
+            progress(len(steps.results), total, result)
         previous = grey
         f += 1
-    return results
 
 
 def run_trial(
@@ -269,51 +268,37 @@ def run_trial(
     names = list(kp.map.names)
     expected = min(folders.last_frame, images - 1) - start + 1
 
-    smoother = FixedLagSmoother(body, round(settings.smooth_seconds * fps))
+    steps = FusedSteps(tracker, round(settings.smooth_seconds * fps))
     smoothed: list[tuple[int, np.ndarray]] = []
 
-    def write(frame: int, q: np.ndarray) -> None:
-        rows.add(frame, q, kp.world_points(body, q))
-        smoothed.append((frame, q))
+    def keep(ready: list[tuple[int, np.ndarray]]) -> None:
+        """The smoothed poses that left the smoother: their rows written."""
+        for f, q_s in ready:
+            rows.add(f, q_s, kp.world_points(body, q_s))
+        smoothed.extend(ready)
 
     def each(
         frames: list[np.ndarray],
-        frame: int,
         q: np.ndarray,
         people: list[np.ndarray],
-        inputs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+        ready: list[tuple[int, np.ndarray]],
     ) -> None:
-        """One tracked image: its overlays drawn, the rows that leave the smoother written."""
+        """One tracked image: its overlays drawn, the rows that left the smoother written."""
         points = kp.world_points(body, q)
         for k, (writer, camera) in enumerate(zip(overlays, rig, strict=False)):
             shown = people[k].reshape(-1, 3) if people[k].size else None
             writer.write(draw_body(frames[k], regions, q, camera, points, shown))
-        for f, q_s in smoother.push(frame, q, inputs):
-            write(f, q_s)
+        keep(ready)
 
-    q_start = tracker.q.copy()
     try:
         with outputs():
             with TrackWriter(out, body, names, fps, expected) as rows:
-                each(previous, start, q_start, detections)
-                watch = Reacquire(body, rig, kp)
-                results = _track(
-                    tracker,
-                    readers,
-                    grey,
-                    folders,
-                    regions,
-                    rig,
-                    settings,
-                    start,
-                    progress,
-                    each,
-                    watch,
-                )
+                each(previous, tracker.q, detections, steps.begin(start))
+                _track(steps, readers, grey, folders, regions, rig, settings, start, progress, each)
+                results = steps.results
                 if not results:
                     raise TrialError("fewer than two images to track", trial.root)
-                for f, q_s in smoother.flush():
-                    write(f, q_s)
+                keep(steps.finish())
             frames = [f for f, _ in smoothed]
             qs = [q for _, q in smoothed]
             table = PoseTable.from_configurations(body, frames, qs)
@@ -347,5 +332,5 @@ def run_trial(
         "frames": len(frames),
         "pixels": int(np.median([r.n_used for r in results])),
         "keypoint_residual": float(np.median(residuals)) if len(residuals) else float("nan"),
-        "restarts": watch.restarts,
+        "restarts": steps.restarts,
     }
