@@ -131,8 +131,7 @@ KEYPOINT_COUNTS = {
 def skeleton_from_count(count: int) -> str | None:
     """The skeleton implied by a keypoint count (contract section 7), None if none is.
 
-    25 is taken for BODY_25B, Pose2Sim's OpenPose model; 17 for COCO_17.
+    The first of :data:`KEYPOINT_COUNTS` with that count: 25 is BODY_25B,
+    Pose2Sim's OpenPose model; 17 is COCO_17.
     """
-    return {26: "HALPE_26", 25: "BODY_25B", 17: "COCO_17", 133: "COCO_133", 136: "HALPE_136"}.get(
-        count
-    )
+    return next((name for name, n in KEYPOINT_COUNTS.items() if n == count), None)

@@ -105,19 +105,24 @@ class PoseFilter:
         P_pred: np.ndarray,
         correction: np.ndarray | None = None,
         measured: np.ndarray | None = None,
-        H_data: np.ndarray | None = None,
+        cues: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         r""":math:`P \leftarrow (H' + H_{kp})^{-1}` on ``free`` coordinates, others predicted.
 
         ``correction`` (nv,), the update's step from the displacement-only
         estimate, matches :math:`Q` (module docstring) on the ``measured``
         coordinates (default: the free ones), those the displacements estimated.
-        ``H_data`` is the cues' information alone, for :math:`P_d` (None: ``H``,
-        nothing but cues).
+        ``cues`` = ``(H_disp, H_kp)``, the displacements' information before
+        marginalisation and the keypoints', for :math:`P_d` when ``H`` holds more
+        than cues (None: :math:`P_d = P`).
         """
-        P_data_pred = self.predicted_data()
-        self.P = _posterior(H, free, P_pred)
-        self.P_data = self.P if H_data is None else _posterior(H_data, free, P_data_pred)
+        if cues is None:
+            self.P = self.P_data = _posterior(H, free, P_pred)
+        else:
+            P_data_pred = self.predicted_data()
+            H_data = marginalize(cues[0], P_data_pred) + cues[1]
+            self.P_data = _posterior(H_data, free, P_data_pred)
+            self.P = _posterior(H, free, P_pred)
         if correction is not None and self.adapt > 0.0:
             expected = np.maximum(np.diag(P_pred) - np.diag(self.P), 0.0)
             q = self.q + self.adapt * (correction**2 - expected)

@@ -536,12 +536,11 @@ class Tracker:
         # the estimate when the loop stopped there), else the blocks at the estimate
         H_post = sol.H if sol.H is not None else objective.blocks(sol.states)[0]
         correction = pin.difference(body.model, q_r, sol.x.q)
-        H_data = None
+        cues = None
         if with_rest:  # what the cues alone say, for the covariance reported
-            H_data = marginalize(H, self._pose_filter.predicted_data())
-            if kp_term is not None:
-                H_data += kp_term.normal_equations(sol.states[1])[0]
-        self._pose_filter.update(H_post, ~unseen, P_pred, correction, ~pinned, H_data)
+            H_kp = kp_term.normal_equations(sol.states[1])[0] if kp_term is not None else 0.0
+            cues = (H, H_kp)
+        self._pose_filter.update(H_post, ~unseen, P_pred, correction, ~pinned, cues)
         result.q = body.clip(sol.x.q)
         result.iterations += sol.iterations
         result._posterior = self._pose_filter.P_data.copy()
