@@ -12,7 +12,8 @@ and the time per image pair [ms], all in the same run.
 * body box: :func:`kctrack.trial.body_flow.region_flow` on the body's
   projected box (15 % margin), the crop scaled to at most ``max_side`` px,
   every pixel of the box kept or only those inside the body's silhouette
-  eroded by ``edge`` px (``kctrack run``'s default: 480 px, edge 4).
+  eroded by ``edge`` px, and also away from the boundaries between parts
+  (``kctrack run``'s default: 480 px, edge 4, part boundaries too).
 
     python benchmarks/body_flow.py [--frames 6]
 """
@@ -56,16 +57,17 @@ def main() -> None:
         images.append(frames)
     regions = BodyRegions(body)
     settings = {
-        "whole image, stride 4, finest scale 0": ("whole", 0, None, -1),
-        "whole image, stride 4, finest scale 1": ("whole", 1, None, -1),
-        "body box, at most 960 px": ("box", 0, 960, -1),
-        "body box, at most 480 px": ("box", 0, 480, -1),
-        "body box, at most 240 px": ("box", 0, 240, -1),
-        "body box, 480 px, silhouette": ("box", 0, 480, 0),
-        "body box, 480 px, silhouette - 4 px (run's)": ("box", 0, 480, 4),
+        "whole image, stride 4, finest scale 0": ("whole", 0, None, -1, False),
+        "whole image, stride 4, finest scale 1": ("whole", 1, None, -1, False),
+        "body box, at most 960 px": ("box", 0, 960, -1, False),
+        "body box, at most 480 px": ("box", 0, 480, -1, False),
+        "body box, at most 240 px": ("box", 0, 240, -1, False),
+        "body box, 480 px, silhouette": ("box", 0, 480, 0, False),
+        "body box, 480 px, silhouette - 4 px": ("box", 0, 480, 4, False),
+        "body box, 480 px, - 4 px, part edges too (run's)": ("box", 0, 480, 4, True),
     }
     print(f"bundled human, {args.frames} image pairs, 2 cameras 1088 x 1920, 3 grey levels noise")
-    for label, (kind, finest, side, edge) in settings.items():
+    for label, (kind, finest, side, edge, parts) in settings.items():
         errors, counts, seconds = [], [], []
         for k, cam in enumerate(rig):
             for f in range(args.frames):
@@ -79,7 +81,7 @@ def main() -> None:
                         a,
                         b,
                         box,
-                        RegionFlowSettings(max_side=side, edge=edge),
+                        RegionFlowSettings(max_side=side, edge=edge, part_edges=parts),
                         lambda shape, q=qs[f], cam=cam, box=box: regions.silhouette(
                             q, cam, box, shape
                         ),
@@ -90,7 +92,7 @@ def main() -> None:
                 counts.append(len(rows))
         e = np.concatenate(errors)
         print(
-            f"  {label:>42}: error median {np.median(e):.3f} px, 90th pct "
+            f"  {label:>48}: error median {np.median(e):.3f} px, 90th pct "
             f"{np.percentile(e, 90):.3f} px, {int(np.median(counts))} vectors on the body, "
             f"{1e3 * np.median(seconds):.0f} ms per image pair"
         )

@@ -108,7 +108,7 @@ def test_region_flow_returns_full_image_pixels():
     np.testing.assert_allclose(np.median(duv, axis=0), [4.0, -2.0], atol=0.1)
 
 
-def test_region_flow_keeps_only_pixels_inside_the_eroded_silhouette():
+def test_region_flow_keeps_only_pixels_inside_the_eroded_silhouette_and_parts():
     from kctrack import Body
     from kctrack.association import RayCaster
     from kctrack.data import bundled_urdf
@@ -127,22 +127,33 @@ def test_region_flow_keeps_only_pixels_inside_the_eroded_silhouette():
     mask = regions.silhouette(q, cam, box, (y1 - y0, x1 - x0))  # unscaled crop
     v, u = np.nonzero(np.ones_like(mask))
     pixels = np.column_stack([u + x0, v + y0]).astype(float)
-    hit = caster.cast_pixels(body.part_placements(q), rig, np.zeros(len(pixels), int), pixels).hit
-    inside = mask[v, u] > 0
+    hits = caster.cast_pixels(body.part_placements(q), rig, np.zeros(len(pixels), int), pixels)
+    hit, inside = hits.hit, mask[v, u] > 0
     # the hulls hold the body and little more (measured: all of it, 1.03 times its area)
     assert np.all(inside[hit]) and inside.sum() < 1.1 * hit.sum()
+    # drawn far to near, the labels name the part a ray meets first (measured: 98.6 %)
+    assert np.mean(mask[v, u][hit] - 1 == hits.part[hit]) > 0.97
 
-    def flow(edge: int) -> np.ndarray:
-        settings = RegionFlowSettings(edge=edge)
+    def flow(edge: int, part_edges: bool = False) -> np.ndarray:
+        settings = RegionFlowSettings(edge=edge, part_edges=part_edges)
         uv, _, _ = region_flow(
             image, image, box, settings, lambda s: regions.silhouette(q, cam, box, s)
         )
         return uv
 
     everything, outline, eroded = flow(-1), flow(0), flow(4)
-    assert len(eroded) < len(outline) < len(everything)
+    inner = flow(4, part_edges=True)
+    assert len(inner) < len(eroded) < len(outline) < len(everything)
     rows = np.rint(eroded).astype(int) - [x0, y0]
     assert np.all(mask[rows[:, 1], rows[:, 0]] > 0)  # an eroded pixel is inside
+    # away from part boundaries: every label within 4 px is the pixel's own
+    rows = np.rint(inner).astype(int) - [x0, y0]
+    own = mask[rows[:, 1], rows[:, 0]]
+    assert np.all(own > 0)
+    for du, dv in [(4, 0), (-4, 0), (0, 4), (0, -4), (2, 2), (-2, -2)]:
+        u, v = rows[:, 0] + du, rows[:, 1] + dv
+        in_crop = (u >= 0) & (u < mask.shape[1]) & (v >= 0) & (v < mask.shape[0])
+        assert np.all(mask[v[in_crop], u[in_crop]] == own[in_crop])
 
 
 def test_run_on_a_rendered_trial_tracks_the_body(tmp_path):

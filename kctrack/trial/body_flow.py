@@ -11,9 +11,16 @@ px of the scaled crop, are kept: the background and other people carry no
 weight, and neither do the pixels next to the body's outline, whose DIS
 patches straddle the background. On rendered HD frames
 (``benchmarks/body_flow.py``) this cuts the flow error's 90th percentile
-from 0.620 to 0.359 px (median 0.187 to 0.157) for 10 ms per image pair. The
-silhouette is the union of each part's convex hull, projected (the 2D hull
-of its projected vertices), so it costs one polygon fill per part.
+from 0.620 to 0.359 px (median 0.187 to 0.157) for 10 ms per image pair.
+With ``part_edges`` the pixels within ``edge`` px of a boundary between two
+parts go too: there a patch straddles two motions (an arm before the chest,
+a thigh against the pelvis), and on those renders such pixels err two to
+three times as much as the rest.
+
+The silhouette is drawn part by part, far to near (by each part's centre),
+each part as its convex hull projected (the 2D hull of its projected
+vertices): one polygon fill per part gives a label image, whose erosion and
+dilation agree exactly where a pixel's neighbourhood sees one part only.
 """
 
 from __future__ import annotations
@@ -34,7 +41,8 @@ class RegionFlowSettings:
     """``margin`` (share of the box added on each side), ``max_side`` [px], ``stride`` [px].
 
     ``edge`` [px of the scaled crop]: pixels nearer than this to the body's
-    outline are dropped (module docstring); -1 keeps every pixel of the box.
+    outline are dropped (module docstring), and with ``part_edges`` those as
+    near to a boundary between two parts; -1 keeps every pixel of the box.
     """
 
     margin: float = 0.15
@@ -42,6 +50,7 @@ class RegionFlowSettings:
     stride: float = 3.0
     max_fb_error: float = 1.0
     edge: int = 4
+    part_edges: bool = True
 
 
 class BodyRegions:
@@ -64,17 +73,23 @@ class BodyRegions:
         box: tuple[int, int, int, int],
         shape: tuple[int, int],
     ) -> np.ndarray:
-        """The body's silhouette in ``box`` of ``camera`` at ``q``, as a mask of ``shape`` (h, w).
+        """The body's parts in ``box`` of ``camera`` at ``q``, as a label image of ``shape`` (h, w).
 
-        The union of the parts' projected convex hulls (uint8, 255 on the body),
+        uint8: 0 off the body, ``1 + i`` where part ``i``'s projected convex
+        hull is the nearest drawn (parts drawn far to near by their centres);
         the box scaled to ``shape``.
         """
         x0, y0, x1, y1 = box
         h, w = shape
         sx, sy = w / (x1 - x0), h / (y1 - y0)
         mask = np.zeros(shape, np.uint8)
-        for hull, M in zip(self.hulls, self.body.part_placements(q), strict=True):
-            world = hull @ M.rotation.T + M.translation
+        worlds = [
+            hull @ M.rotation.T + M.translation
+            for hull, M in zip(self.hulls, self.body.part_placements(q), strict=True)
+        ]
+        far = [-np.linalg.norm(world.mean(axis=0) - camera.center) for world in worlds]
+        for i in np.argsort(far, kind="stable"):
+            world = worlds[i]
             front = camera.in_front(world)
             if front.sum() < 3:
                 continue
@@ -84,7 +99,7 @@ class BodyRegions:
                 [(uv[:, 0] + 0.5 - x0) * sx - 0.5, (uv[:, 1] + 0.5 - y0) * sy - 0.5]
             )
             hull2d = cv2.convexHull(np.round(px * 16).astype(np.int32))
-            cv2.fillConvexPoly(mask, hull2d, 255, lineType=cv2.LINE_8, shift=4)
+            cv2.fillConvexPoly(mask, hull2d, int(i) + 1, lineType=cv2.LINE_8, shift=4)
         return mask
 
     def box(self, q: np.ndarray, camera: Camera, margin: float) -> tuple[int, int, int, int] | None:
@@ -117,9 +132,10 @@ def region_flow(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """DIS flow of the crop ``box`` of two grey images, in full-image pixels (module doc).
 
-    ``silhouette(shape)`` gives the body's mask in the scaled crop; with it
-    (and ``settings.edge`` >= 0) only pixels at least ``edge`` px inside it
-    are returned.
+    ``silhouette(shape)`` gives the body's part labels in the scaled crop
+    (:meth:`BodyRegions.silhouette`); with it (and ``settings.edge`` >= 0)
+    only pixels at least ``edge`` px inside it, and with ``part_edges`` as far
+    from a boundary between parts, are returned.
     """
     x0, y0, x1, y1 = box
     h, w = first.shape[:2]
@@ -135,11 +151,14 @@ def region_flow(
     sx, sy = a.shape[1] / (x1 - x0), a.shape[0] / (y1 - y0)
     uv, duv, weight = grid_flow(a, b, settings.stride, settings.max_fb_error * min(sx, sy))
     if silhouette is not None and settings.edge >= 0:
-        mask = silhouette(a.shape[:2])
+        labels = silhouette(a.shape[:2])
+        mask = labels if settings.part_edges else (labels > 0).astype(np.uint8)
         if settings.edge > 0:
             size = 2 * settings.edge + 1
             kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-            mask = cv2.erode(mask, kernel)
+            # off the body (0) or near another label: the neighbourhood's min and max differ
+            low = cv2.erode(mask, kernel)
+            mask = np.where(low == cv2.dilate(mask, kernel), low, 0)
         inside = mask[uv[:, 1].astype(int), uv[:, 0].astype(int)] > 0
         uv, duv, weight = uv[inside], duv[inside], weight[inside]
     # pixel centres: x_full + 0.5 = (x_small + 0.5) / s + x0
