@@ -11,13 +11,15 @@ calibration one level up; the detections are a whole-body detector's
 missing, 2 % junk, a second person).
 
 ``kctrack run`` is then called as a user would, once as it comes (the body
-scaled on the trial itself) and once with ``--no-scale``. Printed for each:
+scaled on the trial itself) and once with ``--no-scale`` (not with
+``--scaled-only``, for long runs). Printed for each:
 the joint-centre error [mm] (the map's points on the fitted and on the true
 subject) over all frames, at the first image (init) and over the first and
 last 100 frames, the joint-angle RMS and the mean second difference of the
 joint centres (jitter, beside the truth's own), and the wall time.
 
     python benchmarks/run_accuracy.py [--frames 300] [--seed 0] [--keep DIR] [--skeleton S]
+                                      [--scaled-only]
 """
 
 from __future__ import annotations
@@ -101,6 +103,7 @@ def main() -> None:
         choices=sorted(KEYPOINT_COUNTS),
         help="the detector's skeleton (default %(default)s: whole-body, with knuckles)",
     )
+    parser.add_argument("--scaled-only", action="store_true", help="skip the --no-scale run")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     with tempfile.TemporaryDirectory() as tmp:
@@ -113,7 +116,10 @@ def main() -> None:
         true_c = centres(named_map(args.skeleton, subject).on_body(subject), subject, truth)
         jitter = np.linalg.norm(np.diff(true_c, 2, axis=0), axis=2).mean() * 1e3
         print(f"truth's second difference {jitter:.2f} mm; CPU: {cpu_name()}")
-        for label, extra in (("kctrack run", []), ("kctrack run --no-scale", ["--no-scale"])):
+        runs = [("kctrack run", [])]
+        if not args.scaled_only:
+            runs += [("kctrack run --no-scale", ["--no-scale"])]
+        for label, extra in runs:
             out = root / label.replace(" ", "_")
             command = ["run", str(root / "session" / "trial"), "--urdf", "erd_human"]
             command += ["--keypoint-map", args.skeleton]

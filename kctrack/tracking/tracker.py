@@ -86,7 +86,10 @@ class TrackerOptions(LoopSettings):
         drift: standard deviation [rad or m] of the random walk a pose may make
             per frame beyond what the displacements measure, in the pose filter
             that fuses keypoints (:mod:`kctrack.tracking.pose_filter`), the floor
-            of the covariance matching.
+            of the covariance matching. The default is the smallest the
+            displacement step's own error per frame was on rendered DIS flow
+            (the base's rotation, 0.9-1.5e-3 rad RMS; the joints' median 2e-3,
+            with a lag-1 correlation near 0.8: ``docs/benchmarks.md``).
         adapt: rate of that covariance matching per frame (0: ``drift`` fixed).
         rest: weight of the rest-pose prior (:mod:`kctrack.tracking.terms.rest_pose`)
             in each keypoint update, times the weight the previous frame's keypoint
@@ -108,7 +111,7 @@ class TrackerOptions(LoopSettings):
     unobserved: Literal["coast", "hold"] = "coast"
     coast_decay: float = 0.8
     motion_prior: float = MOTION_PRIOR
-    drift: float = 5e-4
+    drift: float = 1e-3
     adapt: float = 0.05
     rest: float = 1.0
     start_std: float = 0.02

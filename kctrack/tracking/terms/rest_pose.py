@@ -16,9 +16,8 @@ frame's prior said, so after k frames an unseen direction sits at the
 average over those frames of the pose nearest rest, with variance about
 :math:`\sigma_r^2 / k`, until the filter's random walk (``drift`` per frame)
 forgets as fast as it learns, near :math:`k = \sigma_r / \text{drift}`
-(1400 frames at the defaults, by that arithmetic; over 1800 rendered frames a
-pelvis tilt still drifted, see ``docs/benchmarks.md``). Where a cue sees a joint, its information is
-many times the prior's and the pull is small.
+(700 frames at the defaults, by that arithmetic). Where a cue sees a joint,
+its information is many times the prior's and the pull is small.
 """
 
 from __future__ import annotations
