@@ -2,7 +2,8 @@
 
 The shared Pose2Sim static trial (4 cameras, BODY_25B detections): ``kctrack
 scale`` fits the bundled human's segment lengths to the man, ``kctrack init``
-his pose in the first image. Printed per camera: the median distance from the
+his pose in the first image. Printed: the 3D distance of the fitted model's
+keypoints to Pose2Sim's TRC markers, and per camera the median distance from the
 detections to the fitted model's keypoints, and to Pose2Sim's triangulated
 TRC markers projected through the same calibration (the same keypoints,
 image 0), and their ratio. Writes the fitted body (its meshes, filled), the
@@ -76,6 +77,12 @@ def main() -> None:
     trc = read_trc(next((trial / "pose-3d").glob("*_0-12.trc")))
     shared = [k for k, n in enumerate(kp.map.names) if n in trc]
     trc_pts = np.array([trc[kp.map.names[k]] for k in shared])
+    apart = np.linalg.norm(model_pts[shared] - trc_pts, axis=1) * 1e3
+    print(
+        f"fitted model's keypoints to Pose2Sim's TRC markers in 3D ({len(shared)} shared): "
+        f"median {np.median(apart):.1f} mm, largest {apart.max():.1f} mm "
+        f"({kp.map.names[shared[int(np.argmax(apart))]]})"
+    )
     detections = KeypointFolders.open(trial / "pose", rig).detections(0)
     videos = sorted((trial / "videos").glob("*.mp4"))
     ratios, tiles = [], []
