@@ -75,14 +75,14 @@ class BodyRegions:
     ) -> np.ndarray:
         """The body's parts in ``box`` of ``camera`` at ``q``, as a label image of ``shape`` (h, w).
 
-        uint8: 0 off the body, ``1 + i`` where part ``i``'s projected convex
-        hull is the nearest drawn (parts drawn far to near by their centres);
-        the box scaled to ``shape``.
+        0 off the body, ``1 + i`` where part ``i``'s projected convex hull is
+        the nearest drawn (parts drawn far to near by their centres); uint8,
+        or uint16 for a body of 255 parts or more; the box scaled to ``shape``.
         """
         x0, y0, x1, y1 = box
         h, w = shape
         sx, sy = w / (x1 - x0), h / (y1 - y0)
-        mask = np.zeros(shape, np.uint8)
+        mask = np.zeros(shape, np.uint8 if len(self.hulls) < 255 else np.uint16)
         worlds = [
             hull @ M.rotation.T + M.translation
             for hull, M in zip(self.hulls, self.body.part_placements(q), strict=True)
@@ -152,7 +152,7 @@ def region_flow(
     uv, duv, weight = grid_flow(a, b, settings.stride, settings.max_fb_error * min(sx, sy))
     if silhouette is not None and settings.edge >= 0:
         labels = silhouette(a.shape[:2])
-        mask = labels if settings.part_edges else (labels > 0).astype(np.uint8)
+        mask = labels if settings.part_edges else (labels > 0).astype(labels.dtype)
         if settings.edge > 0:
             size = 2 * settings.edge + 1
             kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
