@@ -86,10 +86,11 @@ class TrackerOptions(LoopSettings):
         drift: standard deviation [rad or m] of the random walk a pose may make
             per frame beyond what the displacements measure, in the pose filter
             that fuses keypoints (:mod:`kctrack.tracking.pose_filter`), the floor
-            of the covariance matching. The default is the smallest the
-            displacement step's own error per frame was on rendered DIS flow
-            (the base's rotation, 0.9-1.5e-3 rad RMS; the joints' median 2e-3,
-            with a lag-1 correlation near 0.8: ``docs/benchmarks.md``).
+            of the covariance matching. The default is of the order of one
+            displacement step's own error on rendered DIS flow
+            (``benchmarks/step_error.py``: from the true pose, the base's
+            rotation 0.6-0.7e-3 rad RMS, the joints' median 1.3e-3; from the
+            tracked pose in a run, 0.9-1.5e-3 and 2e-3: ``docs/benchmarks.md``).
         adapt: rate of that covariance matching per frame (0: ``drift`` fixed).
         rest: weight of the rest-pose prior (:mod:`kctrack.tracking.terms.rest_pose`)
             in each keypoint update, times the weight the previous frame's keypoint
