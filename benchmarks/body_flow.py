@@ -82,7 +82,7 @@ def main() -> None:
                         b,
                         box,
                         RegionFlowSettings(max_side=side, edge=edge, part_edges=parts),
-                        lambda shape, q=qs[f], cam=cam, box=box: regions.silhouette(
+                        lambda shape, q=qs[f], cam=cam, box=box: regions.part_labels(
                             q, cam, box, shape
                         ),
                     )

@@ -38,20 +38,23 @@ def step_errors(root: Path, subject, qs: np.ndarray, settings: RegionFlowSetting
     videos = root / "session" / "trial" / "videos"
     regions = BodyRegions(subject)
     tracker = Tracker(subject, rig, qs[0], TrackerOptions())
-    errors = []
+
+    def image(camera: str, f: int) -> np.ndarray:
+        return cv2.imread(str(videos / camera / f"{f:04d}.png"), cv2.IMREAD_GRAYSCALE)
+
+    errors, previous = [], [image(c.name, 0) for c in rig]
     for f in range(len(qs) - 1):
         uv, duv, cam = [], [], []
+        current = [image(c.name, f + 1) for c in rig]
         for k, camera in enumerate(rig):
-            a, b = (
-                cv2.imread(str(videos / camera.name / f"{g:04d}.png"), cv2.IMREAD_GRAYSCALE)
-                for g in (f, f + 1)
-            )
+            a, b = previous[k], current[k]
             box = regions.box(qs[f], camera, settings.margin)
             if box is None:
                 continue
-            mask = partial(regions.silhouette, qs[f], camera, box)
+            mask = partial(regions.part_labels, qs[f], camera, box)
             p, d, _ = region_flow(a, b, box, settings, mask)
             uv, duv, cam = uv + [p], duv + [d], cam + [np.full(len(p), k)]
+        previous = current
         tracker.restart(qs[f])
         result = tracker.step(f, np.concatenate(uv), np.concatenate(duv), np.concatenate(cam))
         errors.append(pin.difference(subject.model, qs[f + 1], result.q))

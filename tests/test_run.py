@@ -124,20 +124,20 @@ def test_region_flow_keeps_only_pixels_inside_the_eroded_silhouette_and_parts():
     image = render(caster, body, q, rig, 0)
     box = regions.box(q, cam, 0.15)
     x0, y0, x1, y1 = box
-    mask = regions.silhouette(q, cam, box, (y1 - y0, x1 - x0))  # unscaled crop
+    mask = regions.part_labels(q, cam, box, (y1 - y0, x1 - x0))  # unscaled crop
     v, u = np.nonzero(np.ones_like(mask))
     pixels = np.column_stack([u + x0, v + y0]).astype(float)
     hits = caster.cast_pixels(body.part_placements(q), rig, np.zeros(len(pixels), int), pixels)
     hit, inside = hits.hit, mask[v, u] > 0
     # the hulls hold the body and little more (measured: all of it, 1.03 times its area)
     assert np.all(inside[hit]) and inside.sum() < 1.1 * hit.sum()
-    # drawn far to near, the labels name the part a ray meets first (measured: 98.6 %)
+    # drawn far to near, the labels name the part a ray meets first (measured: 99.0 %)
     assert np.mean(mask[v, u][hit] - 1 == hits.part[hit]) > 0.97
 
     def flow(edge: int, part_edges: bool = False) -> np.ndarray:
         settings = RegionFlowSettings(edge=edge, part_edges=part_edges)
         uv, _, _ = region_flow(
-            image, image, box, settings, lambda s: regions.silhouette(q, cam, box, s)
+            image, image, box, settings, lambda s: regions.part_labels(q, cam, box, s)
         )
         return uv
 

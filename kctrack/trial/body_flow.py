@@ -66,7 +66,7 @@ class BodyRegions:
             self.vertices.append(np.asarray(v[::step], float))
             self.hulls.append(np.asarray(part.mesh.convex_hull.vertices, float))
 
-    def silhouette(
+    def part_labels(
         self,
         q: np.ndarray,
         camera: Camera,
@@ -128,12 +128,12 @@ def region_flow(
     second: np.ndarray,
     box: tuple[int, int, int, int],
     settings: RegionFlowSettings,
-    silhouette: Callable[[tuple[int, int]], np.ndarray] | None = None,
+    labels: Callable[[tuple[int, int]], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """DIS flow of the crop ``box`` of two grey images, in full-image pixels (module doc).
 
-    ``silhouette(shape)`` gives the body's part labels in the scaled crop
-    (:meth:`BodyRegions.silhouette`); with it (and ``settings.edge`` >= 0)
+    ``labels(shape)`` gives the body's part labels in the scaled crop
+    (:meth:`BodyRegions.part_labels`); with it (and ``settings.edge`` >= 0)
     only pixels at least ``edge`` px inside it, and with ``part_edges`` as far
     from a boundary between parts, are returned.
     """
@@ -150,9 +150,9 @@ def region_flow(
         b = cv2.resize(b, size, interpolation=cv2.INTER_AREA)
     sx, sy = a.shape[1] / (x1 - x0), a.shape[0] / (y1 - y0)
     uv, duv, weight = grid_flow(a, b, settings.stride, settings.max_fb_error * min(sx, sy))
-    if silhouette is not None and settings.edge >= 0:
-        labels = silhouette(a.shape[:2])
-        mask = labels if settings.part_edges else (labels > 0).astype(labels.dtype)
+    if labels is not None and settings.edge >= 0:
+        parts = labels(a.shape[:2])
+        mask = parts if settings.part_edges else (parts > 0).astype(parts.dtype)
         if settings.edge > 0:
             size = 2 * settings.edge + 1
             kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))

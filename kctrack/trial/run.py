@@ -179,7 +179,7 @@ def _track(
                 grey[k],
                 box,
                 settings.flow,
-                lambda shape, k=k, box=box: regions.silhouette(
+                lambda shape, k=k, box=box: regions.part_labels(
                     tracker.q, rig.cameras[k], box, shape
                 ),
             )
