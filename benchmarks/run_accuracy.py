@@ -12,14 +12,18 @@ missing, 2 % junk, a second person).
 
 ``kctrack run`` is then called as a user would, once as it comes (the body
 scaled on the trial itself) and once with ``--no-scale`` (not with
-``--scaled-only``, for long runs). Printed for each:
+``--scaled-only``, for long runs); with ``--static`` also on a rendered
+static trial of the same subject (30 images standing, every joint
+N(0, 0.05 rad) off neutral), as Pose2Sim's workflow scales on one; with
+``--true-size`` also on the subject's own URDF with ``--no-scale``, which
+shows what fitting the size costs. Printed for each:
 the joint-centre error [mm] (the map's points on the fitted and on the true
 subject) over all frames, at the first image (init) and over the first and
 last 100 frames, the joint-angle RMS and the mean second difference of the
 joint centres (jitter, beside the truth's own), and the wall time.
 
     python benchmarks/run_accuracy.py [--frames 300] [--seed 0] [--keep DIR] [--skeleton S]
-                                      [--scaled-only]
+                                      [--scaled-only] [--static] [--true-size]
 """
 
 from __future__ import annotations
@@ -50,6 +54,10 @@ from kctrack.simulate.motion import smooth_motion
 from kctrack.simulate.render import render
 from kctrack.simulate.rig import ring_rig
 
+#: images of the ``--static`` trial, and its posture's spread around neutral [rad]
+STATIC_FRAMES = 30
+STATIC_POSTURE = 0.05
+
 
 def write_trial(
     root: Path, frames: int, rng: np.random.Generator, skeleton: str
@@ -71,7 +79,19 @@ def write_trial(
         3, 3.5, np.array([*qs[0, :2], 0.9]), height=0.5, distortion=np.array([-0.05, 0.01, 0, 0, 0])
     )
     write_calibration(root / "session" / "calibration" / "calibration.toml", rig)
-    trial = root / "session" / "trial"
+    write_views(root / "session" / "trial", subject, qs, rig, skeleton, rng)
+    write_pose_csv(
+        root / "truth.csv",
+        subject,
+        PoseTable.from_configurations(subject, range(len(qs)), list(qs)),
+    )
+    return subject, qs, rig
+
+
+def write_views(
+    trial: Path, subject: Body, qs: np.ndarray, rig, skeleton: str, rng: np.random.Generator
+) -> None:
+    """Each camera's rendered images of ``qs`` and the detector's keypoints, under ``trial``."""
     caster = RayCaster(subject)
     for k, cam in enumerate(rig):
         folder = trial / "videos" / cam.name
@@ -84,12 +104,26 @@ def write_trial(
     count = KEYPOINT_COUNTS[skeleton]
     det = simulate_detections(subject, rig, qs, kmap, rng, DetectorSettings(), count=count)
     write_detections(trial / "pose", rig, det)
-    write_pose_csv(
-        root / "truth.csv",
-        subject,
-        PoseTable.from_configurations(subject, range(len(qs)), list(qs)),
+
+
+def write_static(
+    root: Path, subject: Body, q_place: np.ndarray, rig, skeleton: str, rng: np.random.Generator
+) -> None:
+    """A static trial of the subject at ``root/session/static``, as Pose2Sim's workflow has.
+
+    The subject stands where ``q_place`` stands, every joint a few degrees off
+    the model's neutral pose (``STATIC_POSTURE`` rad), swaying slightly over
+    ``STATIC_FRAMES`` images: a person asked to stand still, not the prior's own pose.
+    """
+    q0 = subject.neutral()
+    q0[:7] = q_place[:7]
+    q0 = subject.clip(
+        subject.integrate(q0, np.r_[np.zeros(6), rng.normal(0.0, STATIC_POSTURE, subject.nv - 6)])
     )
-    return subject, qs
+    qs = smooth_motion(
+        subject, STATIC_FRAMES, 30.0, rng, amplitude=0.02, base_speed=0.0, base_turn=0.0, q_start=q0
+    )
+    write_views(root / "session" / "static", subject, qs, rig, skeleton, rng)
 
 
 def main() -> None:
@@ -104,30 +138,56 @@ def main() -> None:
         help="the detector's skeleton (default %(default)s: whole-body, with knuckles)",
     )
     parser.add_argument("--scaled-only", action="store_true", help="skip the --no-scale run")
+    parser.add_argument(
+        "--static",
+        action="store_true",
+        help="also render a static trial of the subject and run with --static on it",
+    )
+    parser.add_argument(
+        "--true-size",
+        action="store_true",
+        help="also run on the subject's own URDF, unscaled: what the size fit costs",
+    )
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(args.keep or tmp)
         root.mkdir(parents=True, exist_ok=True)
         t0 = time.perf_counter()
-        subject, qs = write_trial(root, args.frames, rng, args.skeleton)
+        subject, qs, rig = write_trial(root, args.frames, rng, args.skeleton)
+        if args.static:  # its own stream: the moving trial stays the same
+            static_rng = np.random.default_rng(args.seed + 1)
+            write_static(root, subject, qs[0], rig, args.skeleton, static_rng)
         print(f"rendered 3 x {len(qs)} images in {time.perf_counter() - t0:.0f} s")
         truth = PoseTable.from_configurations(subject, range(len(qs)), list(qs))
         true_c = centres(named_map(args.skeleton, subject).on_body(subject), subject, truth)
         jitter = np.linalg.norm(np.diff(true_c, 2, axis=0), axis=2).mean() * 1e3
         print(f"truth's second difference {jitter:.2f} mm; CPU: {cpu_name()}")
-        runs = [("kctrack run", [])]
+        # (label, arguments, the model the poses are read on)
+        runs = [("kctrack run", ["--urdf", "erd_human"], None)]
+        if args.static:
+            static = ["--urdf", "erd_human", "--static", str(root / "session" / "static")]
+            runs += [("kctrack run --static", static, None)]
+        if args.true_size:
+            true_size = ["--urdf", str(root / "subject.urdf"), "--no-scale"]
+            runs += [("kctrack run, true size", true_size, root / "subject.urdf")]
         if not args.scaled_only:
-            runs += [("kctrack run --no-scale", ["--no-scale"])]
-        for label, extra in runs:
-            out = root / label.replace(" ", "_")
-            command = ["run", str(root / "session" / "trial"), "--urdf", "erd_human"]
+            runs += [
+                (
+                    "kctrack run --no-scale",
+                    ["--urdf", "erd_human", "--no-scale"],
+                    body_urdf("erd_human"),
+                )
+            ]
+        for label, extra, urdf in runs:
+            out = root / label.replace(" ", "_").replace(",", "")
+            command = ["run", str(root / "session" / "trial")]
             command += ["--keypoint-map", args.skeleton]
             t0 = time.perf_counter()
             with contextlib.redirect_stdout(io.StringIO()):
                 assert kctrack([*command, *extra, "--out", str(out), "--quiet"]) == 0
             wall = time.perf_counter() - t0
-            model = Body.from_urdf(out / "subject.urdf" if not extra else body_urdf("erd_human"))
+            model = Body.from_urdf(urdf or out / "subject.urdf")
             table = read_pose_csv(out / "poses.csv", model)
             c = centres(named_map(args.skeleton, model).on_body(model), model, table)
             err = np.linalg.norm(c - true_c[table.frames], axis=2).mean(axis=1) * 1e3

@@ -69,7 +69,7 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        subject, qs = write_trial(root, args.frames, rng, "COCO_133")
+        subject, qs, _ = write_trial(root, args.frames, rng, "COCO_133")
         print(f"{args.frames} image pairs, 3 cameras; CPU: {cpu_name()}")
         print(f"the drift floor's default: {TrackerOptions().drift:g} per frame")
         for label, parts in (("outline dropped", False), ("and part boundaries (run's)", True)):
