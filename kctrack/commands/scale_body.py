@@ -50,9 +50,10 @@ def run(args: argparse.Namespace) -> int:
         f"{fit.residual_median:.1f} px:",
         file=sys.stderr,
     )
-    for name, before, after in fit.lengths():
+    for (name, before, after), std in zip(fit.lengths(), fit.factor_std, strict=True):
         print(
-            f"  {name:<24} {before * 1e3:7.1f} -> {after * 1e3:7.1f} mm (x{after / before:.3f})",
+            f"  {name:<24} {before * 1e3:7.1f} -> {after * 1e3:7.1f} mm "
+            f"(x{after / before:.3f} +- {std:.3f})",
             file=sys.stderr,
         )
     print(f"kctrack: wrote {out}")

@@ -20,6 +20,14 @@ Each image's pose carries the start fit's rest-pose prior
 noise against its floor so that it vanishes on exact data): without it a
 longer spine bent in a zig-zag fits hips and shoulders as well as the true
 one held straight.
+
+Each factor comes with its standard deviation: the covariance of the
+log-factors is their block of the inverse of the last Gauss-Newton matrix
+(every image's pose marginalised, the priors included), times the factor.
+A segment that keypoints delimit (a thigh, a forearm) is known to a few
+tenths of a percent; one that they do not (the lumbar / thorax split, a
+clavicle) keeps much of the prior's spread, which tells what a fitted size
+can be trusted for.
 """
 
 from __future__ import annotations
@@ -139,12 +147,14 @@ class BodyScaling:
 
 @dataclass
 class ScaleFit:
-    """Fitted factors per group, the original and fitted lengths [m], the images used."""
+    """Fitted factors per group and their standard deviations, the images used."""
 
     scaling: BodyScaling
     factors: np.ndarray
     frames: list[int]
     residual_median: float
+    #: each factor's standard deviation (module docstring; NaN without an iteration)
+    factor_std: np.ndarray
 
     def lengths(self) -> list[tuple[str, float, float]]:
         """``(group, original, fitted)`` segment lengths [m] (the mean over the group's joints)."""
@@ -227,6 +237,7 @@ def fit_scale(
     rest = rest_prior(body).gaussian
     h = 1e-5
     damping = 1e-6
+    information: np.ndarray | None = None  # the last Gauss-Newton matrix
     for _ in range(iterations):
         r2 = _residuals(body, scaling, kp, packed, log_s, poses, images)
         norms = np.linalg.norm(r2, axis=1)
@@ -266,6 +277,7 @@ def fit_scale(
             block = slice(n + i * nv, n + (i + 1) * nv)
             A[block, block] += k_rest * Hr
             b[block] += k_rest * gr
+        information = A
         cost = _cost(norms, conf, sigma, log_s, C) + rest_cost(poses)
         # Levenberg-Marquardt: raise the damping until the robust cost goes down
         for _ in range(12):
@@ -289,7 +301,11 @@ def fit_scale(
     s = np.exp(log_s)
     scaling.apply(body, s)
     r2 = _residuals(body, scaling, kp, packed, log_s, poses, images)
-    result = ScaleFit(scaling, s, frames, float(np.median(np.linalg.norm(r2, axis=1))))
+    # the log-factors' block of the inverse: every image's pose marginalised
+    std = np.full(n, np.nan)
+    if information is not None:
+        std = s * np.sqrt(np.maximum(np.diag(np.linalg.pinv(information))[:n], 0.0))
+    result = ScaleFit(scaling, s, frames, float(np.median(np.linalg.norm(r2, axis=1))), std)
     bad = [
         (name, float(f))
         for name, f in zip(scaling.names, s, strict=True)
