@@ -40,7 +40,17 @@ def test_run_on_the_shared_static_trial_writes_every_output(tmp_path, capsys):
         ok, image = video.read()
         assert ok and image.shape[0] == 1920
     assert not list(out.rglob(".*tmp*"))
+    import csv
+
+    with open(out / "segment_lengths.csv", newline="") as handle:
+        segments = list(csv.DictReader(handle))
+    assert len(segments) == 8  # the bundled human's segment groups
+    for row in segments:  # the factor is the lengths' ratio; its spread is known
+        model_mm, fitted_mm, factor = (float(row[k]) for k in ("model_mm", "fitted_mm", "factor"))
+        assert fitted_mm == pytest.approx(model_mm * factor, abs=0.1)
+        assert 0.0 < float(row["factor_std"]) < 0.15
     captured = capsys.readouterr()
+    assert "least determined: " in captured.err
     assert "1080 x 1920 px against the calibration's 1088 x 1920" in captured.err
     assert "11 frames" in captured.out and "keypoint residual" in captured.out
 

@@ -37,6 +37,7 @@ def run(args: argparse.Namespace) -> int:
         "angles.mot",
         "body.bvh",
         "report.png",
+        "segment_lengths.csv",
         "subject.urdf",
         "viewer.html",
     )

@@ -9,7 +9,8 @@
    inside the body's box only (:mod:`kctrack.trial.body_flow`), and the
    tracker fuses those displacements with the next image's keypoints. Two
    images per camera are in memory at a time.
-5. The outputs of contract section 7: overlay videos, pose CSV, TRC and MOT
+5. The outputs of contract section 7 (and ``segment_lengths.csv`` when
+   scaled, :mod:`kctrack.io.segment_lengths`): overlay videos, pose CSV, TRC and MOT
    written frame by frame as the track goes (:mod:`kctrack.io.track_stream`),
    the BVH, the viewer and the report at the end; all staged, and published
    together only when the run succeeds.
@@ -37,6 +38,7 @@ from kctrack.io.keypoint_map import load_keypoint_map
 from kctrack.io.openpose import KeypointFolders
 from kctrack.io.pose_table import PoseTable
 from kctrack.io.scaled_urdf import write_scaled_urdf
+from kctrack.io.segment_lengths import write_segment_lengths
 from kctrack.io.track_stream import TrackWriter
 from kctrack.io.viewer import write_viewer
 from kctrack.io_utils import outputs, silenced_stderr
@@ -226,6 +228,7 @@ def run_trial(
     fps = _fps(trial)
     subject = out / "subject.urdf"
     staged: list[tuple[Path, Path]] = []
+    fit = None
     if settings.scale:
         source = Trial.discover(settings.static) if settings.static else trial
         scale_folders = KeypointFolders.open(source.pose, rig) if settings.static else folders
@@ -295,6 +298,8 @@ def run_trial(
 
     try:
         with outputs():
+            if fit is not None:
+                write_segment_lengths(out / "segment_lengths.csv", fit)
             with TrackWriter(out, body, names, fps, expected) as rows:
                 each(previous, tracker.q, detections, steps.begin(start))
                 _track(steps, readers, grey, folders, regions, rig, settings, start, progress, each)
