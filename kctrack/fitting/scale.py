@@ -24,10 +24,11 @@ one held straight.
 Each factor comes with its standard deviation: the covariance of the
 log-factors is their block of the inverse of the last Gauss-Newton matrix
 (every image's pose marginalised, the priors included), times the factor.
-A segment that keypoints delimit (a thigh, a forearm) is known to a few
-tenths of a percent; one that they do not (the lumbar / thorax split, a
-clavicle) keeps much of the prior's spread, which tells what a fitted size
-can be trusted for.
+A segment that keypoints delimit (a thigh, a forearm) is known to about a
+percent (0.5-1.1 % on ``benchmarks/run_accuracy.py``'s renders, 0.7-1.7 % on
+Pose2Sim's static trial); one that they do not (the lumbar / thorax split, a
+clavicle) keeps much of the prior's spread (4-11 %), which tells what a
+fitted size can be trusted for.
 """
 
 from __future__ import annotations
