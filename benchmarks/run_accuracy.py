@@ -35,12 +35,10 @@ import tempfile
 import time
 from pathlib import Path
 
-import cv2
 import numpy as np
 from fusion import centres, cpu_name, upright
 
 from kctrack import Body, PoseTable, read_pose_csv, write_pose_csv
-from kctrack.association import RayCaster
 from kctrack.cli import main as kctrack
 from kctrack.data import body_urdf
 from kctrack.evaluation import pose_errors
@@ -49,10 +47,9 @@ from kctrack.io.calibration import write_calibration
 from kctrack.io.scaled_urdf import write_scaled_urdf
 from kctrack.keypoints.keypoint_map import named_map
 from kctrack.keypoints.skeletons import KEYPOINT_COUNTS
-from kctrack.simulate.keypoints import DetectorSettings, simulate_detections, write_detections
 from kctrack.simulate.motion import smooth_motion
-from kctrack.simulate.render import render
 from kctrack.simulate.rig import ring_rig
+from kctrack.simulate.trial import write_rendered_trial
 
 #: images of the ``--static`` trial, and its posture's spread around neutral [rad]
 STATIC_FRAMES = 30
@@ -79,31 +76,13 @@ def write_trial(
         3, 3.5, np.array([*qs[0, :2], 0.9]), height=0.5, distortion=np.array([-0.05, 0.01, 0, 0, 0])
     )
     write_calibration(root / "session" / "calibration" / "calibration.toml", rig)
-    write_views(root / "session" / "trial", subject, qs, rig, skeleton, rng)
+    write_rendered_trial(root / "session" / "trial", subject, qs, rig, skeleton, rng)
     write_pose_csv(
         root / "truth.csv",
         subject,
         PoseTable.from_configurations(subject, range(len(qs)), list(qs)),
     )
     return subject, qs, rig
-
-
-def write_views(
-    trial: Path, subject: Body, qs: np.ndarray, rig, skeleton: str, rng: np.random.Generator
-) -> None:
-    """Each camera's rendered images of ``qs`` and the detector's keypoints, under ``trial``."""
-    caster = RayCaster(subject)
-    for k, cam in enumerate(rig):
-        folder = trial / "videos" / cam.name
-        folder.mkdir(parents=True)
-        for f, q in enumerate(qs):
-            image = cv2.GaussianBlur(render(caster, subject, q, rig, k).astype(float), (0, 0), 0.7)
-            image += rng.normal(0.0, 3.0, image.shape)
-            cv2.imwrite(str(folder / f"{f:04d}.png"), np.clip(image, 0, 255).astype(np.uint8))
-    kmap = named_map(skeleton, subject)
-    count = KEYPOINT_COUNTS[skeleton]
-    det = simulate_detections(subject, rig, qs, kmap, rng, DetectorSettings(), count=count)
-    write_detections(trial / "pose", rig, det)
 
 
 def write_static(
@@ -123,7 +102,7 @@ def write_static(
     qs = smooth_motion(
         subject, STATIC_FRAMES, 30.0, rng, amplitude=0.02, base_speed=0.0, base_turn=0.0, q_start=q0
     )
-    write_views(root / "session" / "static", subject, qs, rig, skeleton, rng)
+    write_rendered_trial(root / "session" / "static", subject, qs, rig, skeleton, rng)
 
 
 def main() -> None:

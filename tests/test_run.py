@@ -168,32 +168,22 @@ def test_region_flow_keeps_only_pixels_inside_the_eroded_silhouette_and_parts():
 
 def test_run_on_a_rendered_trial_tracks_the_body(tmp_path):
     """A rendered trial (3 cameras, image folders, keypoints, calibration): run recovers it."""
-    import cv2
-
     from kctrack import Body, PoseTable, read_pose_csv
-    from kctrack.association import RayCaster
     from kctrack.data import bundled_urdf
     from kctrack.keypoints.keypoint_map import named_map
-    from kctrack.simulate.keypoints import DetectorSettings, simulate_detections, write_detections
-    from kctrack.simulate.render import render
+    from kctrack.simulate.keypoints import DetectorSettings
     from kctrack.simulate.sequence import SimulationSettings, simulate, write_simulation
+    from kctrack.simulate.trial import write_rendered_trial
 
     body = Body.from_urdf(bundled_urdf("human"))
     sim = simulate(body, SimulationSettings(frames=8, stride=50.0, seed=3, amplitude=0.2))
-    trial = tmp_path / "session" / "trial"
     write_simulation(tmp_path / "session" / "calibration", body, sim)  # calibration.toml there
-    caster = RayCaster(body)
-    for k, cam in enumerate(sim.rig):
-        folder = trial / "videos" / cam.name
-        folder.mkdir(parents=True)
-        for f, q in enumerate(sim.qs):
-            cv2.imwrite(str(folder / f"{f:03d}.png"), render(caster, body, q, sim.rig, k))
+    detector = DetectorSettings(noise=1.0, missing=0.0, junk=0.0)
+    trial = write_rendered_trial(
+        tmp_path / "session" / "trial", body, sim.qs, sim.rig, "HALPE_26",
+        np.random.default_rng(0), blur=0.0, noise=0.0, detector=detector,
+    )  # fmt: skip
     kmap = named_map("HALPE_26", body)
-    rng = np.random.default_rng(0)
-    det = simulate_detections(
-        body, sim.rig, sim.qs, kmap, rng, DetectorSettings(noise=1.0, missing=0.0, junk=0.0)
-    )
-    write_detections(trial / "pose", sim.rig, det)
     out = tmp_path / "out"
     assert main(["run", str(trial), "--no-scale", "--out", str(out), "--quiet"]) == 0
     est = read_pose_csv(out / "poses.csv", body)
