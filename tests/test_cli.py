@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -177,6 +178,21 @@ def test_demo_runs(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "iterative" in text and "linear" in text
     assert (tmp_path / "demo.png").is_file()
+    assert "no bundled HALPE_26 keypoint map" in text and not (tmp_path / "trial").exists()
+
+
+def test_demo_runs_a_rendered_trial_through_run(tmp_path, capsys):
+    """The Quickstart's demo, smaller: its trial goes through ``kctrack run`` to every output."""
+    args = ["demo", "--frames", "2", "--trial-frames", "6", "--out", str(tmp_path)]
+    assert main(args) == 0
+    run = tmp_path / "trial" / "run"
+    outputs = ["poses.csv", "keypoints.trc", "angles.mot", "body.bvh", "viewer.html", "report.png"]
+    for name in [*outputs, "subject.urdf", "segment_lengths.csv", "overlay/cam1.mp4"]:
+        assert (run / name).is_file(), name
+    assert len((run / "poses.csv").read_text().splitlines()) == 1 + 7
+    text = capsys.readouterr().out
+    mm = float(re.search(r"keypoints ([\d.]+) mm from the truth", text).group(1))
+    assert mm < 10.0  # measured 3.4 mm over 30 images; the start image errs most
 
 
 def test_start_frame_is_honoured(tmp_path, sequence):

@@ -1,4 +1,13 @@
-"""``kctrack demo``: simulate the bundled human, track it both ways, plot."""
+"""``kctrack demo``: simulate the bundled human, track it both ways, plot; then ``run`` a trial.
+
+1. The paper's case: exact pixel displacements of a simulated motion,
+   tracked by the iterative and the linear estimators, errors plotted.
+2. The main job: a Pose2Sim-style trial rendered from another motion
+   (:mod:`kctrack.simulate.trial`: image folders, blur, noise, a HALPE_26
+   detector's JSON, the calibration one level up) goes through ``kctrack
+   run``, which scales the body, fits the start, measures DIS flow, fuses it
+   with the keypoints and writes every output of contract section 7.
+"""
 
 from __future__ import annotations
 
@@ -14,12 +23,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--body", default="human", help="bundled body or example-robot-data name")
     p.add_argument("--frames", type=int, default=60)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--trial-frames",
+        type=int,
+        default=30,
+        help="images of the rendered trial given to kctrack run (0: skip that part)",
+    )
     p.add_argument("--out", default="kctrack_demo", help="output folder")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """``kctrack demo``: simulate the bundled human, track it both ways, plot."""
+    """``kctrack demo`` (module docstring)."""
     from kctrack.body.body import Body
     from kctrack.data import body_urdf
     from kctrack.evaluation import pose_errors
@@ -62,4 +77,50 @@ def run(args: argparse.Namespace) -> int:
         title=f"kctrack demo: {args.body}, exact pixel displacements at 30 fps",
     )
     print(f"wrote {fig}")
+    if args.trial_frames > 0:
+        run_rendered_trial(body, args.body, out / "trial", args.trial_frames, args.seed)
     return 0
+
+
+def run_rendered_trial(body, name: str, out: Path, frames: int, seed: int) -> None:
+    """Part 2 of the module docstring, under ``out``: the trial and ``run``'s outputs."""
+    from kctrack.commands.common import Progress
+    from kctrack.exceptions import KctrackError
+    from kctrack.io.calibration import write_calibration
+    from kctrack.io.pose_table import PoseTable, read_pose_csv
+    from kctrack.keypoints.keypoint_map import named_map
+    from kctrack.simulate.sequence import SimulationSettings, simulate
+    from kctrack.simulate.trial import write_rendered_trial
+    from kctrack.trial.run import RunSettings, run_trial
+
+    skeleton = "HALPE_26"
+    try:
+        kp = named_map(skeleton, body).on_body(body)
+    except KctrackError:
+        print(f"{name} has no bundled {skeleton} keypoint map: no trial to run")
+        return
+    sim = simulate(body, SimulationSettings(frames=frames, fps=30.0, seed=seed + 1, amplitude=0.2))
+    write_calibration(out / "session" / "calibration" / "calibration.toml", sim.rig)
+    rng = np.random.default_rng(seed)
+    trial = write_rendered_trial(out / "session" / "trial", body, sim.qs, sim.rig, skeleton, rng)
+    print(f"rendered {len(sim.rig)} x {len(sim.qs)} images and {skeleton} keypoints -> {trial}")
+    results = out / "run"
+    settings = RunSettings(urdf=name, keypoint_map=skeleton)
+    figures = run_trial(trial, results, settings, Progress(True))
+    model = body.__class__.from_urdf(results / "subject.urdf")
+    table = read_pose_csv(results / "poses.csv", model)
+    truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))
+    kp_model = named_map(skeleton, model).on_body(model)
+    errors = [
+        np.linalg.norm(
+            kp_model.world_points(model, table.configuration(model, r))
+            - kp.world_points(body, truth.configuration(body, int(f))),
+            axis=1,
+        ).mean()
+        for r, f in enumerate(table.frames)
+    ]
+    print(
+        f"kctrack run: {figures['frames']} frames, keypoints {1e3 * np.mean(errors):.1f} mm from "
+        f"the truth (mean), wrote {results}/"
+        "{poses.csv, keypoints.trc, angles.mot, body.bvh, viewer.html, report.png, overlay/}"
+    )
