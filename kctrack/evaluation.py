@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from kctrack.io.pose_table import PoseTable
+
+if TYPE_CHECKING:
+    from kctrack.body.body import Body
+    from kctrack.keypoints.keypoint_map import BodyKeypoints
 
 
 @dataclass
@@ -53,3 +58,28 @@ def pose_errors(truth: PoseTable, estimate: PoseTable) -> PoseErrors:
 def _rotation(pose: np.ndarray) -> np.ndarray:
     """Rotation matrix of a pose row ``[x, y, z, qx, qy, qz, qw]``."""
     return pin.Quaternion(np.asarray(pose[3:7], float)).normalized().toRotationMatrix()
+
+
+def keypoint_distances(
+    estimate: PoseTable,
+    body: Body,
+    kp: BodyKeypoints,
+    truth: PoseTable,
+    true_body: Body,
+    true_kp: BodyKeypoints,
+) -> np.ndarray:
+    """Per frame of ``estimate`` (all in ``truth``), the mean distance [m] of the map's points.
+
+    ``kp`` on the estimate's ``body`` (a fitted size, say), ``true_kp`` on the truth's.
+    """
+    rows = {int(f): r for r, f in enumerate(truth.frames)}
+    return np.array(
+        [
+            np.linalg.norm(
+                kp.world_points(body, estimate.configuration(body, r))
+                - true_kp.world_points(true_body, truth.configuration(true_body, rows[int(f)])),
+                axis=1,
+            ).mean()
+            for r, f in enumerate(estimate.frames)
+        ]
+    )

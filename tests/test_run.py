@@ -170,6 +170,7 @@ def test_run_on_a_rendered_trial_tracks_the_body(tmp_path):
     """A rendered trial (3 cameras, image folders, keypoints, calibration): run recovers it."""
     from kctrack import Body, PoseTable, read_pose_csv
     from kctrack.data import bundled_urdf
+    from kctrack.evaluation import keypoint_distances
     from kctrack.keypoints.keypoint_map import named_map
     from kctrack.simulate.keypoints import DetectorSettings
     from kctrack.simulate.sequence import SimulationSettings, simulate, write_simulation
@@ -189,14 +190,7 @@ def test_run_on_a_rendered_trial_tracks_the_body(tmp_path):
     est = read_pose_csv(out / "poses.csv", body)
     truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))
     kp = kmap.on_body(body)
-    errors = [
-        np.linalg.norm(
-            kp.world_points(body, est.configuration(body, r))
-            - kp.world_points(body, truth.configuration(body, int(f))),
-            axis=1,
-        ).mean()
-        for r, f in enumerate(est.frames)
-    ]
+    errors = keypoint_distances(est, body, kp, truth, body, kp)
     assert list(est.frames) == list(range(9))
     # measured: 3.3 mm at the start (init from one image), 1.4-1.5 mm once fused
     assert max(errors) < 0.005 and np.mean(errors[-4:]) < 0.0025

@@ -13,8 +13,12 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from kctrack.body.body import Body
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -82,9 +86,10 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_rendered_trial(body, name: str, out: Path, frames: int, seed: int) -> None:
+def run_rendered_trial(body: Body, name: str, out: Path, frames: int, seed: int) -> None:
     """Part 2 of the module docstring, under ``out``: the trial and ``run``'s outputs."""
     from kctrack.commands.common import Progress
+    from kctrack.evaluation import keypoint_distances
     from kctrack.exceptions import KctrackError
     from kctrack.io.calibration import write_calibration
     from kctrack.io.pose_table import PoseTable, read_pose_csv
@@ -111,14 +116,7 @@ def run_rendered_trial(body, name: str, out: Path, frames: int, seed: int) -> No
     table = read_pose_csv(results / "poses.csv", model)
     truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))
     kp_model = named_map(skeleton, model).on_body(model)
-    errors = [
-        np.linalg.norm(
-            kp_model.world_points(model, table.configuration(model, r))
-            - kp.world_points(body, truth.configuration(body, int(f))),
-            axis=1,
-        ).mean()
-        for r, f in enumerate(table.frames)
-    ]
+    errors = keypoint_distances(table, model, kp_model, truth, body, kp)
     print(
         f"kctrack run: {figures['frames']} frames, keypoints {1e3 * np.mean(errors):.1f} mm from "
         f"the truth (mean), wrote {results}/"
