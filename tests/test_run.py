@@ -45,6 +45,7 @@ def test_run_on_the_shared_static_trial_writes_every_output(tmp_path, capsys):
     with open(out / "segment_lengths.csv", newline="") as handle:
         segments = list(csv.DictReader(handle))
     assert len(segments) == 8  # the bundled human's segment groups
+    assert {"pelvis", "femur", "tibia", "humerus", "ulna", "torso"} == {r["link"] for r in segments}
     for row in segments:  # the factor is the lengths' ratio; its spread is known
         model_mm, fitted_mm, factor = (float(row[k]) for k in ("model_mm", "fitted_mm", "factor"))
         assert fitted_mm == pytest.approx(model_mm * factor, abs=0.1)

@@ -50,9 +50,11 @@ def run(args: argparse.Namespace) -> int:
         f"{fit.residual_median:.1f} px:",
         file=sys.stderr,
     )
-    for (name, before, after), std in zip(fit.lengths(), fit.factor_std, strict=True):
+    for (name, before, after), link, std in zip(
+        fit.lengths(), fit.scaling.links, fit.factor_std, strict=True
+    ):
         print(
-            f"  {name:<24} {before * 1e3:7.1f} -> {after * 1e3:7.1f} mm "
+            f"  {f'{link} ({name})':<36} {before * 1e3:7.1f} -> {after * 1e3:7.1f} mm "
             f"(x{after / before:.3f} +- {std:.3f})",
             file=sys.stderr,
         )

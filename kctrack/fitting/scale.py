@@ -73,7 +73,9 @@ class BodyScaling:
     ``joints`` the Pinocchio joints with an offset origin, ``group`` each
     one's group index, ``t0`` their original translations (n, 3);
     ``link_group`` per Pinocchio joint the groups whose mean factor scales
-    the geometry and keypoint offsets of its part.
+    the geometry and keypoint offsets of its part; ``links`` per group the
+    link its segment lies on (the parent's, side removed: ``femur`` for
+    ``knee_angle``), what a person calls the segment.
     """
 
     names: list[str]
@@ -81,6 +83,7 @@ class BodyScaling:
     group: np.ndarray
     t0: np.ndarray
     link_groups: list[list[int]]
+    links: list[str]
 
     @classmethod
     def of(cls, body: Body) -> BodyScaling:
@@ -113,7 +116,12 @@ class BodyScaling:
                     k = parents[k]
                 children = [groups[joints.index(k)]] if k > 0 else []
             link_groups.append(children)
-        return cls(names, np.array(joints), np.array(groups), np.array(t0), link_groups)
+        links = []
+        for g in range(len(names)):
+            parent = model.parents[joints[groups.index(g)]]
+            on = [f.name for f in model.frames if f.type == pin.BODY and f.parentJoint == parent]
+            links.append(segment_group(on[0]) if on else names[g])
+        return cls(names, np.array(joints), np.array(groups), np.array(t0), link_groups, links)
 
     def link_factors(self, s: np.ndarray) -> np.ndarray:
         """Per Pinocchio joint, the factor of its part's geometry and offsets."""

@@ -2,9 +2,10 @@
 
 One row per segment group of :class:`kctrack.fitting.scale.BodyScaling`
 (left and right share one): ``segment`` (the group's joint name without its
-side), ``model_mm`` and ``fitted_mm`` (the mean length of the group's
-segments before and after [mm]), ``factor`` and ``factor_std`` (the fitted
-factor and its standard deviation, :mod:`kctrack.fitting.scale`). A segment
+side), ``link`` (the link the segment lies on, side removed), ``model_mm``
+and ``fitted_mm`` (the mean length of the group's segments before and after
+[mm]), ``factor`` and ``factor_std`` (the fitted factor and its standard
+deviation, :mod:`kctrack.fitting.scale`). A segment
 whose ``factor_std`` is large was decided by the fit's priors more than by
 the keypoints.
 """
@@ -17,7 +18,7 @@ from pathlib import Path
 from kctrack.fitting.scale import ScaleFit
 from kctrack.io_utils import atomic_write
 
-COLUMNS = ("segment", "model_mm", "fitted_mm", "factor", "factor_std")
+COLUMNS = ("segment", "link", "model_mm", "fitted_mm", "factor", "factor_std")
 
 
 def write_segment_lengths(path: str | Path, fit: ScaleFit) -> None:
@@ -25,9 +26,8 @@ def write_segment_lengths(path: str | Path, fit: ScaleFit) -> None:
     with atomic_write(path) as handle:
         writer = csv.writer(handle, lineterminator="\n")
         writer.writerow(COLUMNS)
-        for (name, before, after), factor, std in zip(
-            fit.lengths(), fit.factors, fit.factor_std, strict=True
+        for (name, before, after), link, factor, std in zip(
+            fit.lengths(), fit.scaling.links, fit.factors, fit.factor_std, strict=True
         ):
-            writer.writerow(
-                [name, f"{before * 1e3:.1f}", f"{after * 1e3:.1f}", f"{factor:.4f}", f"{std:.4f}"]
-            )
+            lengths = [f"{before * 1e3:.1f}", f"{after * 1e3:.1f}"]
+            writer.writerow([name, link, *lengths, f"{factor:.4f}", f"{std:.4f}"])
