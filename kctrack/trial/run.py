@@ -244,8 +244,10 @@ def run_trial(
         staged.append((tmp, subject))
         body = Body.from_urdf(tmp)
         loose = np.argsort(-fit.factor_std / fit.factors)[:2]
-        links, f, sd = fit.scaling.links, fit.factors, fit.factor_std
-        shown = ", ".join(f"{links[g]} x{f[g]:.3f} +- {sd[g]:.3f}" for g in loose)
+        sc, f, sd = fit.scaling, fit.factors, fit.factor_std
+        shown = ", ".join(
+            f"{sc.links[g]} ({sc.names[g]}) x{f[g]:.3f} +- {sd[g]:.3f}" for g in loose
+        )
         say(f"scaled on {len(chosen)} image(s) of {source.root.name}; least determined: {shown}")
     kp = load_keypoint_map(skeleton, body).on_body(body)
     start = next((f for f in folders.frames if folders.cameras_with_detections(f) >= 2), None)
