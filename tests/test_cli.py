@@ -192,7 +192,7 @@ def test_demo_runs_a_rendered_trial_through_run(tmp_path, capsys):
     assert len((run / "poses.csv").read_text().splitlines()) == 1 + 7
     text = capsys.readouterr().out
     mm = float(re.search(r"keypoints ([\d.]+) mm from the truth", text).group(1))
-    assert mm < 10.0  # measured 3.4 mm over 30 images; the start image errs most
+    assert mm < 8.0  # measured 4.2 mm over these 7 images (3.4 over the default 31)
 
 
 def test_start_frame_is_honoured(tmp_path, sequence):

@@ -88,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
 
 def run_rendered_trial(body: Body, name: str, out: Path, frames: int, seed: int) -> None:
     """Part 2 of the module docstring, under ``out``: the trial and ``run``'s outputs."""
+    from kctrack.body.body import Body
     from kctrack.commands.common import Progress
     from kctrack.evaluation import keypoint_distances
     from kctrack.exceptions import KctrackError
@@ -112,7 +113,7 @@ def run_rendered_trial(body: Body, name: str, out: Path, frames: int, seed: int)
     results = out / "run"
     settings = RunSettings(urdf=name, keypoint_map=skeleton)
     figures = run_trial(trial, results, settings, Progress(True))
-    model = body.__class__.from_urdf(results / "subject.urdf")
+    model = Body.from_urdf(results / "subject.urdf")
     table = read_pose_csv(results / "poses.csv", model)
     truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))
     kp_model = named_map(skeleton, model).on_body(model)

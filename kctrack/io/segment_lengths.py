@@ -5,9 +5,8 @@ One row per segment group of :class:`kctrack.fitting.scale.BodyScaling`
 side), ``link`` (the link the segment lies on, side removed), ``model_mm``
 and ``fitted_mm`` (the mean length of the group's segments before and after
 [mm]), ``factor`` and ``factor_std`` (the fitted factor and its standard
-deviation, :mod:`kctrack.fitting.scale`). A segment
-whose ``factor_std`` is large was decided by the fit's priors more than by
-the keypoints.
+deviation, :mod:`kctrack.fitting.scale`). A segment whose ``factor_std``
+is large was decided by the fit's priors more than by the keypoints.
 """
 
 from __future__ import annotations
