@@ -93,9 +93,9 @@ def discover(root: str | Path, static_name: str | None = None) -> list[TrialJob]
 def newest_input(trial: Path) -> float:
     """The latest modification time of the trial's files (and its calibration)."""
     times = [p.stat().st_mtime for p in trial.rglob("*") if p.is_file()]
-    from kctrack.trial.layout import nearest
+    from kctrack.trial.layout import calibration_folder
 
-    calib = nearest(trial, "calibration")
+    calib = calibration_folder(trial)
     if calib is not None:
         times += [p.stat().st_mtime for p in calib.glob("*") if p.is_file()]
     return max(times, default=0.0)

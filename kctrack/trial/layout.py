@@ -2,8 +2,11 @@
 
 ``videos/`` holds one video file or image folder per camera, ``pose/`` the
 keypoint folders of section 5, and the calibration TOML sits in a
-``calibration/`` folder of the trial or of the nearest parent that has one;
-a Pose2Sim ``Config.toml`` there or above gives the skeleton and frame rate.
+``calibration/`` folder of the trial or of the nearest parent that has one
+(or, as Pose2Sim finds it, a folder whose name contains ``calib``, such as
+its demo's ``S00_Calibration/``; of several TOMLs, the newest, as Pose2Sim
+takes "the lastly created calibration file"); a Pose2Sim ``Config.toml``
+there or above gives the skeleton and frame rate.
 """
 
 from __future__ import annotations
@@ -32,6 +35,33 @@ def nearest(trial: Path, relative: str) -> Path | None:
     return None
 
 
+def calibration_folder(trial: Path) -> Path | None:
+    """The folder of the calibration TOML: ``calibration/`` in ``trial`` or the nearest parent,
+    else there a folder named like Pose2Sim's (``calib`` in its name, not a ``.py``)."""
+    for folder in (trial, *trial.parents):
+        if any((folder / "calibration").glob("*.toml")):
+            return folder / "calibration"
+        try:
+            named = sorted(
+                p
+                for p in folder.iterdir()
+                if p.is_dir() and "calib" in p.name.lower() and any(p.glob("*.toml"))
+            )
+        except OSError:
+            continue
+        if named:
+            return named[0]
+    return None
+
+
+def calibration_file(trial: Path) -> Path | None:
+    """The trial's calibration TOML: the newest in :func:`calibration_folder` (then by name)."""
+    folder = calibration_folder(trial)
+    if folder is None:
+        return None
+    return max(folder.glob("*.toml"), key=lambda p: (p.stat().st_mtime, p.name))
+
+
 @dataclass
 class Trial:
     """What a trial folder holds: calibration, per-camera video sources, keypoints, settings."""
@@ -50,11 +80,12 @@ class Trial:
         root = Path(root)
         if not root.is_dir():
             raise TrialError("trial folder not found", root)
-        calib_dir = nearest(root, "calibration")
-        tomls = sorted(calib_dir.glob("*.toml")) if calib_dir is not None else []
-        if not tomls:
+        calibration = calibration_file(root)
+        if calibration is None:
             raise TrialError(
-                "no calibration TOML in a calibration/ folder of the trial or of a parent", root
+                "no calibration TOML in a calibration/ folder (or one named *calib*) of the "
+                "trial or of a parent",
+                root,
             )
         if not (root / "pose").is_dir():
             raise TrialError("no pose/ folder of keypoints (OpenPose JSON per camera)", root)
@@ -71,7 +102,7 @@ class Trial:
             skeleton = skeleton_name(str(model)) if model else None
             rate = doc.get("project", {}).get("frame_rate")
             frame_rate = float(rate) if isinstance(rate, int | float) and rate > 0 else None
-        return cls(root, tomls[0], {}, root / "pose", skeleton, frame_rate)
+        return cls(root, calibration, {}, root / "pose", skeleton, frame_rate)
 
     def pair_videos(self, rig: Rig) -> None:
         """Pair each camera with its video or image folder (by name, else in sorted order)."""

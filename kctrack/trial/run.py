@@ -217,6 +217,7 @@ def run_trial(
     out = Path(out)
     trial = Trial.discover(trial_dir)
     rig = read_calibration(trial.calibration)
+    say(f"calibration {trial.calibration} ({len(rig)} cameras)")
     trial.pair_videos(rig)
     if trial.pairing:
         say(trial.pairing.replace("keypoint folders", "videos"))

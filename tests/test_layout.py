@@ -1,0 +1,47 @@
+"""Where a trial's calibration is found: ``calibration/``, else a folder named as Pose2Sim names it."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from kctrack.trial.layout import Trial, TrialError
+
+
+def trial_tree(root: Path) -> Path:
+    trial = root / "S00_P00_SingleParticipant" / "S00_P00_T01_BalancingTrial"
+    for sub in ("videos", "pose"):
+        (trial / sub).mkdir(parents=True)
+    return trial
+
+
+def toml(path: Path, mtime: float) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("")
+    os.utime(path, (mtime, mtime))
+    return path
+
+
+def test_the_pose2sim_demo_layout_finds_the_newest_toml_of_its_calib_folder(tmp_path):
+    trial = trial_tree(tmp_path)
+    toml(tmp_path / "S00_Calibration" / "Calib_board.toml", 1_000_000)
+    newest = toml(tmp_path / "S00_Calibration" / "Calib_qualisys.toml", 2_000_000)
+    (tmp_path / "calib_notes.py").write_text("")  # a file, not a folder: never taken
+    assert Trial.discover(trial).calibration == newest
+
+
+def test_a_calibration_folder_is_preferred_and_the_nearest_wins(tmp_path):
+    trial = trial_tree(tmp_path)
+    toml(tmp_path / "S00_Calibration" / "far.toml", 3_000_000)
+    near = toml(trial.parent / "calibration" / "near.toml", 1_000_000)
+    toml(trial.parent / "old_calib" / "other.toml", 4_000_000)
+    assert Trial.discover(trial).calibration == near
+
+
+def test_a_calib_folder_without_a_toml_is_no_calibration(tmp_path):
+    trial = trial_tree(tmp_path)
+    (tmp_path / "S00_Calibration" / "intrinsics").mkdir(parents=True)
+    with pytest.raises(TrialError, match="calibration"):
+        Trial.discover(trial)
