@@ -29,7 +29,7 @@ from kctrack.commands import (
     simulate,
     track,
 )
-from kctrack.commands.common import DOCS
+from kctrack.commands.common import DOCS, tolerant_std_streams
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERNAL = 1
@@ -71,7 +71,16 @@ def _internal_error(exc: BaseException) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit status."""
+    """Entry point; returns the exit status.
+
+    A closed stdout or stderr (``kctrack run ... | head``) ends the messages,
+    not the work (:class:`~kctrack.commands.common.ClosedPipeTolerant`).
+    """
+    with tolerant_std_streams():
+        return _main(argv)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     warnings.showwarning = _one_line_warning
     try:
         args = build_parser().parse_args(argv)

@@ -86,6 +86,19 @@ def test_track_as_a_process(tmp_path, sequence):
     assert out.is_file()
 
 
+def test_a_closed_log_pipe_ends_the_messages_not_the_work(tmp_path, sequence):
+    """``kctrack track ... 2>&1 | head -0``: the reader is gone before the first line."""
+    out = tmp_path / "p.csv"
+    args = [a for a in track_args(sequence, out) if a != "--quiet"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "kctrack", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT
+    )
+    assert proc.stdout is not None
+    proc.stdout.close()
+    assert proc.wait(timeout=300) == 0
+    assert len(read_pose_csv(out, Body.from_urdf(body_urdf("paper_chain"))).frames) == 7  # the start and 6 frames
+
+
 def bad_inputs(seq: Path, tmp: Path) -> dict[str, tuple[dict[str, str], str]]:
     (tmp / "broken.toml").write_text("[cam1\n")
     (tmp / "bad.urdf").write_text("<robot><link name='a'></robot>")

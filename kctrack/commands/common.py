@@ -13,12 +13,63 @@ import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TextIO
 
 if TYPE_CHECKING:
     from kctrack.body.body import Body
 
 DOCS = "file formats: docs/commands.md in kctrack's repository"
+
+
+class ClosedPipeTolerant:
+    """A text stream whose reader may go away: a long run keeps working and publishes its outputs.
+
+    ``kctrack run ... 2>&1 | head`` closes the pipe after a few lines; a write
+    then raises :class:`BrokenPipeError`. From then on the stream's descriptor
+    points at ``os.devnull`` (so that the interpreter's last flush succeeds,
+    as Python's documentation on SIGPIPE advises) and writes are dropped.
+    """
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+        self.closed_pipe = False
+
+    def _closed(self) -> None:
+        self.closed_pipe = True
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self.stream.fileno())
+        except (OSError, ValueError, AttributeError):  # no descriptor (a test's capture)
+            pass
+
+    def write(self, text: str) -> int:
+        if not self.closed_pipe:
+            try:
+                return self.stream.write(text)
+            except BrokenPipeError:
+                self._closed()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.closed_pipe:
+            try:
+                self.stream.flush()
+            except BrokenPipeError:
+                self._closed()
+
+    def __getattr__(self, name: str) -> object:  # isatty, fileno, encoding...
+        return getattr(self.stream, name)
+
+
+@contextmanager
+def tolerant_std_streams() -> Iterator[None]:
+    """``sys.stdout`` and ``sys.stderr`` as :class:`ClosedPipeTolerant` streams, restored after."""
+    saved = sys.stdout, sys.stderr
+    sys.stdout, sys.stderr = ClosedPipeTolerant(saved[0]), ClosedPipeTolerant(saved[1])
+    try:
+        yield
+    finally:
+        sys.stdout, sys.stderr = saved
 
 
 def body_args(p: argparse.ArgumentParser, required: bool = True) -> None:
