@@ -96,7 +96,8 @@ def test_a_closed_log_pipe_ends_the_messages_not_the_work(tmp_path, sequence):
     assert proc.stdout is not None
     proc.stdout.close()
     assert proc.wait(timeout=300) == 0
-    assert len(read_pose_csv(out, Body.from_urdf(body_urdf("paper_chain"))).frames) == 7  # the start and 6 frames
+    table = read_pose_csv(out, Body.from_urdf(body_urdf("paper_chain")))
+    assert len(table.frames) == 7  # the start and 6 frames
 
 
 def bad_inputs(seq: Path, tmp: Path) -> dict[str, tuple[dict[str, str], str]]:

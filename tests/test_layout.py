@@ -1,4 +1,4 @@
-"""Where a trial's calibration is found: ``calibration/``, else a folder named as Pose2Sim names it."""
+"""Where a trial's calibration is found: ``calibration/``, else as Pose2Sim finds it."""
 
 from __future__ import annotations
 

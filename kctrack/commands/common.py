@@ -43,6 +43,7 @@ class ClosedPipeTolerant:
             pass
 
     def write(self, text: str) -> int:
+        """Write ``text``, or drop it once the reader has gone."""
         if not self.closed_pipe:
             try:
                 return self.stream.write(text)
@@ -51,6 +52,7 @@ class ClosedPipeTolerant:
         return len(text)
 
     def flush(self) -> None:
+        """Flush, unless the reader has gone."""
         if not self.closed_pipe:
             try:
                 self.stream.flush()

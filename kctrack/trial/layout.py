@@ -36,8 +36,11 @@ def nearest(trial: Path, relative: str) -> Path | None:
 
 
 def calibration_folder(trial: Path) -> Path | None:
-    """The folder of the calibration TOML: ``calibration/`` in ``trial`` or the nearest parent,
-    else there a folder named like Pose2Sim's (``calib`` in its name, not a ``.py``)."""
+    """The folder of the calibration TOML, searched from ``trial`` up.
+
+    In each folder: ``calibration/``, else a folder named as Pose2Sim finds
+    it (``calib`` in its name); either must hold a TOML.
+    """
     for folder in (trial, *trial.parents):
         if any((folder / "calibration").glob("*.toml")):
             return folder / "calibration"
