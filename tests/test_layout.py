@@ -45,3 +45,16 @@ def test_a_calib_folder_without_a_toml_is_no_calibration(tmp_path):
     (tmp_path / "S00_Calibration" / "intrinsics").mkdir(parents=True)
     with pytest.raises(TrialError, match="calibration"):
         Trial.discover(trial)
+
+
+def test_config_keys_come_from_the_trial_else_the_nearest_level_above(tmp_path):
+    trial = trial_tree(tmp_path)
+    toml(tmp_path / "calibration" / "calib.toml", 1_000_000)
+    (tmp_path / "Config.toml").write_text(
+        "[project]\nframe_rate = 60\n[pose]\npose_model = 'Body_with_feet'\n"
+    )
+    (trial.parent / "Config.toml").write_text("[project]\nframe_rate = 'auto'\n")
+    (trial / "Config.toml").write_text("# [pose]\n# pose_model = 'BODY_25B'\n[filtering]\n")
+    found = Trial.discover(trial)
+    assert found.skeleton == "HALPE_26"  # the session's, under Pose2Sim's alias
+    assert found.frame_rate is None  # the participant's "auto": the videos' rate

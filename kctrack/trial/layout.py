@@ -5,8 +5,10 @@ keypoint folders of section 5, and the calibration TOML sits in a
 ``calibration/`` folder of the trial or of the nearest parent that has one
 (or, as Pose2Sim finds it, a folder whose name contains ``calib``, such as
 its demo's ``S00_Calibration/``; of several TOMLs, the newest, as Pose2Sim
-takes "the lastly created calibration file"); a Pose2Sim ``Config.toml``
-there or above gives the skeleton and frame rate.
+takes "the lastly created calibration file"). Pose2Sim's ``Config.toml``
+files give the skeleton and frame rate, each key from the trial's file or,
+where that leaves it out, the nearest one above (participant, session), as
+Pose2Sim reads them.
 """
 
 from __future__ import annotations
@@ -25,14 +27,6 @@ VIDEO_SUFFIXES = {".mp4", ".avi", ".mov", ".mkv", ".m4v", ".webm"}
 
 class TrialError(InputError):
     """A trial folder that lacks what a run needs."""
-
-
-def nearest(trial: Path, relative: str) -> Path | None:
-    """``relative`` in ``trial`` or its nearest parent that has it."""
-    for folder in (trial, *trial.parents):
-        if (folder / relative).exists():
-            return folder / relative
-    return None
 
 
 def calibration_folder(trial: Path) -> Path | None:
@@ -65,6 +59,26 @@ def calibration_file(trial: Path) -> Path | None:
     return max(folder.glob("*.toml"), key=lambda p: (p.stat().st_mtime, p.name))
 
 
+def pose2sim_setting(trial: Path, section: str, key: str) -> object | None:
+    """``[section] key`` as Pose2Sim reads it, or None.
+
+    From the trial's ``Config.toml``, else the nearest one above that sets
+    it (participant, then session).
+    """
+    for folder in (trial, *trial.parents):
+        config = folder / "Config.toml"
+        if not config.is_file():
+            continue
+        try:
+            doc = tomllib.loads(config.read_text(encoding="utf-8-sig"))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            raise TrialError(f"Config.toml does not parse: {exc}", config) from None
+        table = doc.get(section)
+        if isinstance(table, dict) and key in table:
+            return table[key]
+    return None
+
+
 @dataclass
 class Trial:
     """What a trial folder holds: calibration, per-camera video sources, keypoints, settings."""
@@ -94,17 +108,10 @@ class Trial:
             raise TrialError("no pose/ folder of keypoints (OpenPose JSON per camera)", root)
         if not (root / "videos").is_dir():
             raise TrialError("no videos/ folder (a video or image folder per camera)", root)
-        config = nearest(root, "Config.toml")
-        skeleton = frame_rate = None
-        if config is not None:
-            try:
-                doc = tomllib.loads(config.read_text(encoding="utf-8-sig"))
-            except (OSError, tomllib.TOMLDecodeError) as exc:
-                raise TrialError(f"Config.toml does not parse: {exc}", config) from None
-            model = doc.get("pose", {}).get("pose_model")
-            skeleton = skeleton_name(str(model)) if model else None
-            rate = doc.get("project", {}).get("frame_rate")
-            frame_rate = float(rate) if isinstance(rate, int | float) and rate > 0 else None
+        model = pose2sim_setting(root, "pose", "pose_model")
+        skeleton = skeleton_name(str(model)) if model else None
+        rate = pose2sim_setting(root, "project", "frame_rate")  # a number, or "auto"
+        frame_rate = float(rate) if isinstance(rate, int | float) and rate > 0 else None
         return cls(root, calibration, {}, root / "pose", skeleton, frame_rate)
 
     def pair_videos(self, rig: Rig) -> None:

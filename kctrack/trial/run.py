@@ -217,7 +217,6 @@ def run_trial(
     out = Path(out)
     trial = Trial.discover(trial_dir)
     rig = read_calibration(trial.calibration)
-    say(f"calibration {trial.calibration} ({len(rig)} cameras)")
     trial.pair_videos(rig)
     if trial.pairing:
         say(trial.pairing.replace("keypoint folders", "videos"))
@@ -258,6 +257,7 @@ def run_trial(
     tracker = Tracker(body, rig, fit0.q, settings.tracker, kp, fit0.covariance)
     regions = BodyRegions(body)
     readers, images = _frames(trial, rig)
+    say(f"calibration {trial.calibration} ({len(rig)} cameras), {images} images per video")
     overlays: list[OverlayWriter] = []
     previous = []
     for reader in readers:  # skip to the start image
