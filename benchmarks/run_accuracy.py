@@ -16,14 +16,16 @@ scaled on the trial itself) and once with ``--no-scale`` (not with
 static trial of the same subject (30 images standing, every joint
 N(0, 0.05 rad) off neutral), as Pose2Sim's workflow scales on one; with
 ``--true-size`` also on the subject's own URDF with ``--no-scale``, which
-shows what fitting the size costs. Printed for each:
+shows what fitting the size costs. With ``--model-size`` the subject is
+erd_human at its own size, as in the keypoint issue's sequences, so that
+``--no-scale`` is that issue's fused tracking through ``run``. Printed for each:
 the joint-centre error [mm] (the map's points on the fitted and on the true
 subject) over all frames, at the first image (init) and over the first and
 last 100 frames, the joint-angle RMS and the mean second difference of the
 joint centres (jitter, beside the truth's own), and the wall time.
 
     python benchmarks/run_accuracy.py [--frames 300] [--seed 0] [--keep DIR] [--skeleton S]
-                                      [--scaled-only] [--static] [--true-size]
+                                      [--scaled-only] [--static] [--true-size] [--model-size]
 """
 
 from __future__ import annotations
@@ -57,12 +59,18 @@ STATIC_POSTURE = 0.05
 
 
 def write_trial(
-    root: Path, frames: int, rng: np.random.Generator, skeleton: str
+    root: Path, frames: int, rng: np.random.Generator, skeleton: str, model_size: bool = False
 ) -> tuple[Body, np.ndarray]:
-    """Render the subject's trial under ``root`` (module docstring); the subject and its poses."""
+    """Render the subject's trial under ``root`` (module docstring); the subject and its poses.
+
+    With ``model_size`` the subject is the model itself (every factor 1, the
+    factors still drawn so that the rest of the random stream is the same).
+    """
     base = Body.from_urdf(body_urdf("erd_human"))
     scaling = BodyScaling.of(base)
     factors = rng.uniform(0.9, 1.1, len(scaling.names))
+    if model_size:
+        factors = np.ones_like(factors)
     print(
         "subject's factors: "
         + ", ".join(f"{n} {s:.3f}" for n, s in zip(scaling.names, factors, strict=True))
@@ -127,13 +135,18 @@ def main() -> None:
         action="store_true",
         help="also run on the subject's own URDF, unscaled: what the size fit costs",
     )
+    parser.add_argument(
+        "--model-size",
+        action="store_true",
+        help="the subject is erd_human at its own size (the keypoint issue's sequences)",
+    )
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(args.keep or tmp)
         root.mkdir(parents=True, exist_ok=True)
         t0 = time.perf_counter()
-        subject, qs, rig = write_trial(root, args.frames, rng, args.skeleton)
+        subject, qs, rig = write_trial(root, args.frames, rng, args.skeleton, args.model_size)
         if args.static:  # its own stream: the moving trial stays the same
             static_rng = np.random.default_rng(args.seed + 1)
             write_static(root, subject, qs[0], rig, args.skeleton, static_rng)
