@@ -204,6 +204,50 @@ def test_the_person_who_agrees_with_the_body_is_chosen(body_cache):
     assert set(camera) == {0, 1, 2}
 
 
+def test_mirror_pairs_pair_each_side_with_the_other():
+    kmap = named_map("COCO_133", Body.from_urdf(body_urdf("human")))
+    pairs = {(kmap.names[a], kmap.names[b]) for a, b in kmap.mirror_pairs}
+    assert {("LHip", "RHip"), ("LHeel", "RHeel"), ("LPinky", "RPinky")} <= pairs
+    assert len(pairs) == 13 and not {"Nose"} & {n for pair in pairs for n in pair}
+    from kctrack.keypoints.keypoint_map import mirror_name
+
+    assert [mirror_name(n) for n in ("left_knee", "Right_Wrist", "knee_l", "Neck")] == [
+        "right_knee",
+        "Left_Wrist",
+        "knee_r",
+        None,
+    ]
+
+
+def test_left_and_right_come_back_as_the_body_has_them(body_cache):
+    """Camera 0 has the legs' sides swapped, camera 1 the whole person mirrored (seen as if
+    from behind): both come back as the body's sides; 3 px noise alone swaps nothing."""
+    body = load_body(body_cache, "human")
+    rng = np.random.default_rng(4)
+    rig = rig3()
+    q = standing(body, rng, yaw=0.3)
+    q[:2] = 0.0
+    q[body.model.joints[body.model.getJointId("hip_flexion_r")].idx_q] = 0.5  # legs apart
+    kmap = named_map("COCO_133", body)
+    kp = kmap.on_body(body)
+    packed = PackedRig.from_rig(rig)
+    world = kp.world_points(body, q)
+    for noise in (0.0, 3.0):
+        settings = DetectorSettings(noise=noise, missing=0, junk=0, distractor=False)
+        det = simulate_detections(body, rig, q[None], kmap, np.random.default_rng(5), settings)[0]
+        _, _, clean, _ = select_people(kp, world, packed, det)
+        legs = [(a, b) for a, b in kmap.mirror_pairs if kmap.names[a][1:] in
+                ("Hip", "Knee", "Ankle", "BigToe", "SmallToe", "Heel")]  # fmt: skip
+        for c, pairs in ((0, legs), (1, kmap.mirror_pairs)):
+            raw = det[c].copy()
+            for a, b in pairs:
+                i, j = kmap.indices[a], kmap.indices[b]
+                raw[:, [i, j]] = det[c][:, [j, i]]
+            det[c] = raw
+        _, _, uv, _ = select_people(kp, world, packed, det)
+        np.testing.assert_array_equal(uv, clean)
+
+
 @pytest.mark.parametrize("lying", [False, True])
 def test_init_on_exact_keypoints_recovers_the_pose(body_cache, lying):
     body = load_body(body_cache, "human")

@@ -10,6 +10,7 @@ reprojection kernels.
 from __future__ import annotations
 
 import functools
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +21,28 @@ from kctrack.exceptions import InputError, UnknownName
 from kctrack.keypoints.landmarks import LANDMARKS
 from kctrack.keypoints.skeletons import ALIASES, SKELETONS
 from kctrack.motion.point_velocity import placements_arrays
+
+_SIDES = (
+    (re.compile(r"^([LR])(?=[A-Z])"), {"L": "R", "R": "L"}),  # LHip, RKnee
+    (re.compile(r"(?i)(?<![a-z])(left|right)(?![a-z])"), None),  # left_hip, Right Wrist
+    (re.compile(r"(?<=_)([lr])$"), {"l": "r", "r": "l"}),  # knee_l
+)
+
+
+def mirror_name(name: str) -> str | None:
+    """The name of ``name``'s other side (``LHip`` -> ``RHip``), or None for a midline point."""
+    for pattern, swap in _SIDES:
+        if pattern.search(name):
+
+            def other(m: re.Match[str], swap: dict[str, str] | None = swap) -> str:
+                word = m.group(1)
+                if swap is not None:
+                    return swap[word]
+                out = "right" if word.lower() == "left" else "left"
+                return out.capitalize() if word[0].isupper() else out
+
+            return pattern.sub(other, name, count=1)
+    return None
 
 
 @dataclass(frozen=True)
@@ -41,6 +64,18 @@ class KeypointMap:
 
     def __len__(self) -> int:
         return len(self.names)
+
+    @functools.cached_property
+    def mirror_pairs(self) -> np.ndarray:
+        """``(n, 2)`` indices of the keypoints that are each other's mirror image.
+
+        Pairs by name: ``LHip``/``RHip``, ``left_knee``/``right_knee``,
+        ``wrist_l``/``wrist_r`` (what detectors call their sides).
+        """
+        index = {n: k for k, n in enumerate(self.names)}
+        pairs = [(k, index[m]) for k, n in enumerate(self.names)
+                 if (m := mirror_name(n)) is not None and m in index and index[m] > k]  # fmt: skip
+        return np.array(pairs, dtype=np.int64).reshape(-1, 2)
 
     def on_body(self, body: Body) -> BodyKeypoints:
         """The keypoints as points of Pinocchio joints; unknown frame names are refused."""

@@ -13,6 +13,14 @@ camera's confidences are multiplied by :math:`(\bar s / s_c)^2`, with
 :math:`s_c` the diagonal of the body's projected keypoints' box in camera
 c and :math:`\bar s` its median over the cameras: residuals then count as
 lengths at the body, and a far camera is not outweighed by near ones.
+
+**Left and right as the body has them.** Detectors mix up a person's sides
+now and then, a whole person seen from behind or one pair of limbs seen
+from the side. Each person is compared to the prediction as detected and
+mirrored (every left/right pair of the map exchanged), and the nearer
+counts. Then, in the chosen person, a pair whose two points each lie nearer
+the other's prediction, so that exchanging them at least halves their summed
+distance, is exchanged (:func:`sides_as_predicted`).
 """
 
 from __future__ import annotations
@@ -97,6 +105,40 @@ def best_person(people: np.ndarray, predicted: np.ndarray) -> tuple[int, float]:
     return k, float(median[k])
 
 
+#: a left/right pair is exchanged when that takes its summed distance below this share
+SWAP_GAIN = 0.5
+
+
+def mirrored(people: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """``people`` ``(P, K, 3)`` with every left/right pair ``(n, 2)`` exchanged."""
+    perm = np.arange(people.shape[1])
+    perm[pairs[:, 0]], perm[pairs[:, 1]] = pairs[:, 1], pairs[:, 0]
+    return people[:, perm]
+
+
+def sides_as_predicted(person: np.ndarray, predicted: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """``person`` ``(K, 3)`` with each pair that fits ``predicted`` (K, 2) better exchanged.
+
+    A pair ``(a, b)``, both detected and in view, is exchanged when
+    ``|a - p_b| + |b - p_a| < SWAP_GAIN (|a - p_a| + |b - p_b|)``.
+    """
+    if not len(pairs):
+        return person
+    a, b = pairs[:, 0], pairs[:, 1]
+    ok = (person[a, 2] > 0) & (person[b, 2] > 0)
+    ok &= np.isfinite(predicted[a, 0]) & np.isfinite(predicted[b, 0])
+    keep = np.linalg.norm(person[a, :2] - predicted[a], axis=1)
+    keep += np.linalg.norm(person[b, :2] - predicted[b], axis=1)
+    swap = np.linalg.norm(person[a, :2] - predicted[b], axis=1)
+    swap += np.linalg.norm(person[b, :2] - predicted[a], axis=1)
+    flip = ok & (swap < SWAP_GAIN * keep)
+    if not flip.any():
+        return person
+    out = person.copy()
+    out[a[flip]], out[b[flip]] = person[b[flip]], person[a[flip]]
+    return out
+
+
 def select_people(
     keypoints: BodyKeypoints,
     world: np.ndarray,
@@ -116,6 +158,12 @@ def select_people(
     mapped = keypoints.select(np.concatenate([p for _, p in with_people]))
     owner = np.concatenate([np.full(len(p), c) for c, p in with_people])
     median = _medians(mapped, predicted[owner])
+    pairs = keypoints.map.mirror_pairs
+    if len(pairs):  # a person seen the wrong way round counts mirrored
+        flipped = mirrored(mapped, pairs)
+        median_flipped = _medians(flipped, predicted[owner])
+        better = median_flipped < median
+        mapped[better], median[better] = flipped[better], median_flipped[better]
     all_sizes = projected_sizes(predicted)
     cams, idx, uv, conf, sizes = [], [], [], [], []
     for c, _ in with_people:
@@ -127,7 +175,7 @@ def select_people(
         size = float(all_sizes[c])
         if median[k] > max(GATE * size, MIN_GATE):
             continue
-        person = mapped[k]
+        person = sides_as_predicted(mapped[k], pred, pairs)
         rows = np.flatnonzero((person[:, 2] > 0) & np.isfinite(pred[:, 0]))
         cams.append(np.full(len(rows), c))
         idx.append(rows)

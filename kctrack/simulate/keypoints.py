@@ -4,7 +4,9 @@ The body's keypoints (a :class:`~kctrack.keypoints.keypoint_map.KeypointMap`)
 are projected at the true poses with Gaussian noise; a share is missing
 (c = 0), a share is junk anywhere in the image, and a second person, the
 same body moving otherwise and standing apart, is listed too, in random
-order. Written as Pose2Sim lays detections out (contract section 5).
+order. With ``swap``, a share of the views mixes up the person's sides as
+real detectors do: half of them the legs' (hips down), half the whole
+person's. Written as Pose2Sim lays detections out (contract section 5).
 """
 
 from __future__ import annotations
@@ -23,11 +25,16 @@ from kctrack.simulate.motion import smooth_motion
 
 @dataclass
 class DetectorSettings:
-    """Detector errors: ``noise`` [px] per axis, shares ``missing`` and ``junk``, a distractor."""
+    """Detector errors: ``noise`` [px] per axis, shares, a distractor.
+
+    ``missing``, ``junk`` and ``swap`` are shares of keypoints, keypoints and
+    views (sides mixed up).
+    """
 
     noise: float = 3.0
     missing: float = 0.1
     junk: float = 0.02
+    swap: float = 0.0
     distractor: bool = True
     distractor_offset: tuple[float, float, float] = (0.0, 1.6, 0.0)
 
@@ -56,7 +63,21 @@ def _detect(
             uv[junk] = rng.uniform((0, 0), cam.size, (junk.sum(), 2))
             person[kmap.indices[seen], :2] = uv[seen]
             person[kmap.indices[seen], 2] = rng.uniform(0.5, 1.0, seen.sum())
+            if settings.swap > 0 and rng.uniform() < settings.swap:  # no draw when 0
+                person = _sides_swapped(kmap, person, legs_only=rng.uniform() < 0.5)
         out.append(person)
+    return out
+
+
+def _sides_swapped(kmap: KeypointMap, person: np.ndarray, legs_only: bool) -> np.ndarray:
+    """``person`` (N, 3) with its left/right pairs exchanged: the legs' or all of them."""
+    legs = ("hip", "knee", "ankle", "toe", "heel")
+    out = person.copy()
+    for a, b in kmap.mirror_pairs:
+        if legs_only and not any(w in kmap.names[a].lower() for w in legs):
+            continue
+        i, j = kmap.indices[a], kmap.indices[b]
+        out[[i, j]] = person[[j, i]]
     return out
 
 
