@@ -221,7 +221,8 @@ def test_mirror_pairs_pair_each_side_with_the_other():
 
 def test_left_and_right_come_back_as_the_body_has_them(body_cache):
     """Camera 0 has the legs' sides swapped, camera 1 the whole person mirrored (seen as if
-    from behind): both come back as the body's sides; 3 px noise alone swaps nothing."""
+    from behind): both come back as the body's sides. With 3 px of noise, only pairs that
+    lie within the noise of each other may come back either way."""
     body = load_body(body_cache, "human")
     rng = np.random.default_rng(4)
     rig = rig3()
@@ -235,17 +236,54 @@ def test_left_and_right_come_back_as_the_body_has_them(body_cache):
     for noise in (0.0, 3.0):
         settings = DetectorSettings(noise=noise, missing=0, junk=0, distractor=False)
         det = simulate_detections(body, rig, q[None], kmap, np.random.default_rng(5), settings)[0]
-        _, _, clean, _ = select_people(kp, world, packed, det)
-        legs = [(a, b) for a, b in kmap.mirror_pairs if kmap.names[a][1:] in
-                ("Hip", "Knee", "Ankle", "BigToe", "SmallToe", "Heel")]  # fmt: skip
-        for c, pairs in ((0, legs), (1, kmap.mirror_pairs)):
-            raw = det[c].copy()
-            for a, b in pairs:
-                i, j = kmap.indices[a], kmap.indices[b]
-                raw[:, [i, j]] = det[c][:, [j, i]]
-            det[c] = raw
-        _, _, uv, _ = select_people(kp, world, packed, det)
-        np.testing.assert_array_equal(uv, clean)
+        camera, index, uv, _ = select_people(kp, world, packed, sides_mixed_up(kmap, det))
+        truth = np.array(
+            [rig.cameras[c].project(world[[i]])[0] for c, i in zip(camera, index, strict=True)]
+        )
+        mate = {int(a): int(b) for pair in kmap.mirror_pairs for a, b in (pair, pair[::-1])}
+        apart = np.array([
+            np.linalg.norm(truth[r] - rig.cameras[c].project(world[[mate[i]]])[0])
+            if i in mate else np.inf
+            for r, (c, i) in enumerate(zip(camera, index, strict=True))
+        ])  # fmt: skip
+        clear = apart > 4 * noise
+        assert clear.mean() > 0.9
+        err = np.linalg.norm(uv - truth, axis=1)[clear]
+        assert err.max() <= 5 * noise + 1e-9  # each detection back on its own side
+
+
+def sides_mixed_up(
+    kmap: KeypointMap, det: list[np.ndarray], cameras: tuple[int, ...] = (0, 1)
+) -> list[np.ndarray]:
+    """``det`` with camera 0's legs' sides swapped and camera 1's whole person mirrored."""
+    legs = [(a, b) for a, b in kmap.mirror_pairs if kmap.names[a][1:] in
+            ("Hip", "Knee", "Ankle", "BigToe", "SmallToe", "Heel")]  # fmt: skip
+    out = list(det)
+    for c, pairs in ((0, legs), (1, kmap.mirror_pairs)):
+        if c not in cameras:
+            continue
+        out[c] = det[c].copy()
+        for a, b in pairs:
+            i, j = kmap.indices[a], kmap.indices[b]
+            out[c][:, [i, j]] = det[c][:, [j, i]]
+    return out
+
+
+@pytest.mark.parametrize("camera", [0, 1])
+def test_init_takes_a_cameras_sides_as_the_others_see_them(body_cache, camera):
+    """One camera of three has the sides mixed up (camera 0 the legs', 1 the whole person's)."""
+    body = load_body(body_cache, "human")
+    rng = np.random.default_rng(5)
+    rig = rig3()
+    kmap = named_map("COCO_133", body)
+    kp = kmap.on_body(body)
+    q = standing(body, rng)
+    q[body.model.joints[body.model.getJointId("hip_flexion_r")].idx_q] = 0.5  # legs apart
+    settings = DetectorSettings(noise=0.0, missing=0, junk=0)
+    det = simulate_detections(body, rig, q[None], kmap, rng, settings)[0]
+    fit = fit_start_pose(body, rig, kp, sides_mixed_up(kmap, det, (camera,)))
+    err = np.linalg.norm(kp.world_points(body, fit.q) - kp.world_points(body, q), axis=1)
+    assert err.max() < 1e-6
 
 
 def test_a_detector_that_swaps_sides_swaps_the_legs_or_the_whole_person(body_cache):

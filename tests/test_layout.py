@@ -40,9 +40,10 @@ def test_a_calibration_folder_is_preferred_and_the_nearest_wins(tmp_path):
     assert Trial.discover(trial).calibration == near
 
 
-def test_a_calib_folder_without_a_toml_is_no_calibration(tmp_path):
-    trial = trial_tree(tmp_path)
-    (tmp_path / "S00_Calibration" / "intrinsics").mkdir(parents=True)
+def test_a_calib_folder_without_a_toml_or_above_the_session_is_no_calibration(tmp_path):
+    trial = trial_tree(tmp_path / "session")
+    (tmp_path / "session" / "S00_Calibration" / "intrinsics").mkdir(parents=True)
+    toml(tmp_path / "old_calib" / "elsewhere.toml", 1_000_000)  # above the session
     with pytest.raises(TrialError, match="calibration"):
         Trial.discover(trial)
 

@@ -57,7 +57,9 @@ def test_run_on_the_shared_static_trial_writes_every_output(tmp_path, capsys):
 
 
 def copy_trial(tmp_path: Path) -> Path:
-    trial = tmp_path / "trial"
+    """The shared trial as a session's trial: every folder the calibration search may see is
+    inside ``tmp_path`` (Pose2Sim's look reaches the session, two levels up)."""
+    trial = tmp_path / "session" / "participant" / "trial"
     shutil.copytree(TRIAL, trial)
     return trial
 

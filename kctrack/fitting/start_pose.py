@@ -5,7 +5,9 @@ r"""The start pose from one image's keypoints in every camera, with no guess fro
    reproject within a gate is a candidate skeleton, and each other camera
    lends it the person whose keypoints lie nearest its projection. The
    candidate that the most detections agree with is the person (ties: the
-   one nearest the point the cameras look at).
+   one nearest the point the cameras look at). Detectors mix up sides now
+   and then: a pair's second camera is tried mirrored too, and each lent
+   person's left/right pairs are set as the candidate predicts them.
 2. **A global start.** The person's keypoints are triangulated from all
    their views (:mod:`kctrack.keypoints.triangulation`), and the body's torso
    keypoints (hips, shoulders, neck) at its neutral pose are rigidly aligned
@@ -45,8 +47,10 @@ from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import (
     MIN_KEYPOINTS,
     best_person,
+    mirrored,
     projected_keypoints,
     projected_sizes,
+    sides_as_predicted,
     size_weights,
 )
 from kctrack.keypoints.triangulation import reprojection_errors, triangulate
@@ -89,36 +93,54 @@ def inlier_gate(rig: Rig) -> float:
     return max(15.0, 0.03 * max(float(np.hypot(*c.size)) for c in rig))
 
 
-def choose_person(rig: Rig, mapped: list[np.ndarray]) -> list[np.ndarray | None]:
-    """Per camera, the detections ``(K, 3)`` of the person consistent across cameras."""
+def choose_person(
+    rig: Rig, mapped: list[np.ndarray], pairs: np.ndarray | None = None
+) -> list[np.ndarray | None]:
+    """Per camera, the detections ``(K, 3)`` of the person consistent across cameras.
+
+    With the map's left/right ``pairs``, a pair's second camera's people are
+    tried mirrored too, and each lent person's pairs are set as the candidate
+    predicts them
+    (:func:`kctrack.keypoints.selection.sides_to_exchange`). Each pair whose
+    detected sides a candidate exchanges counts against it as one keypoint:
+    mirrored in every camera, a person is as consistent as detected, and the
+    detector is taken to be right more often than not.
+    """
     gate = inlier_gate(rig)
+    pairs = np.zeros((0, 2), np.int64) if pairs is None else pairs
     cams = [c for c, people in enumerate(mapped) if people.shape[0]]
     best: tuple[tuple[int, float], list[np.ndarray | None]] | None = None
     centre = _look_at_centre(rig)
     for a, b in itertools.combinations(cams, 2):
-        for i, j in itertools.product(range(len(mapped[a])), range(len(mapped[b]))):
+        # b's people also mirrored: one camera of a pair may see the sides the wrong way round
+        second = (
+            np.concatenate([mapped[b], mirrored(mapped[b], pairs)]) if len(pairs) else mapped[b]
+        )
+        for i, j in itertools.product(range(len(mapped[a])), range(len(second))):
             views: list[np.ndarray | None] = [None] * len(rig)
-            views[a], views[b] = mapped[a][i], mapped[b][j]
+            views[a], views[b] = mapped[a][i], second[j]
             X, count = triangulate(rig, views)
             err = reprojection_errors(rig, X, views)
             ok = np.isfinite(err[a]) & np.isfinite(err[b])
             if ok.sum() < MIN_KEYPOINTS or np.median(np.maximum(err[a], err[b])[ok]) > gate:
                 continue
-            support, chosen = 0, [None] * len(rig)
+            support, changed, chosen = 0, 0, [None] * len(rig)
             for c in cams:
                 pred = np.full((len(X), 2), np.nan)
                 front = np.isfinite(X[:, 0])
                 front[front] = rig.cameras[c].in_front(X[front])
                 if front.any():
                     pred[front] = rig.cameras[c].project(X[front])
-                k, d = best_person(mapped[c], pred)
+                people, flips = sides_as_predicted(mapped[c], pred[None], pairs)
+                k, d = best_person(people, pred)
                 if k < 0 or d > gate:
                     continue
-                chosen[c] = mapped[c][k]
-                dist = np.linalg.norm(mapped[c][k, :, :2] - pred, axis=1)
-                support += int(np.count_nonzero((mapped[c][k, :, 2] > 0) & (dist < gate)))
+                chosen[c] = person = people[k]
+                changed += int(flips[k])
+                dist = np.linalg.norm(person[:, :2] - pred, axis=1)
+                support += int(np.count_nonzero((person[:, 2] > 0) & (dist < gate)))
             mid = np.nanmean(X, axis=0)
-            score = (support, -float(np.linalg.norm(mid - centre)))
+            score = (support - changed, -float(np.linalg.norm(mid - centre)))
             if best is None or score > best[0]:
                 best = (score, chosen)
     if best is None:
@@ -257,7 +279,7 @@ def fit_start_pose(
     mapped = [kp.select(p) if p.size else np.zeros((0, len(kp), 3)) for p in detections]
     if sum(1 for m in mapped if (m[:, :, 2] > 0).any()) < 2:
         raise StartPoseError("keypoints in fewer than two cameras: a start pose needs two")
-    views = choose_person(rig, mapped)
+    views = choose_person(rig, mapped, kp.map.mirror_pairs)
     points, count = triangulate(rig, views)
     # drop detections far from the triangulation, then triangulate again
     err = reprojection_errors(rig, points, views)

@@ -16,11 +16,10 @@ lengths at the body, and a far camera is not outweighed by near ones.
 
 **Left and right as the body has them.** Detectors mix up a person's sides
 now and then, a whole person seen from behind or one pair of limbs seen
-from the side. Each person is compared to the prediction as detected and
-mirrored (every left/right pair of the map exchanged), and the nearer
-counts. Then, in the chosen person, a pair whose two points each lie nearer
-the other's prediction, so that exchanging them at least halves their summed
-distance, is exchanged (:func:`sides_as_predicted`).
+from the side. Before people are compared, in each of them a left/right
+pair of the map whose two points each lie nearer the other's prediction, so
+that exchanging them at least halves their summed distance, is exchanged
+(:func:`sides_as_predicted`); a whole person mirrored comes back whole.
 """
 
 from __future__ import annotations
@@ -116,27 +115,45 @@ def mirrored(people: np.ndarray, pairs: np.ndarray) -> np.ndarray:
     return people[:, perm]
 
 
-def sides_as_predicted(person: np.ndarray, predicted: np.ndarray, pairs: np.ndarray) -> np.ndarray:
-    """``person`` ``(K, 3)`` with each pair that fits ``predicted`` (K, 2) better exchanged.
+def sides_to_exchange(people: np.ndarray, predicted: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """Which ``pairs`` ``(n, 2)`` of ``people`` ``(..., K, 3)`` fit the prediction exchanged.
 
-    A pair ``(a, b)``, both detected and in view, is exchanged when
-    ``|a - p_b| + |b - p_a| < SWAP_GAIN (|a - p_a| + |b - p_b|)``.
+    ``predicted`` is ``(..., K, 2)``; the answer a bool array ``(..., n)``.
+    A pair ``(a, b)`` both of whose predictions are in view is exchanged when
+    its detected points' summed distance to the other side's predictions is
+    below ``SWAP_GAIN`` times that to their own (``|a - p_b| + |b - p_a|``
+    against ``|a - p_a| + |b - p_b|``, one term when one side is missed).
+    """
+    a, b = pairs[:, 0], pairs[:, 1]
+    pa, pb = people[..., a, :], people[..., b, :]
+    qa, qb = predicted[..., a, :], predicted[..., b, :]
+    seen_a, seen_b = pa[..., 2] > 0, pb[..., 2] > 0
+    ok = (seen_a | seen_b) & np.isfinite(qa[..., 0]) & np.isfinite(qb[..., 0])
+
+    def gap(x: np.ndarray, y: np.ndarray, seen: np.ndarray) -> np.ndarray:
+        return np.where(seen, np.linalg.norm(x[..., :2] - y, axis=-1), 0.0)
+
+    keep = gap(pa, qa, seen_a) + gap(pb, qb, seen_b)
+    swap = gap(pa, qb, seen_a) + gap(pb, qa, seen_b)
+    return ok & (swap < SWAP_GAIN * keep)
+
+
+def sides_as_predicted(
+    people: np.ndarray, predicted: np.ndarray, pairs: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``people`` ``(..., K, 3)`` with the pairs of :func:`sides_to_exchange` exchanged.
+
+    Also returned: how many pairs each person had exchanged ``(...)``.
     """
     if not len(pairs):
-        return person
-    a, b = pairs[:, 0], pairs[:, 1]
-    ok = (person[a, 2] > 0) & (person[b, 2] > 0)
-    ok &= np.isfinite(predicted[a, 0]) & np.isfinite(predicted[b, 0])
-    keep = np.linalg.norm(person[a, :2] - predicted[a], axis=1)
-    keep += np.linalg.norm(person[b, :2] - predicted[b], axis=1)
-    swap = np.linalg.norm(person[a, :2] - predicted[b], axis=1)
-    swap += np.linalg.norm(person[b, :2] - predicted[a], axis=1)
-    flip = ok & (swap < SWAP_GAIN * keep)
-    if not flip.any():
-        return person
-    out = person.copy()
-    out[a[flip]], out[b[flip]] = person[b[flip]], person[a[flip]]
-    return out
+        return people, np.zeros(people.shape[:-2], np.int64)
+    flip = sides_to_exchange(people, predicted, pairs)
+    out = people.copy()
+    for n in np.flatnonzero(flip.reshape(-1, len(pairs)).any(axis=0)):
+        a, b = pairs[n]
+        rows = flip[..., n]
+        out[rows, a], out[rows, b] = people[rows, b], people[rows, a]
+    return out, flip.sum(axis=-1)
 
 
 def select_people(
@@ -159,11 +176,9 @@ def select_people(
     owner = np.concatenate([np.full(len(p), c) for c, p in with_people])
     median = _medians(mapped, predicted[owner])
     pairs = keypoints.map.mirror_pairs
-    if len(pairs):  # a person seen the wrong way round counts mirrored
-        flipped = mirrored(mapped, pairs)
-        median_flipped = _medians(flipped, predicted[owner])
-        better = median_flipped < median
-        mapped[better], median[better] = flipped[better], median_flipped[better]
+    if len(pairs):  # each person's sides as the body has them, then compared
+        mapped, _ = sides_as_predicted(mapped, predicted[owner], pairs)
+        median = _medians(mapped, predicted[owner])
     all_sizes = projected_sizes(predicted)
     cams, idx, uv, conf, sizes = [], [], [], [], []
     for c, _ in with_people:
@@ -175,7 +190,7 @@ def select_people(
         size = float(all_sizes[c])
         if median[k] > max(GATE * size, MIN_GATE):
             continue
-        person = sides_as_predicted(mapped[k], pred, pairs)
+        person = mapped[k]
         rows = np.flatnonzero((person[:, 2] > 0) & np.isfinite(pred[:, 0]))
         cams.append(np.full(len(rows), c))
         idx.append(rows)

@@ -3,8 +3,9 @@
 ``videos/`` holds one video file or image folder per camera, ``pose/`` the
 keypoint folders of section 5, and the calibration TOML sits in a
 ``calibration/`` folder of the trial or of the nearest parent that has one
-(or, as Pose2Sim finds it, a folder whose name contains ``calib``, such as
-its demo's ``S00_Calibration/``; of several TOMLs, the newest, as Pose2Sim
+(or, as Pose2Sim finds it, a folder whose name contains ``calib`` in the
+trial, participant or session folder, such as its demo's
+``S00_Calibration/``; of several TOMLs, the newest, as Pose2Sim
 takes "the lastly created calibration file"). Pose2Sim's ``Config.toml``
 files give the skeleton and frame rate, each key from the trial's file or,
 where that leaves it out, the nearest one above (participant, session), as
@@ -29,15 +30,21 @@ class TrialError(InputError):
     """A trial folder that lacks what a run needs."""
 
 
+#: how far above a trial Pose2Sim looks for its calibration folder (participant, session)
+POSE2SIM_LEVELS = 2
+
+
 def calibration_folder(trial: Path) -> Path | None:
     """The folder of the calibration TOML, searched from ``trial`` up.
 
-    In each folder: ``calibration/``, else a folder named as Pose2Sim finds
-    it (``calib`` in its name); either must hold a TOML.
+    ``calibration/`` in the trial or its nearest parent that has one (with a
+    TOML); failing that, as Pose2Sim finds it, a folder named ``*calib*``
+    with a TOML in the trial, its participant or its session folder.
     """
     for folder in (trial, *trial.parents):
         if any((folder / "calibration").glob("*.toml")):
             return folder / "calibration"
+    for folder in (trial, *trial.parents)[: POSE2SIM_LEVELS + 1]:
         try:
             named = sorted(
                 p
