@@ -269,23 +269,6 @@ def sides_mixed_up(
     return out
 
 
-@pytest.mark.parametrize("camera", [0, 1])
-def test_init_takes_a_cameras_sides_as_the_others_see_them(body_cache, camera):
-    """One camera of three has the sides mixed up (camera 0 the legs', 1 the whole person's)."""
-    body = load_body(body_cache, "human")
-    rng = np.random.default_rng(5)
-    rig = rig3()
-    kmap = named_map("COCO_133", body)
-    kp = kmap.on_body(body)
-    q = standing(body, rng)
-    q[body.model.joints[body.model.getJointId("hip_flexion_r")].idx_q] = 0.5  # legs apart
-    settings = DetectorSettings(noise=0.0, missing=0, junk=0)
-    det = simulate_detections(body, rig, q[None], kmap, rng, settings)[0]
-    fit = fit_start_pose(body, rig, kp, sides_mixed_up(kmap, det, (camera,)))
-    err = np.linalg.norm(kp.world_points(body, fit.q) - kp.world_points(body, q), axis=1)
-    assert err.max() < 1e-6
-
-
 def test_a_detector_that_swaps_sides_swaps_the_legs_or_the_whole_person(body_cache):
     body = load_body(body_cache, "human")
     rig = rig3()
@@ -309,8 +292,10 @@ def test_a_detector_that_swaps_sides_swaps_the_legs_or_the_whole_person(body_cac
     assert kinds == {True, False}  # both kinds over 24 views
 
 
-@pytest.mark.parametrize("lying", [False, True])
-def test_init_on_exact_keypoints_recovers_the_pose(body_cache, lying):
+@pytest.mark.parametrize("lying, mixed_up", [(False, ()), (True, ()), (False, (0,)), (False, (1,))])
+def test_init_on_exact_keypoints_recovers_the_pose(body_cache, lying, mixed_up):
+    """Also when one camera of three has the sides mixed up (``sides_mixed_up``): its sides
+    are taken as the other two see them."""
     body = load_body(body_cache, "human")
     rng = np.random.default_rng(5)
     rig = rig3()
@@ -318,10 +303,12 @@ def test_init_on_exact_keypoints_recovers_the_pose(body_cache, lying):
     kp = kmap.on_body(body)
     for _ in range(2):
         q = standing(body, rng, lying=lying)
+        if mixed_up:  # legs apart, so that their sides show
+            q[body.model.joints[body.model.getJointId("hip_flexion_r")].idx_q] = 0.5
         det = simulate_detections(
             body, rig, q[None], kmap, rng, DetectorSettings(noise=0.0, missing=0, junk=0)
         )[0]
-        fit = fit_start_pose(body, rig, kp, det)
+        fit = fit_start_pose(body, rig, kp, sides_mixed_up(kmap, det, mixed_up))
         err = np.linalg.norm(kp.world_points(body, fit.q) - kp.world_points(body, q), axis=1)
         assert err.max() < 1e-6
 
