@@ -17,9 +17,9 @@ lengths at the body, and a far camera is not outweighed by near ones.
 **Left and right as the body has them.** Detectors mix up a person's sides
 now and then, a whole person seen from behind or one pair of limbs seen
 from the side. Before people are compared, in each of them a left/right
-pair of the map whose two points each lie nearer the other's prediction, so
-that exchanging them at least halves their summed distance, is exchanged
-(:func:`sides_as_predicted`); a whole person mirrored comes back whole.
+pair of the map is exchanged when that at least halves its detected points'
+summed distance to the predictions (:func:`sides_to_exchange`); a whole
+person mirrored comes back whole.
 """
 
 from __future__ import annotations
@@ -116,9 +116,9 @@ def mirrored(people: np.ndarray, pairs: np.ndarray) -> np.ndarray:
 
 
 def sides_to_exchange(people: np.ndarray, predicted: np.ndarray, pairs: np.ndarray) -> np.ndarray:
-    """Which ``pairs`` ``(n, 2)`` of ``people`` ``(..., K, 3)`` fit the prediction exchanged.
+    """Which ``pairs`` ``(n, 2)`` of ``people`` ``(P, K, 3)`` fit the prediction exchanged.
 
-    ``predicted`` is ``(..., K, 2)``; the answer a bool array ``(..., n)``.
+    ``predicted`` is ``(P, K, 2)`` or ``(1, K, 2)``; the answer ``(P, n)`` bools.
     A pair ``(a, b)`` both of whose predictions are in view is exchanged when
     its detected points' summed distance to the other side's predictions is
     below ``SWAP_GAIN`` times that to their own (``|a - p_b| + |b - p_a|``
@@ -141,17 +141,17 @@ def sides_to_exchange(people: np.ndarray, predicted: np.ndarray, pairs: np.ndarr
 def sides_as_predicted(
     people: np.ndarray, predicted: np.ndarray, pairs: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``people`` ``(..., K, 3)`` with the pairs of :func:`sides_to_exchange` exchanged.
+    """``people`` ``(P, K, 3)`` with the pairs of :func:`sides_to_exchange` exchanged.
 
-    Also returned: how many pairs each person had exchanged ``(...)``.
+    Also returned: how many pairs each person had exchanged ``(P,)``.
     """
     if not len(pairs):
-        return people, np.zeros(people.shape[:-2], np.int64)
+        return people, np.zeros(len(people), np.int64)
     flip = sides_to_exchange(people, predicted, pairs)
     out = people.copy()
-    for n in np.flatnonzero(flip.reshape(-1, len(pairs)).any(axis=0)):
+    for n in np.flatnonzero(flip.any(axis=0)):
         a, b = pairs[n]
-        rows = flip[..., n]
+        rows = flip[:, n]
         out[rows, a], out[rows, b] = people[rows, b], people[rows, a]
     return out, flip.sum(axis=-1)
 
@@ -174,11 +174,9 @@ def select_people(
     # every camera's people at once: one gather, one sort
     mapped = keypoints.select(np.concatenate([p for _, p in with_people]))
     owner = np.concatenate([np.full(len(p), c) for c, p in with_people])
+    # each person's sides as the body has them, then compared
+    mapped, _ = sides_as_predicted(mapped, predicted[owner], keypoints.map.mirror_pairs)
     median = _medians(mapped, predicted[owner])
-    pairs = keypoints.map.mirror_pairs
-    if len(pairs):  # each person's sides as the body has them, then compared
-        mapped, _ = sides_as_predicted(mapped, predicted[owner], pairs)
-        median = _medians(mapped, predicted[owner])
     all_sizes = projected_sizes(predicted)
     cams, idx, uv, conf, sizes = [], [], [], [], []
     for c, _ in with_people:
