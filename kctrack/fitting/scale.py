@@ -33,6 +33,7 @@ fitted size can be trusted for.
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass
 
@@ -123,10 +124,25 @@ class BodyScaling:
             links.append(segment_group(on[0]) if on else names[g])
         return cls(names, np.array(joints), np.array(groups), np.array(t0), link_groups, links)
 
+    @functools.cached_property
+    def _averaging(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per joint, the weights of its groups' mean ``(njoints, ngroups)``; joints without."""
+        M = np.zeros((len(self.link_groups), len(self.names)))
+        for j, g in enumerate(self.link_groups):
+            for k in g:
+                M[j, k] += 1.0 / len(g)
+        return M, np.array([not g for g in self.link_groups])
+
     def link_factors(self, s: np.ndarray) -> np.ndarray:
-        """Per Pinocchio joint, the factor of its part's geometry and offsets."""
-        overall = float(np.exp(np.mean(np.log(s))))
-        return np.array([float(np.mean(s[g])) if g else overall for g in self.link_groups])
+        """Per Pinocchio joint, the factor of its part's geometry and offsets.
+
+        The mean of its groups' factors; a part without one takes the factors'
+        geometric mean.
+        """
+        M, alone = self._averaging
+        out = M @ s
+        out[alone] = float(np.exp(np.mean(np.log(s))))
+        return out
 
     def apply(self, body: Body, s: np.ndarray) -> None:
         """Set ``body``'s joint placements to the factors ``s`` (in place)."""
@@ -189,6 +205,15 @@ class _Image:
         return cls(rows, camera, target, weight)
 
 
+def _scaled(
+    body: Body, scaling: BodyScaling, kp: BodyKeypoints, log_s: np.ndarray
+) -> BodyKeypoints:
+    """Set ``body``'s placements to factors ``exp(log_s)``; the keypoints scaled with them."""
+    s = np.exp(log_s)
+    scaling.apply(body, s)
+    return scaling.keypoints(kp, s)
+
+
 def _residuals(
     body: Body,
     scaling: BodyScaling,
@@ -197,11 +222,15 @@ def _residuals(
     log_s: np.ndarray,
     poses: list[np.ndarray],
     images: list[_Image],
+    kps: BodyKeypoints | None = None,
 ) -> np.ndarray:
-    """All images' keypoint residuals ``(M, 2)`` [px] at factors ``exp(log_s)`` (0 if behind)."""
-    s = np.exp(log_s)
-    scaling.apply(body, s)
-    kps = scaling.keypoints(kp, s)
+    """All images' keypoint residuals ``(M, 2)`` [px] at factors ``exp(log_s)`` (0 if behind).
+
+    ``kps``: the keypoints already scaled to ``exp(log_s)``, the body's
+    placements already set (:func:`_scaled`), to skip both.
+    """
+    if kps is None:
+        kps = _scaled(body, scaling, kp, log_s)
     out = []
     for q, im in zip(poses, images, strict=True):
         pred = projected_keypoints(kps.world_points(body, q), rig)[im.camera, im.rows]
@@ -268,13 +297,18 @@ def fit_scale(
             minus = _residuals(body, scaling, kp, packed, log_s - e, poses, images)
             J[:, g] = (plus - minus).ravel() / (2 * h)
         start = 0
+        kps = _scaled(body, scaling, kp, log_s)  # the pose columns share the factors
         for i, (q, im) in enumerate(zip(poses, images, strict=True)):
             rows = slice(2 * start, 2 * (start + len(im.rows)))
             for v in range(nv):
                 e = np.zeros(nv)
                 e[v] = h
-                plus = _residuals(body, scaling, kp, packed, log_s, [body.integrate(q, e)], [im])
-                minus = _residuals(body, scaling, kp, packed, log_s, [body.integrate(q, -e)], [im])
+                plus = _residuals(
+                    body, scaling, kp, packed, log_s, [body.integrate(q, e)], [im], kps
+                )
+                minus = _residuals(
+                    body, scaling, kp, packed, log_s, [body.integrate(q, -e)], [im], kps
+                )
                 J[rows, n + i * nv + v] = (plus - minus).ravel() / (2 * h)
             start += len(im.rows)
         A = J.T @ (w[:, None] * J)
