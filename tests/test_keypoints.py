@@ -195,13 +195,15 @@ def test_the_person_who_agrees_with_the_body_is_chosen(body_cache):
         body, rig, q[None], kmap, rng, DetectorSettings(noise=0.0, missing=0, junk=0)
     )[0]
     assert all(len(d) == 2 for d in det)  # the distractor is in every view, in random order
-    camera, index, uv, _ = select_people(kp, kp.world_points(body, q), PackedRig.from_rig(rig), det)
+    camera, index, uv, _, exchanged = select_people(
+        kp, kp.world_points(body, q), PackedRig.from_rig(rig), det
+    )
     truth = [
         rig.cameras[c].project(kp.world_points(body, q)[[i]])[0]
         for c, i in zip(camera, index, strict=True)
     ]
     np.testing.assert_allclose(uv, truth, atol=1e-9)
-    assert set(camera) == {0, 1, 2}
+    assert set(camera) == {0, 1, 2} and not exchanged.any()
 
 
 def test_mirror_pairs_pair_each_side_with_the_other():
@@ -236,7 +238,11 @@ def test_left_and_right_come_back_as_the_body_has_them(body_cache):
     for noise in (0.0, 3.0):
         settings = DetectorSettings(noise=noise, missing=0, junk=0, distractor=False)
         det = simulate_detections(body, rig, q[None], kmap, np.random.default_rng(5), settings)[0]
-        camera, index, uv, _ = select_people(kp, world, packed, sides_mixed_up(kmap, det))
+        camera, index, uv, _, exchanged = select_people(
+            kp, world, packed, sides_mixed_up(kmap, det)
+        )
+        if noise == 0.0:  # the legs' 6 pairs in camera 0, all 13 in camera 1, none in 2
+            assert exchanged.tolist() == [6, len(kmap.mirror_pairs), 0]
         truth = np.array(
             [rig.cameras[c].project(world[[i]])[0] for c, i in zip(camera, index, strict=True)]
         )
@@ -483,6 +489,32 @@ def test_a_body_nobody_agrees_with_is_fitted_afresh(body_cache):
     assert seq.restarts == [PATIENCE]
     assert err[:PATIENCE].min() > 0.5  # nobody agreed: the keypoints could not pull it back
     assert err[PATIENCE:].max() < 0.02
+
+
+def test_tracking_through_detections_with_their_sides_mixed_up(body_cache):
+    """Every view's sides mixed up (the legs' or the whole person's): the track holds, and
+    each frame says, per camera, how many pairs it took the other way round."""
+    from conftest import DetectionFolders
+
+    from kctrack.io.pose_table import PoseTable
+    from kctrack.tracking.sequence import sides_exchanged_share, track_sequence
+
+    body = load_body(body_cache, "human")
+    sim, kp, _ = fused_sequence(body, 12)
+    settings = DetectorSettings(swap=1.0, distractor=False)
+    det = simulate_detections(body, sim.rig, sim.qs, kp.map, np.random.default_rng(1), settings)
+    seq = track_sequence(
+        body,
+        sim.rig,
+        sim.observations,
+        PoseTable.from_configurations(body, [0], [sim.qs[0]]),
+        keypoints=DetectionFolders(det),
+        keypoint_map=kp,
+    )
+    truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))
+    assert np.degrees(pose_errors(truth, seq.table).joint_rms) < 1.0  # 0.37; sides unknown 2.1
+    share = sides_exchanged_share(seq.results, len(sim.rig))
+    assert share.min() > 0.9  # each camera's mixed-up views seen as such
 
 
 def test_each_skeletons_keypoint_count_names_it_back():

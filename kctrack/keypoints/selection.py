@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import statistics
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -156,13 +157,24 @@ def sides_as_predicted(
     return out, flip.sum(axis=-1)
 
 
+class ChosenKeypoints(NamedTuple):
+    """The tracked body's detections, one row each, and the sides set per camera."""
+
+    camera: np.ndarray
+    index: np.ndarray
+    uv: np.ndarray
+    confidence: np.ndarray
+    #: per rig camera, the left/right pairs of its chosen person exchanged (0 without one)
+    exchanged: np.ndarray
+
+
 def select_people(
     keypoints: BodyKeypoints,
     world: np.ndarray,
     rig: PackedRig,
     detections: list[np.ndarray],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-    """The detections of the tracked body: ``camera, keypoint index, uv, confidence`` rows.
+) -> ChosenKeypoints | None:
+    """The detections of the tracked body, as ``camera, keypoint index, uv, confidence`` rows.
 
     ``world`` (K, 3) holds the map's points on the body at the predicted pose.
     None when no camera has a person that agrees with it.
@@ -175,7 +187,8 @@ def select_people(
     mapped = keypoints.select(np.concatenate([p for _, p in with_people]))
     owner = np.concatenate([np.full(len(p), c) for c, p in with_people])
     # each person's sides as the body has them, then compared
-    mapped, _ = sides_as_predicted(mapped, predicted[owner], keypoints.map.mirror_pairs)
+    mapped, flips = sides_as_predicted(mapped, predicted[owner], keypoints.map.mirror_pairs)
+    exchanged = np.zeros(len(detections), np.int64)
     median = _medians(mapped, predicted[owner])
     all_sizes = projected_sizes(predicted)
     cams, idx, uv, conf, sizes = [], [], [], [], []
@@ -189,6 +202,7 @@ def select_people(
         if median[k] > max(GATE * size, MIN_GATE):
             continue
         person = mapped[k]
+        exchanged[c] = flips[k]
         rows = np.flatnonzero((person[:, 2] > 0) & np.isfinite(pred[:, 0]))
         cams.append(np.full(len(rows), c))
         idx.append(rows)
@@ -198,9 +212,10 @@ def select_people(
     if not cams:
         return None
     conf = [c * f for c, f in zip(conf, size_weights(sizes), strict=True)]
-    return (
+    return ChosenKeypoints(
         np.concatenate(cams).astype(np.int64),
         np.concatenate(idx).astype(np.int64),
         np.concatenate(uv),
         np.concatenate(conf),
+        exchanged,
     )

@@ -79,6 +79,19 @@ def keypoint_residual_series(results: list[FrameResult], n_cameras: int) -> np.n
     return out
 
 
+def sides_exchanged_share(results: list[FrameResult], n_cameras: int) -> np.ndarray:
+    """Per camera, the share of its views with keypoints whose sides were exchanged (NaN: none)."""
+    used = np.zeros(n_cameras)
+    flipped = np.zeros(n_cameras)
+    for r in results:
+        seen = np.unique(r.keypoint_camera)
+        used[seen] += 1
+        if len(r.sides_exchanged) == n_cameras:
+            flipped[seen] += r.sides_exchanged[seen] > 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(used > 0, flipped / used, np.nan)
+
+
 def pixel_residual_series(results: list[FrameResult], n_cameras: int) -> np.ndarray:
     """Per camera and step, the median pixel residual [px] ``(C, F)``; NaN where none."""
     out = np.full((n_cameras, len(results)), np.nan)

@@ -156,7 +156,9 @@ class FrameResult:
     ``costs`` the robust objective under the frame's final scale, before and
     after each step taken with it; ``pinned`` the joints not estimated;
     ``keypoint_residuals`` [px] and ``keypoint_camera`` the keypoints used
-    (rig indices), at the estimate.
+    (rig indices), at the estimate; ``sides_exchanged`` per rig camera the
+    left/right pairs of its detections taken the other way round
+    (:mod:`kctrack.keypoints.selection`).
     """
 
     frame: int
@@ -173,6 +175,7 @@ class FrameResult:
     keypoint_camera: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     keypoint_residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))
     keypoint_scale: float = float("nan")
+    sides_exchanged: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     _covariance_inputs: _CovarianceInputs | None = field(default=None, repr=False)
     _posterior: np.ndarray | None = field(default=None, repr=False)
     _valid: np.ndarray | None = field(default=None, repr=False)
@@ -521,7 +524,8 @@ class Tracker:
         P_pred = self._pose_filter.predicted()
         q_r = result.q
         x0 = Configuration(body, q_r, parts=False, joints=self._keypoint_joints)
-        kp_term = self._keypoint_term(x0, keypoints)
+        kp_term, exchanged = self._keypoint_term(x0, keypoints)
+        result.sides_exchanged = exchanged
         H_rel = marginalize(H, P_pred)
         # what a smoother needs of this frame (kctrack.tracking.smoother); the update
         # replaces P with a new array, so the one held here stays the pose's before it
@@ -557,8 +561,13 @@ class Tracker:
             self._rest_weight = rest_weight(scale_from_median(kstate.median, 0.0))
 
     # ------------------------------------------------------------ keypoints
-    def _keypoint_term(self, x: Configuration, detections: list[np.ndarray]) -> KeypointTerm | None:
-        """The keypoint term of the people who agree with the body at ``x``, per camera."""
+    def _keypoint_term(
+        self, x: Configuration, detections: list[np.ndarray]
+    ) -> tuple[KeypointTerm | None, np.ndarray]:
+        """The keypoint term of the people who agree with the body at ``x``, per camera.
+
+        Also: per camera, the left/right pairs whose sides were exchanged.
+        """
         if self.keypoints is None:
             raise ValueError("keypoints given, but the tracker has no keypoint map")
         opt, kp = self.options, self.keypoints
@@ -566,9 +575,9 @@ class Tracker:
         world = np.einsum("kij,kj->ki", x.joint_R[rows], kp.local) + x.joint_t[rows]
         chosen = select_people(kp, world, self._packed_rig, detections)
         if chosen is None:
-            return None
-        camera, index, target, weight = chosen
-        return KeypointTerm(
+            return None, np.zeros(len(self.rig), np.int64)
+        camera, index, target, weight, exchanged = chosen
+        term = KeypointTerm(
             kp.joint[index],
             kp.local[index],
             camera,
@@ -579,3 +588,4 @@ class Tracker:
             opt.loss_k,
             KEYPOINT_MIN_SCALE,
         )
+        return term, exchanged

@@ -47,6 +47,7 @@ from kctrack.tracking.sequence import (
     FusedSteps,
     keypoint_residual_series,
     pixel_residual_series,
+    sides_exchanged_share,
 )
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
@@ -339,6 +340,14 @@ def run_trial(
             writer.discard()
         raise
     residuals = np.concatenate([r.keypoint_residuals for r in results])
+    exchanged = sides_exchanged_share(results, len(rig))
+    if np.nansum(exchanged) > 0:
+        worst = int(np.nanargmax(exchanged))
+        say(
+            f"left/right of the detections taken the other way round in "
+            f"{np.nanmean(exchanged):.1%} of the views (most: {rig.names[worst]}, "
+            f"{exchanged[worst]:.1%})"
+        )
     return {
         "frames": len(frames),
         "pixels": int(np.median([r.n_used for r in results])),
