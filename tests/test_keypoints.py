@@ -239,7 +239,7 @@ def test_left_and_right_come_back_as_the_body_has_them(body_cache):
         settings = DetectorSettings(noise=noise, missing=0, junk=0, distractor=False)
         det = simulate_detections(body, rig, q[None], kmap, np.random.default_rng(5), settings)[0]
         camera, index, uv, _, exchanged = select_people(
-            kp, world, packed, sides_mixed_up(kmap, det)
+            kp, world, packed, sides_mixed_up(kmap, det, legs=(0,), whole=(1,))
         )
         if noise == 0.0:  # the legs' 6 pairs in camera 0, all 13 in camera 1, none in 2
             assert exchanged.tolist() == [6, len(kmap.mirror_pairs), 0]
@@ -259,17 +259,16 @@ def test_left_and_right_come_back_as_the_body_has_them(body_cache):
 
 
 def sides_mixed_up(
-    kmap: KeypointMap, det: list[np.ndarray], cameras: tuple[int, ...] = (0, 1)
+    kmap: KeypointMap, det: list[np.ndarray], legs: tuple[int, ...], whole: tuple[int, ...]
 ) -> list[np.ndarray]:
-    """``det`` with camera 0's legs' sides swapped and camera 1's whole person mirrored."""
-    legs = [(a, b) for a, b in kmap.mirror_pairs if kmap.names[a][1:] in
-            ("Hip", "Knee", "Ankle", "BigToe", "SmallToe", "Heel")]  # fmt: skip
+    """``det`` with the legs' sides swapped in cameras ``legs``, the whole person mirrored in
+    cameras ``whole``."""
+    leg_pairs = [(a, b) for a, b in kmap.mirror_pairs if kmap.names[a][1:] in
+                 ("Hip", "Knee", "Ankle", "BigToe", "SmallToe", "Heel")]  # fmt: skip
     out = list(det)
-    for c, pairs in ((0, legs), (1, kmap.mirror_pairs)):
-        if c not in cameras:
-            continue
+    for c in (*legs, *whole):
         out[c] = det[c].copy()
-        for a, b in pairs:
+        for a, b in leg_pairs if c in legs else kmap.mirror_pairs:
             i, j = kmap.indices[a], kmap.indices[b]
             out[c][:, [i, j]] = det[c][:, [j, i]]
     return out
@@ -298,10 +297,14 @@ def test_a_detector_that_swaps_sides_swaps_the_legs_or_the_whole_person(body_cac
     assert kinds == {True, False}  # both kinds over 24 views
 
 
-@pytest.mark.parametrize("lying, mixed_up", [(False, ()), (True, ()), (False, (0,)), (False, (1,))])
-def test_init_on_exact_keypoints_recovers_the_pose(body_cache, lying, mixed_up):
+@pytest.mark.parametrize(
+    "lying, legs, whole",
+    [(False, (), ()), (True, (), ()), (False, (0,), ()), (False, (), (1,)), (False, (), (0, 1))],
+)
+def test_init_on_exact_keypoints_recovers_the_pose(body_cache, lying, legs, whole):
     """Also when one camera of three has the sides mixed up (``sides_mixed_up``): its sides
-    are taken as the other two see them."""
+    are taken as the other two see them; and when two of three see the whole person
+    mirrored, the body's shape outvotes them."""
     body = load_body(body_cache, "human")
     rng = np.random.default_rng(5)
     rig = rig3()
@@ -309,12 +312,12 @@ def test_init_on_exact_keypoints_recovers_the_pose(body_cache, lying, mixed_up):
     kp = kmap.on_body(body)
     for _ in range(2):
         q = standing(body, rng, lying=lying)
-        if mixed_up:  # legs apart, so that their sides show
+        if legs or whole:  # legs apart, so that their sides show
             q[body.model.joints[body.model.getJointId("hip_flexion_r")].idx_q] = 0.5
         det = simulate_detections(
             body, rig, q[None], kmap, rng, DetectorSettings(noise=0.0, missing=0, junk=0)
         )[0]
-        fit = fit_start_pose(body, rig, kp, sides_mixed_up(kmap, det, mixed_up))
+        fit = fit_start_pose(body, rig, kp, sides_mixed_up(kmap, det, legs, whole))
         err = np.linalg.norm(kp.world_points(body, fit.q) - kp.world_points(body, q), axis=1)
         assert err.max() < 1e-6
 

@@ -7,7 +7,9 @@ r"""The start pose from one image's keypoints in every camera, with no guess fro
    candidate that the most detections agree with is the person (ties: the
    one nearest the point the cameras look at). Detectors mix up sides now
    and then: a pair's second camera is tried mirrored too, and each lent
-   person's left/right pairs are set as the candidate predicts them.
+   person's left/right pairs are set as the candidate predicts them. When
+   that changed any, the cameras disagreed, and the whole person mirrored
+   is fitted too (3.): the body's shape, not the cameras' vote, decides.
 2. **A global start.** The person's keypoints are triangulated from all
    their views (:mod:`kctrack.keypoints.triangulation`), and the body's torso
    keypoints (hips, shoulders, neck) at its neutral pose are rigidly aligned
@@ -95,8 +97,10 @@ def inlier_gate(rig: Rig) -> float:
 
 def choose_person(
     rig: Rig, mapped: list[np.ndarray], pairs: np.ndarray | None = None
-) -> list[np.ndarray | None]:
+) -> tuple[list[np.ndarray | None], int]:
     """Per camera, the detections ``(K, 3)`` of the person consistent across cameras.
+
+    Also returned: how many left/right pairs it took the other way round.
 
     With the map's left/right ``pairs``, a pair's second camera's people are
     tried mirrored too, and each lent person's pairs are set as the candidate
@@ -109,7 +113,7 @@ def choose_person(
     gate = inlier_gate(rig)
     pairs = np.zeros((0, 2), np.int64) if pairs is None else pairs
     cams = [c for c, people in enumerate(mapped) if people.shape[0]]
-    best: tuple[tuple[int, float], list[np.ndarray | None]] | None = None
+    best: tuple[tuple[int, float], list[np.ndarray | None], int] | None = None
     centre = _look_at_centre(rig)
     for a, b in itertools.combinations(cams, 2):
         # b's people also mirrored: one camera of a pair may see the sides the wrong way round
@@ -142,13 +146,13 @@ def choose_person(
             mid = np.nanmean(X, axis=0)
             score = (support - changed, -float(np.linalg.norm(mid - centre)))
             if best is None or score > best[0]:
-                best = (score, chosen)
+                best = (score, chosen, changed)
     if best is None:
         raise StartPoseError(
             "no person's keypoints agree between two cameras: check the calibration and the "
             "keypoint map"
         )
-    return best[1]
+    return best[1], best[2]
 
 
 def weighed_by_size(
@@ -267,6 +271,23 @@ def fit_keypoints(
     return q, objective, states
 
 
+def _inliers(
+    rig: Rig, views: list[np.ndarray | None]
+) -> tuple[list[np.ndarray | None], np.ndarray]:
+    """Views without the detections far from their triangulation, weighed by size; the points."""
+    points, _ = triangulate(rig, views)
+    err = reprojection_errors(rig, points, views)
+    gate = inlier_gate(rig)
+    kept = []
+    for c, view in enumerate(views):
+        if view is not None:
+            view = view.copy()
+            view[np.isfinite(err[c]) & (err[c] > gate), 2] = 0.0
+        kept.append(view)
+    points, _ = triangulate(rig, kept)
+    return weighed_by_size(rig, kept, points), points
+
+
 def fit_start_pose(
     body: Body,
     rig: Rig,
@@ -279,36 +300,32 @@ def fit_start_pose(
     mapped = [kp.select(p) if p.size else np.zeros((0, len(kp), 3)) for p in detections]
     if sum(1 for m in mapped if (m[:, :, 2] > 0).any()) < 2:
         raise StartPoseError("keypoints in fewer than two cameras: a start pose needs two")
-    views = choose_person(rig, mapped, kp.map.mirror_pairs)
-    points, count = triangulate(rig, views)
-    # drop detections far from the triangulation, then triangulate again
-    err = reprojection_errors(rig, points, views)
-    gate = inlier_gate(rig)
-    for c, view in enumerate(views):
-        if view is not None:
-            bad = np.isfinite(err[c]) & (err[c] > gate)
-            views[c] = view.copy()
-            views[c][bad, 2] = 0.0
-    points, count = triangulate(rig, views)
-    views = weighed_by_size(rig, views, points)
+    pairs = kp.map.mirror_pairs
+    views, changed = choose_person(rig, mapped, pairs)
+    labellings = [views]
+    if changed:  # the cameras disagreed on the sides: the body's shape decides, not their vote
+        labellings.append([None if v is None else mirrored(v[None], pairs)[0] for v in views])
     rng = np.random.default_rng(seed)
     candidates = [body.neutral()] + [
         body.random_configuration(rng, 0.25) for _ in range(max(starts - 1, 0))
     ]
-    term = keypoint_term(kp, rig, views)
     fits = []
-    for q0 in candidates:
-        q0 = align_base(body, kp, q0, points)
-        fits.append(fit_keypoints(body, term, q0))
-    sigma = min(obj.terms[0].sigma for _, obj, _ in fits)
+    for labelled in labellings:
+        labelled, points = _inliers(rig, labelled)
+        term = keypoint_term(kp, rig, labelled)
+        for q0 in candidates:
+            fit = fit_keypoints(body, term, align_base(body, kp, q0, points))
+            fits.append((term, labelled, fit))
+    sigma = min(fit[1].terms[0].sigma for _, _, fit in fits)
     c = 4.0 * sigma
 
-    def common_cost(fit: tuple[np.ndarray, Objective, list]) -> float:
+    def common_cost(entry: tuple[KeypointTerm, list, tuple[np.ndarray, Objective, list]]) -> float:
+        term, _, fit = entry
         p = fit[2][0].points
         rest = fit[1].terms[1].cost(fit[2][1])
         return robust_cost(p.norm, c, "cauchy", term.weight * p.valid) + rest
 
-    q, objective, states = min(fits, key=common_cost)
+    term, views, (q, objective, states) = min(fits, key=common_cost)
     H = objective.terms[0].normal_equations(states[0])[0]  # the keypoints' information alone
     cov = spd_inverse(0.5 * (H + H.T) + np.eye(body.nv) / UNKNOWN)
     if cov is None:
