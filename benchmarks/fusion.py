@@ -88,6 +88,11 @@ class Scene:
         n = min(len(c), len(self.true_centres))
         return np.linalg.norm(c[:n] - self.true_centres[:n], axis=2).mean(axis=1) * 1e3
 
+    def error_at(self, body: Body, kp: BodyKeypoints, table: PoseTable, frame: int) -> float:
+        """Joint-centre error [mm] of ``table``'s one pose, at image ``frame``."""
+        c = centres(kp, body, table)[0]
+        return float(np.linalg.norm(c - self.true_centres[frame], axis=1).mean() * 1e3)
+
     def start(self) -> PoseTable:
         """The true first pose as a start table."""
         t = self.truth
