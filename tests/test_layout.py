@@ -59,3 +59,24 @@ def test_config_keys_come_from_the_trial_else_the_nearest_level_above(tmp_path):
     found = Trial.discover(trial)
     assert found.skeleton == "HALPE_26"  # the session's, under Pose2Sim's alias
     assert found.frame_rate is None  # the participant's "auto": the videos' rate
+
+
+@pytest.mark.parametrize(
+    "value, expected",
+    [
+        ("[10, 300]", (10, 300)),
+        ("'auto'", None),
+        ("[]", None),
+        ("[5, 2]", "bad"),
+        ("[0.5, 2]", "bad"),
+    ],
+)
+def test_the_frame_range_is_read_as_pose2sim_reads_it(tmp_path, value, expected):
+    trial = trial_tree(tmp_path)
+    toml(tmp_path / "calibration" / "calib.toml", 1_000_000)
+    (trial / "Config.toml").write_text(f"[project]\nframe_range = {value}\n")
+    if expected == "bad":
+        with pytest.raises(TrialError, match="frame_range"):
+            Trial.discover(trial)
+    else:
+        assert Trial.discover(trial).frame_range == expected

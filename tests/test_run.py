@@ -56,6 +56,23 @@ def test_run_on_the_shared_static_trial_writes_every_output(tmp_path, capsys):
     assert "11 frames" in captured.out and "keypoint residual" in captured.out
 
 
+@needs_trial
+def test_run_tracks_only_the_images_of_the_configs_frame_range(tmp_path, capsys):
+    trial = copy_trial(tmp_path)
+    config = (trial / "Config.toml").read_text()
+    assert "frame_range = [] #" in config
+    (trial / "Config.toml").write_text(
+        config.replace("frame_range = [] #", "frame_range = [2, 7] #")
+    )
+    out = tmp_path / "out"
+    assert main(["run", str(trial), "--no-scale", "--out", str(out), "--quiet"]) == 0
+    rows = (out / "poses.csv").read_text().splitlines()[1:]
+    assert [int(r.split(",")[0]) for r in rows] == [2, 3, 4, 5, 6]
+    trc = (out / "keypoints.trc").read_text().splitlines()
+    assert trc[5].startswith("3\t") and trc[-1].startswith("7\t")  # Frame# k is image k - 1
+    assert "images 2 to 6 only" in capsys.readouterr().err
+
+
 def copy_trial(tmp_path: Path) -> Path:
     """The shared trial as a session's trial: every folder the calibration search may see is
     inside ``tmp_path`` (Pose2Sim's look reaches the session, two levels up)."""

@@ -7,7 +7,8 @@ keypoint folders of section 5, and the calibration TOML sits in a
 trial, participant or session folder, such as its demo's
 ``S00_Calibration/``; of several TOMLs, the newest, as Pose2Sim
 takes "the lastly created calibration file"). Pose2Sim's ``Config.toml``
-files give the skeleton and frame rate, each key from the trial's file or,
+files give the skeleton, the frame rate and the frame range (Pose2Sim's
+``[start, end)`` images), each key from the trial's file or,
 where that leaves it out, the nearest one above (participant, session), as
 Pose2Sim reads them.
 """
@@ -86,6 +87,24 @@ def pose2sim_setting(trial: Path, section: str, key: str) -> object | None:
     return None
 
 
+def _frame_range(value: object, root: Path) -> tuple[int, int] | None:
+    """Pose2Sim's ``frame_range``: ``[start, end)`` images; ``[]``, "all" or "auto" for all."""
+    if value is None or value in ("all", "auto", []):
+        return None
+    if (
+        isinstance(value, list)
+        and len(value) == 2
+        and all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+        and 0 <= value[0] < value[1]
+    ):
+        return int(value[0]), int(value[1])
+    raise TrialError(
+        f"Config.toml [project] frame_range = {value!r}: expected [start, end] image "
+        "numbers with 0 <= start < end, or [] / 'all' / 'auto' for every image",
+        root,
+    )
+
+
 @dataclass
 class Trial:
     """What a trial folder holds: calibration, per-camera video sources, keypoints, settings."""
@@ -97,6 +116,8 @@ class Trial:
     skeleton: str | None
     frame_rate: float | None
     pairing: str | None = None
+    #: Pose2Sim's ``[project] frame_range``: images ``[start, end)``, None for all
+    frame_range: tuple[int, int] | None = None
 
     @classmethod
     def discover(cls, root: str | Path) -> Trial:
@@ -119,7 +140,12 @@ class Trial:
         skeleton = skeleton_name(str(model)) if model else None
         rate = pose2sim_setting(root, "project", "frame_rate")  # a number, or "auto"
         frame_rate = float(rate) if isinstance(rate, int | float) and rate > 0 else None
-        return cls(root, calibration, {}, root / "pose", skeleton, frame_rate)
+        frames = _frame_range(pose2sim_setting(root, "project", "frame_range"), root)
+        return cls(root, calibration, {}, root / "pose", skeleton, frame_rate, None, frames)
+
+    def in_range(self, frame: int) -> bool:
+        """Whether image ``frame`` is in the trial's ``frame_range`` (every image without one)."""
+        return self.frame_range is None or self.frame_range[0] <= frame < self.frame_range[1]
 
     def pair_videos(self, rig: Rig) -> None:
         """Pair each camera with its video or image folder (by name, else in sorted order)."""

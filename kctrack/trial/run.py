@@ -156,18 +156,20 @@ def _track(
     rig: Rig,
     settings: RunSettings,
     start: int,
+    last: int,
     progress: Callable[[int, int, FrameResult], None] | None,
     each: Callable[[list[np.ndarray], np.ndarray, list[np.ndarray], list], None],
 ) -> None:
     """Decode, measure flow in the body's box, fuse with the keypoints, frame after frame.
 
     ``each(images, q, detections, ready)`` gets every tracked image, its pose,
-    its detections and the smoothed poses that became ready.
+    its detections and the smoothed poses that became ready; images after
+    ``last`` are not tracked.
     """
     tracker = steps.tracker
-    total = max(folders.last_frame - start, 0)
+    total = max(last - start, 0)
     f = start
-    while f + 1 <= folders.last_frame:
+    while f + 1 <= last:
         current = [next(reader, None) for reader in readers]
         if any(c is None for c in current):
             break
@@ -233,7 +235,11 @@ def run_trial(
     if settings.scale:
         source = Trial.discover(settings.static) if settings.static else trial
         scale_folders = KeypointFolders.open(source.pose, rig) if settings.static else folders
-        usable = [f for f in scale_folders.frames if scale_folders.cameras_with_detections(f) >= 2]
+        usable = [
+            f
+            for f in scale_folders.frames
+            if scale_folders.cameras_with_detections(f) >= 2 and source.in_range(f)
+        ]
         if not usable:
             raise TrialError("no image with keypoints in two cameras to scale on", source.pose)
         chosen = usable[:: max(1, len(usable) // settings.scale_images)][: settings.scale_images]
@@ -251,14 +257,25 @@ def run_trial(
         )
         say(f"scaled on {len(chosen)} image(s) of {source.root.name}; least determined: {shown}")
     kp = load_keypoint_map(skeleton, body).on_body(body)
-    start = next((f for f in folders.frames if folders.cameras_with_detections(f) >= 2), None)
+    start = next(
+        (
+            f
+            for f in folders.frames
+            if folders.cameras_with_detections(f) >= 2 and trial.in_range(f)
+        ),
+        None,
+    )
     if start is None:
-        raise TrialError("no image has keypoints in two cameras", trial.pose)
+        where = "" if trial.frame_range is None else " in Config.toml's frame_range"
+        raise TrialError(f"no image{where} has keypoints in two cameras", trial.pose)
     fit0 = fit_start_pose(body, rig, kp, folders.detections(start))
     tracker = Tracker(body, rig, fit0.q, settings.tracker, kp, fit0.covariance)
     regions = BodyRegions(body)
     readers, images = _frames(trial, rig)
     say(f"calibration {trial.calibration} ({len(rig)} cameras), {images} images per video")
+    if trial.frame_range is not None:
+        a, b = trial.frame_range
+        say(f"images {a} to {b - 1} only, as Config.toml's frame_range = [{a}, {b}] says")
     overlays: list[OverlayWriter] = []
     previous = []
     for reader in readers:  # skip to the start image
@@ -276,7 +293,9 @@ def run_trial(
     detections = folders.detections(start)
 
     names = list(kp.map.names)
-    expected = min(folders.last_frame, images - 1) - start + 1
+    last = folders.last_frame if trial.frame_range is None else trial.frame_range[1] - 1
+    last = min(last, folders.last_frame)
+    expected = min(last, images - 1) - start + 1
 
     steps = FusedSteps(tracker, round(settings.smooth_seconds * fps))
     smoothed: list[tuple[int, np.ndarray]] = []
@@ -306,7 +325,19 @@ def run_trial(
                 write_segment_lengths(out / "segment_lengths.csv", fit)
             with TrackWriter(out, body, names, fps, expected) as rows:
                 each(previous, tracker.q, detections, steps.begin(start))
-                _track(steps, readers, grey, folders, regions, rig, settings, start, progress, each)
+                _track(
+                    steps,
+                    readers,
+                    grey,
+                    folders,
+                    regions,
+                    rig,
+                    settings,
+                    start,
+                    last,
+                    progress,
+                    each,
+                )
                 results = steps.results
                 if not results:
                     raise TrialError("fewer than two images to track", trial.root)
