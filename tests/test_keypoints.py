@@ -400,6 +400,27 @@ def keypoint_track_args(seq, paths, out, *extra: str) -> list[str]:
     ]
 
 
+def test_track_through_exact_keypoints_with_every_views_sides_mixed_up(tmp_path, capsys):
+    """Exact data with the sides of every view mixed up (the legs' or the whole person's):
+    taken the other way round, the track stays exact, and ``track`` says so."""
+    from kctrack.simulate.sequence import SimulationSettings, simulate, write_simulation
+
+    body = Body.from_urdf(body_urdf("human"))
+    sim = simulate(body, SimulationSettings(frames=6, seed=3))
+    paths = write_simulation(tmp_path, body, sim)
+    settings = DetectorSettings(noise=0.0, missing=0.0, junk=0.0, swap=1.0)
+    det = simulate_detections(
+        body, sim.rig, sim.qs, named_map("COCO_133", body), np.random.default_rng(0), settings
+    )
+    write_detections(tmp_path / "pose", sim.rig, det)
+    out = tmp_path / "poses.csv"
+    extra = ["--observations", str(paths["observations"]), "--initial", str(paths["start"])]
+    assert main(keypoint_track_args(tmp_path, paths, out, *extra)) == 0
+    err = pose_errors(read_pose_csv(paths["truth"], body), read_pose_csv(out, body))
+    assert np.degrees(err.joint_worst) < 1e-5
+    assert "taken the other way round in 100.0% of the views" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("smooth", [[], ["--smooth", "4"]])
 def test_fused_tracking_of_exact_data_stays_exact(tmp_path, keypoint_sequence, capsys, smooth):
     seq, paths = keypoint_sequence

@@ -216,6 +216,11 @@ def _warn_after(seq, options, rig) -> None:  # noqa: ANN001
             f"the keypoints at image(s) {shown}",
             file=sys.stderr,
         )
+    from kctrack.tracking.sequence import sides_exchanged_message
+
+    sides = sides_exchanged_message(seq.results, rig.names)
+    if sides is not None:
+        print(f"kctrack: {sides}", file=sys.stderr)
     if seq.inexact_solves:
         print(
             f"kctrack: warning: {seq.inexact_solves} step QP(s) stopped at proxsuite's iteration "

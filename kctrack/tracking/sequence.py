@@ -92,6 +92,18 @@ def sides_exchanged_share(results: list[FrameResult], n_cameras: int) -> np.ndar
         return np.where(used > 0, flipped / used, np.nan)
 
 
+def sides_exchanged_message(results: list[FrameResult], camera_names: list[str]) -> str | None:
+    """One line on the views whose sides were taken the other way round, or None if none."""
+    share = sides_exchanged_share(results, len(camera_names))
+    if not np.nansum(share) > 0:
+        return None
+    worst = int(np.nanargmax(share))
+    return (
+        f"left/right of the detections taken the other way round in {np.nanmean(share):.1%} "
+        f"of the views (most: {camera_names[worst]}, {share[worst]:.1%})"
+    )
+
+
 def pixel_residual_series(results: list[FrameResult], n_cameras: int) -> np.ndarray:
     """Per camera and step, the median pixel residual [px] ``(C, F)``; NaN where none."""
     out = np.full((n_cameras, len(results)), np.nan)

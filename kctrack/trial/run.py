@@ -47,7 +47,7 @@ from kctrack.tracking.sequence import (
     FusedSteps,
     keypoint_residual_series,
     pixel_residual_series,
-    sides_exchanged_share,
+    sides_exchanged_message,
 )
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
@@ -371,14 +371,9 @@ def run_trial(
             writer.discard()
         raise
     residuals = np.concatenate([r.keypoint_residuals for r in results])
-    exchanged = sides_exchanged_share(results, len(rig))
-    if np.nansum(exchanged) > 0:
-        worst = int(np.nanargmax(exchanged))
-        say(
-            f"left/right of the detections taken the other way round in "
-            f"{np.nanmean(exchanged):.1%} of the views (most: {rig.names[worst]}, "
-            f"{exchanged[worst]:.1%})"
-        )
+    sides = sides_exchanged_message(results, rig.names)
+    if sides is not None:
+        say(sides)
     return {
         "frames": len(frames),
         "pixels": int(np.median([r.n_used for r in results])),
