@@ -63,30 +63,3 @@ def test_covariance_matching_lets_keypoints_stop_a_biased_drift():
     assert matched.q[1] < 0.01 * matched.q[0]
     rms = [np.sqrt(np.mean(e[:, 1] ** 2)) for e in (e_fixed, e_matched)]
     assert rms[1] < 1.2 * rms[0]
-
-
-def test_surprise_is_a_standard_normal_where_the_model_holds():
-    """Linear Gaussian frames: a displacement step ``q_r ~ N(x, H^-1 + P^-)`` and keypoints
-    ``z ~ N(x, R)``; the correction in units of its expected spread has unit variance."""
-    rng = np.random.default_rng(3)
-    n, trials = 4, 4000
-    f = PoseFilter(random_spd(rng, n, 1e-3), drift=1e-2)
-    H, R = random_spd(rng, n, 50.0), random_spd(rng, n, 1e-3)
-    P_pred = f.predicted()
-    H_rel = marginalize(H, P_pred)
-    H_post = H_rel + np.linalg.inv(R)
-    L_prior, L_kp = np.linalg.cholesky(np.linalg.inv(H_rel)), np.linalg.cholesky(R)
-    z2 = []
-    for _ in range(trials):
-        q_r = L_prior @ rng.normal(size=n)  # the truth at 0
-        z = L_kp @ rng.normal(size=n)
-        fused = np.linalg.solve(H_post, H_rel @ q_r + np.linalg.solve(R, z))
-        g = PoseFilter(f.P, drift=1e-2)
-        g.update(H_post, np.ones(n, bool), P_pred)
-        z2.append(g.surprise(H_rel, fused - q_r) ** 2)
-    np.testing.assert_allclose(np.mean(z2, axis=0), 1.0, atol=0.08)  # 4000 draws: +-0.045 (2 sd)
-    # a displacement step 10 of its standard deviations off on coordinate 0 stands out
-    q_r = np.zeros(n)
-    q_r[0] = 10.0 * np.sqrt(np.linalg.inv(H_rel)[0, 0])
-    fused = np.linalg.solve(H_post, H_rel @ q_r)
-    assert g.surprise(H_rel, fused - q_r)[0] > 5.0  # measured 8.3; 0.97-0.99 above

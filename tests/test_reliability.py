@@ -239,7 +239,13 @@ def test_after_run_warnings_name_joints_frames_and_solves(capsys):
 
     def frame(f, pinned=(), n_used=10):
         return SimpleNamespace(
-            frame=f, pinned=list(pinned), n_pixels=10, n_used=n_used, keypoint_residuals=[]
+            frame=f,
+            pinned=list(pinned),
+            n_pixels=10,
+            n_used=n_used,
+            keypoint_residuals=[],
+            keypoint_camera=np.zeros(0, int),
+            sides_exchanged=np.zeros(0, int),
         )
 
     seq = SimpleNamespace(
@@ -247,7 +253,7 @@ def test_after_run_warnings_name_joints_frames_and_solves(capsys):
         inexact_solves=2,
         restarts=[2],
     )
-    _warn_after(seq, SimpleNamespace(unobserved="coast"), None)
+    _warn_after(seq, SimpleNamespace(unobserved="coast"), SimpleNamespace(names=["cam1"]))
     err = errors_and_warnings(capsys)
     assert len(err) == 4
     assert "too few pixels" in err[0] and "coasting" in err[0] and "j3_x (2)" in err[0]

@@ -98,24 +98,6 @@ class PoseFilter:
         """:math:`P_d + Q` for the next frame."""
         return self.P_data + np.diag(self.q)
 
-    def surprise(self, H_prior: np.ndarray, correction: np.ndarray) -> np.ndarray:
-        r"""Each coordinate's last correction in standard deviations of what was expected.
-
-        The update's prior is :math:`N(q_r, H'^{-1})` (``H_prior`` = :math:`H'`, the
-        displacements' information with the pose's own error marginalised); in a
-        linear Gaussian model the correction from :math:`q_r` to the posterior
-        then has covariance :math:`H'^{-1} - P`, and
-        :math:`|\Delta_i| / \sqrt{(H'^{-1} - P)_{ii}}` is a standard normal's
-        magnitude (call after :meth:`update`). Directions :math:`H'` does not
-        see get a variance of ``UNKNOWN``.
-        """
-        n = len(H_prior)
-        prior = spd_inverse(0.5 * (H_prior + H_prior.T) + np.eye(n) / UNKNOWN)
-        if prior is None:
-            return np.zeros(n)
-        expected = np.maximum(np.diag(prior) - np.diag(self.P), 1e-18)
-        return np.abs(correction) / np.sqrt(expected)
-
     def update(
         self,
         H: np.ndarray,

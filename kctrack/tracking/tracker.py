@@ -18,7 +18,6 @@ Frame f -> f + 1. Pixels ``x`` of image f are associated with surface points
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 from dataclasses import dataclass, field, fields
 from functools import cached_property
@@ -39,7 +38,7 @@ from kctrack.motion.point_velocity import placements_arrays
 from kctrack.settings import MOTION_PRIOR
 from kctrack.tracking.configuration import Configuration
 from kctrack.tracking.covariance import motion_covariance
-from kctrack.tracking.gauss_newton import LoopSettings, Objective, Solution, minimize
+from kctrack.tracking.gauss_newton import LoopSettings, Objective, minimize
 from kctrack.tracking.motion_prior import MotionPrior, StepFilter
 from kctrack.tracking.pose_filter import PoseFilter, marginalize
 from kctrack.tracking.qp import LimitedStep
@@ -100,13 +99,6 @@ class TrackerOptions(LoopSettings):
             frames the pose filter remembers, not one image's guess from the start fit.
         start_std: standard deviation [rad or m] of a given start pose, when
             keypoints can correct it.
-        gate: a coordinate whose keypoint correction exceeds this many standard
-            deviations of the correction the pose filter expects
-            (:meth:`PoseFilter.surprise`) had a displacement step that the keypoints
-            refute: a hand's last pixels, taken by the flow of what passes in front,
-            turning it tens of degrees in one frame. The frame is then updated again
-            with those coordinates pinned in the displacement step, as if they had no
-            pixels (0: no gate).
     """
 
     method: Literal["iterative", "linear"] = "iterative"
@@ -124,7 +116,6 @@ class TrackerOptions(LoopSettings):
     adapt: float = 0.05
     rest: float = 1.0
     start_std: float = 0.02
-    gate: float = 8.0
 
     def __post_init__(self) -> None:
         if self.method not in ("iterative", "linear"):
@@ -137,8 +128,6 @@ class TrackerOptions(LoopSettings):
             raise SettingsError(f"motion_prior must be >= 0, got {self.motion_prior}")
         if not 0.0 <= self.coast_decay < 1.0:
             raise SettingsError(f"coast_decay must lie in [0, 1), got {self.coast_decay}")
-        if not self.gate >= 0.0:
-            raise SettingsError(f"gate must be >= 0, got {self.gate}")
         if self.loss not in DEFAULT_K:
             raise SettingsError(f"loss must be one of {', '.join(DEFAULT_K)}, got {self.loss!r}")
         if self.loss_k is None:
@@ -166,8 +155,6 @@ class FrameResult:
     (NaN for a camera without any);
     ``costs`` the robust objective under the frame's final scale, before and
     after each step taken with it; ``pinned`` the joints not estimated;
-    ``gated`` those whose displacement step the keypoints refuted (``gate`` of
-    :class:`TrackerOptions`), updated as if pinned;
     ``keypoint_residuals`` [px] and ``keypoint_camera`` the keypoints used
     (rig indices), at the estimate; ``sides_exchanged`` per rig camera the
     left/right pairs of its detections taken the other way round
@@ -183,7 +170,6 @@ class FrameResult:
     n_pixels: int = 0
     costs: list[float] = field(default_factory=list)
     pinned: list[str] = field(default_factory=list)
-    gated: list[str] = field(default_factory=list)
     used_per_camera: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     pixel_residual_per_camera: np.ndarray = field(default_factory=lambda: np.zeros(0))
     keypoint_camera: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
@@ -516,7 +502,7 @@ class Tracker:
             # what the displacements say of the coordinates they could not estimate: nothing
             H[pinned, :] = 0.0
             H[:, pinned] = 0.0
-            self._fuse_keypoints(result, H, pinned, unseen, keypoints, q_pred)
+            self._fuse_keypoints(result, H, pinned, unseen, keypoints)
         return result
 
     def _fuse_keypoints(
@@ -526,66 +512,17 @@ class Tracker:
         pinned: np.ndarray,
         unseen: np.ndarray,
         keypoints: list[np.ndarray],
-        q_pred: np.ndarray,
     ) -> None:
         """Correct ``result`` with the keypoints (:mod:`kctrack.tracking.pose_filter`).
 
         ``pinned`` coordinates had no say from the displacements (``H`` is zero
         there), so their corrections do not tell how far displacements drift;
         ``unseen`` ones (no keypoint sees them either) stay where they are.
-        Coordinates whose correction the filter finds more than ``gate``
-        standard deviations off are pinned after the fact: their displacement
-        step gives way to the prediction ``q_pred``, and the frame is updated again.
-        """
-        assert self._pose_filter is not None
-        body = self.body
-        before = copy.copy(self._pose_filter)  # update() replaces its arrays, never writes them
-        q_r = result.q
-        near = result.n_used > 0  # the displacements said where the body went
-        sol, kp_term, H_rel, correction = self._keypoint_update(
-            q_r, H, pinned, unseen, keypoints, near
-        )
-        if self.options.gate > 0.0:
-            surprise = self._pose_filter.surprise(H_rel, correction)
-            gated = ~pinned & ~unseen & (surprise > self.options.gate)
-            if gated.any():
-                self._pose_filter = before
-                step = np.where(gated, pin.difference(body.model, q_r, q_pred), 0.0)
-                q_r = body.integrate(q_r, step)
-                H = np.where(gated[:, None] | gated[None, :], 0.0, H)
-                sol, kp_term, _, _ = self._keypoint_update(
-                    q_r, H, pinned | gated, unseen, keypoints, near
-                )
-                result.gated = [self._names[v] for v in np.flatnonzero(gated)]
-        result.q = body.clip(sol.x.q)
-        result.iterations += sol.iterations
-        result._posterior = self._pose_filter.P_data.copy()
-        if kp_term is not None:
-            kstate = sol.states[1]
-            valid = kstate.points.valid
-            result.keypoint_camera = kp_term.camera[valid]
-            result.keypoint_residuals = kstate.points.norm[valid]
-            result.keypoint_scale = kp_term.sigma
-            self._rest_weight = rest_weight(scale_from_median(kstate.median, 0.0))
-
-    def _keypoint_update(
-        self,
-        q_r: np.ndarray,
-        H: np.ndarray,
-        pinned: np.ndarray,
-        unseen: np.ndarray,
-        keypoints: list[np.ndarray],
-        near: bool,
-    ) -> tuple[Solution, KeypointTerm | None, np.ndarray, np.ndarray]:
-        """The pose filter's update from the displacement-only estimate ``q_r``.
-
-        ``near``: ``q_r`` is next to the optimum (one Gauss-Newton step may do),
-        else a fit. Returns the minimiser's solution, the keypoint term, the
-        displacements' marginalised information :math:`H'` and the correction.
         """
         assert self._pose_filter is not None
         body = self.body
         P_pred = self._pose_filter.predicted()
+        q_r = result.q
         x0 = Configuration(body, q_r, parts=False, joints=self._keypoint_joints)
         kp_term, exchanged = self._keypoint_term(x0, keypoints)
         result.sides_exchanged = exchanged
@@ -600,7 +537,8 @@ class Tracker:
         if with_rest:
             terms.append(self._rest.scaled(self.options.rest * self._rest_weight))
         objective = Objective(body, terms)
-        loop = self._update_loop if near else self._keypoint_loop
+        # next to its optimum when the displacements said where the body went; else a fit
+        loop = self._update_loop if result.n_used else self._keypoint_loop
         sol = minimize(objective, q_r, self._solve, loop, unseen, start=x0)
         # the posterior's information: the last linearisation (within a tenth of a sigma of
         # the estimate when the loop stopped there), else the blocks at the estimate
@@ -611,7 +549,16 @@ class Tracker:
             H_kp = kp_term.normal_equations(sol.states[1])[0] if kp_term is not None else 0.0
             cues = (H, H_kp)
         self._pose_filter.update(H_post, ~unseen, P_pred, correction, ~pinned, cues)
-        return sol, kp_term, H_rel, correction
+        result.q = body.clip(sol.x.q)
+        result.iterations += sol.iterations
+        result._posterior = self._pose_filter.P_data.copy()
+        if kp_term is not None:
+            kstate = sol.states[1]
+            valid = kstate.points.valid
+            result.keypoint_camera = kp_term.camera[valid]
+            result.keypoint_residuals = kstate.points.norm[valid]
+            result.keypoint_scale = kp_term.sigma
+            self._rest_weight = rest_weight(scale_from_median(kstate.median, 0.0))
 
     # ------------------------------------------------------------ keypoints
     def _keypoint_term(
