@@ -213,10 +213,13 @@ def test_mirror_pairs_pair_each_side_with_the_other():
     assert len(pairs) == 13 and not {"Nose"} & {n for pair in pairs for n in pair}
     from kctrack.keypoints.keypoint_map import mirror_name
 
-    assert [mirror_name(n) for n in ("left_knee", "Right_Wrist", "knee_l", "Neck")] == [
+    names = ("left_knee", "Right_Wrist", "RIGHT_ANKLE", "knee_l", "Neck", "Lumbar")
+    assert [mirror_name(n) for n in names] == [
         "right_knee",
         "Left_Wrist",
+        "LEFT_ANKLE",
         "knee_r",
+        None,
         None,
     ]
 

@@ -37,10 +37,14 @@ class ClosedPipeTolerant:
     def _closed(self) -> None:
         self.closed_pipe = True
         try:
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, self.stream.fileno())
+            fd = self.stream.fileno()
         except (OSError, ValueError, AttributeError):  # no descriptor (a test's capture)
-            pass
+            return
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, fd)
+        finally:
+            os.close(devnull)
 
     def write(self, text: str) -> int:
         """Write ``text``, or drop it once the reader has gone."""

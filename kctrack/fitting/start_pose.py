@@ -96,22 +96,19 @@ def inlier_gate(rig: Rig) -> float:
 
 
 def choose_person(
-    rig: Rig, mapped: list[np.ndarray], pairs: np.ndarray | None = None
+    rig: Rig, mapped: list[np.ndarray], pairs: np.ndarray
 ) -> tuple[list[np.ndarray | None], int]:
     """Per camera, the detections ``(K, 3)`` of the person consistent across cameras.
 
-    Also returned: how many left/right pairs it took the other way round.
-
-    With the map's left/right ``pairs``, a pair's second camera's people are
-    tried mirrored too, and each lent person's pairs are set as the candidate
-    predicts them
-    (:func:`kctrack.keypoints.selection.sides_to_exchange`). Each pair whose
-    detected sides a candidate exchanges counts against it as one keypoint:
+    Also returned: how many of the map's left/right ``pairs`` it took the
+    other way round. A pair of cameras' second camera's people are tried
+    mirrored too, and each lent person's pairs are set as the candidate
+    predicts them (:func:`kctrack.keypoints.selection.sides_to_exchange`).
+    Each exchanged pair counts against the candidate as one keypoint:
     mirrored in every camera, a person is as consistent as detected, and the
     detector is taken to be right more often than not.
     """
     gate = inlier_gate(rig)
-    pairs = np.zeros((0, 2), np.int64) if pairs is None else pairs
     cams = [c for c, people in enumerate(mapped) if people.shape[0]]
     best: tuple[tuple[int, float], list[np.ndarray | None], int] | None = None
     centre = _look_at_centre(rig)

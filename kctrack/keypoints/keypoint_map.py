@@ -22,27 +22,18 @@ from kctrack.keypoints.landmarks import LANDMARKS
 from kctrack.keypoints.skeletons import ALIASES, SKELETONS
 from kctrack.motion.point_velocity import placements_arrays
 
-_SIDES = (
-    (re.compile(r"^([LR])(?=[A-Z])"), {"L": "R", "R": "L"}),  # LHip, RKnee
-    (re.compile(r"(?i)(?<![a-z])(left|right)(?![a-z])"), None),  # left_hip, Right Wrist
-    (re.compile(r"(?<=_)([lr])$"), {"l": "r", "r": "l"}),  # knee_l
+#: a side in a keypoint name: ``left_knee`` / ``RIGHT_WRIST``, ``LHip``, ``knee_l``
+_SIDE = re.compile(
+    r"(?<![A-Za-z])(?:[Ll]eft|[Rr]ight|LEFT|RIGHT)(?![a-z])|^[LR](?=[A-Z])|(?<=_)[lr]$"
 )
+_OTHER = {"L": "R", "R": "L", "l": "r", "r": "l", "left": "right", "right": "left",
+          "Left": "Right", "Right": "Left", "LEFT": "RIGHT", "RIGHT": "LEFT"}  # fmt: skip
 
 
 def mirror_name(name: str) -> str | None:
     """The name of ``name``'s other side (``LHip`` -> ``RHip``), or None for a midline point."""
-    for pattern, swap in _SIDES:
-        if pattern.search(name):
-
-            def other(m: re.Match[str], swap: dict[str, str] | None = swap) -> str:
-                word = m.group(1)
-                if swap is not None:
-                    return swap[word]
-                out = "right" if word.lower() == "left" else "left"
-                return out.capitalize() if word[0].isupper() else out
-
-            return pattern.sub(other, name, count=1)
-    return None
+    m = _SIDE.search(name)
+    return None if m is None else name[: m.start()] + _OTHER[m[0]] + name[m.end() :]
 
 
 @dataclass(frozen=True)

@@ -149,6 +149,8 @@ def sides_as_predicted(
     if not len(pairs):
         return people, np.zeros(len(people), np.int64)
     flip = sides_to_exchange(people, predicted, pairs)
+    if not flip.any():  # the usual frame: nothing to copy
+        return people, np.zeros(len(people), np.int64)
     out = people.copy()
     for n in np.flatnonzero(flip.any(axis=0)):
         a, b = pairs[n]
