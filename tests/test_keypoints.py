@@ -265,15 +265,12 @@ def sides_mixed_up(
     kmap: KeypointMap, det: list[np.ndarray], legs: tuple[int, ...], whole: tuple[int, ...]
 ) -> list[np.ndarray]:
     """``det`` with the legs' sides swapped in cameras ``legs``, the whole person mirrored in
-    cameras ``whole``."""
-    leg_pairs = [(a, b) for a, b in kmap.mirror_pairs if kmap.names[a][1:] in
-                 ("Hip", "Knee", "Ankle", "BigToe", "SmallToe", "Heel")]  # fmt: skip
+    cameras ``whole`` (as the simulated detector swaps them)."""
+    from kctrack.simulate.keypoints import sides_swapped
+
     out = list(det)
     for c in (*legs, *whole):
-        out[c] = det[c].copy()
-        for a, b in leg_pairs if c in legs else kmap.mirror_pairs:
-            i, j = kmap.indices[a], kmap.indices[b]
-            out[c][:, [i, j]] = det[c][:, [j, i]]
+        out[c] = np.array([sides_swapped(kmap, p, legs_only=c in legs) for p in det[c]])
     return out
 
 

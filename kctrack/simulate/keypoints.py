@@ -64,12 +64,12 @@ def _detect(
             person[kmap.indices[seen], :2] = uv[seen]
             person[kmap.indices[seen], 2] = rng.uniform(0.5, 1.0, seen.sum())
             if settings.swap > 0 and rng.uniform() < settings.swap:  # no draw when 0
-                person = _sides_swapped(kmap, person, legs_only=rng.uniform() < 0.5)
+                person = sides_swapped(kmap, person, legs_only=rng.uniform() < 0.5)
         out.append(person)
     return out
 
 
-def _sides_swapped(kmap: KeypointMap, person: np.ndarray, legs_only: bool) -> np.ndarray:
+def sides_swapped(kmap: KeypointMap, person: np.ndarray, legs_only: bool) -> np.ndarray:
     """``person`` (N, 3) with its left/right pairs exchanged: the legs' or all of them."""
     legs = ("hip", "knee", "ankle", "toe", "heel")
     out = person.copy()

@@ -67,20 +67,26 @@ def calibration_file(trial: Path) -> Path | None:
     return max(folder.glob("*.toml"), key=lambda p: (p.stat().st_mtime, p.name))
 
 
-def pose2sim_setting(trial: Path, section: str, key: str) -> object | None:
-    """``[section] key`` as Pose2Sim reads it, or None.
-
-    From the trial's ``Config.toml``, else the nearest one above that sets
-    it (participant, then session).
-    """
+def pose2sim_configs(trial: Path) -> list[dict]:
+    """The ``Config.toml`` files of ``trial`` and the folders above it, nearest first, parsed."""
+    docs = []
     for folder in (trial, *trial.parents):
         config = folder / "Config.toml"
         if not config.is_file():
             continue
         try:
-            doc = tomllib.loads(config.read_text(encoding="utf-8-sig"))
+            docs.append(tomllib.loads(config.read_text(encoding="utf-8-sig")))
         except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
             raise TrialError(f"Config.toml does not parse: {exc}", config) from None
+    return docs
+
+
+def pose2sim_setting(configs: list[dict], section: str, key: str) -> object | None:
+    """``[section] key`` as Pose2Sim reads it, or None.
+
+    From the nearest of ``configs`` that sets it: trial, participant, session.
+    """
+    for doc in configs:
         table = doc.get(section)
         if isinstance(table, dict) and key in table:
             return table[key]
@@ -136,11 +142,12 @@ class Trial:
             raise TrialError("no pose/ folder of keypoints (OpenPose JSON per camera)", root)
         if not (root / "videos").is_dir():
             raise TrialError("no videos/ folder (a video or image folder per camera)", root)
-        model = pose2sim_setting(root, "pose", "pose_model")
+        configs = pose2sim_configs(root)
+        model = pose2sim_setting(configs, "pose", "pose_model")
         skeleton = skeleton_name(str(model)) if model else None
-        rate = pose2sim_setting(root, "project", "frame_rate")  # a number, or "auto"
+        rate = pose2sim_setting(configs, "project", "frame_rate")  # a number, or "auto"
         frame_rate = float(rate) if isinstance(rate, int | float) and rate > 0 else None
-        frames = _frame_range(pose2sim_setting(root, "project", "frame_range"), root)
+        frames = _frame_range(pose2sim_setting(configs, "project", "frame_range"), root)
         return cls(root, calibration, {}, root / "pose", skeleton, frame_rate, None, frames)
 
     def in_range(self, frame: int) -> bool:
