@@ -71,13 +71,22 @@ class Scene:
     """A subject's motion, the rig, its displacements and its detections (written to ``folder``)."""
 
     def __init__(
-        self, body: Body, kp: BodyKeypoints, q0: np.ndarray, frames: int, rng, folder: Path
+        self,
+        body: Body,
+        kp: BodyKeypoints,
+        q0: np.ndarray,
+        frames: int,
+        rng,
+        folder: Path,
+        detector: DetectorSettings | None = None,
     ):
         self.body, self.kp = body, kp
         self.qs = smooth_motion(body, frames + 1, 30.0, rng, amplitude=0.15, q_start=q0)
         self.rig = ring_rig(3, 3.5, np.array([0.0, 0.0, 0.9]), height=0.5)
         self.obs = observe(body, self.rig, self.qs, rng, stride=3.0, noise=0.5)
-        det = simulate_detections(body, self.rig, self.qs, kp.map, rng, DetectorSettings())
+        det = simulate_detections(
+            body, self.rig, self.qs, kp.map, rng, detector or DetectorSettings()
+        )
         self.folders = KeypointFolders.open(write_detections(folder, self.rig, det), self.rig)
         self.truth = PoseTable.from_configurations(body, range(len(self.qs)), list(self.qs))
         self.true_centres = centres(kp, body, self.truth)

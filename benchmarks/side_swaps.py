@@ -28,7 +28,6 @@ import dataclasses
 import tempfile
 from pathlib import Path
 
-import fusion
 import numpy as np
 from fusion import Scene, centres, cpu_name, upright
 
@@ -49,7 +48,6 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--inits", type=int, default=30, help="images for the start fit")
     args = parser.parse_args()
-    fusion.DetectorSettings = lambda: DetectorSettings(swap=args.swap)  # the scene's detector
     body = Body.from_urdf(body_urdf("erd_human"))
     kmap = named_map("COCO_133", body)
     kp = kmap.on_body(body)
@@ -57,7 +55,8 @@ def main() -> None:
     print(f"{args.frames} frames, sides mixed up in {args.swap:.0%} of views; CPU: {cpu_name()}")
     with tempfile.TemporaryDirectory() as tmp:
         scene = Scene(body, kp, upright(body, np.random.default_rng(args.seed)), args.frames,
-                      np.random.default_rng(args.seed), Path(tmp))  # fmt: skip
+                      np.random.default_rng(args.seed), Path(tmp),
+                      DetectorSettings(swap=args.swap))  # fmt: skip
         for label, tracked in (("corrected", kp), ("no side known", sideless.on_body(body))):
             seq = track_sequence(body, scene.rig, scene.obs, scene.start(), TrackerOptions(),
                                  keypoints=scene.folders, keypoint_map=tracked)  # fmt: skip
