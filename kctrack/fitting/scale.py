@@ -43,6 +43,12 @@ import pinocchio as pin
 from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.exceptions import KctrackError
+from kctrack.fitting.landmarks import (
+    LANDMARK_STD,
+    offset_jacobian,
+    offset_spread,
+    with_offsets,
+)
 from kctrack.fitting.start_pose import fit_start_pose, view_rows
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import projected_keypoints
@@ -180,6 +186,13 @@ class ScaleFit:
     residual_median: float
     #: each factor's standard deviation (module docstring; NaN without an iteration)
     factor_std: np.ndarray
+    #: each keypoint's offset from its scaled landmark (K, 3) [m, joint frame]
+    #: (:mod:`kctrack.fitting.landmarks`); zeros when not fitted
+    offsets: np.ndarray
+    #: the keypoints on the fitted subject: scaled landmarks plus offsets
+    keypoints: BodyKeypoints
+    #: the offsets' spread the images gave (:func:`~kctrack.fitting.landmarks.offset_spread`)
+    spread: float = 0.0
 
     def lengths(self) -> list[tuple[str, float, float]]:
         """``(group, original, fitted)`` segment lengths [m] (the mean over the group's joints)."""
@@ -222,15 +235,17 @@ def _residuals(
     log_s: np.ndarray,
     poses: list[np.ndarray],
     images: list[_Image],
+    delta: np.ndarray,
     kps: BodyKeypoints | None = None,
 ) -> np.ndarray:
     """All images' keypoint residuals ``(M, 2)`` [px] at factors ``exp(log_s)`` (0 if behind).
 
-    ``kps``: the keypoints already scaled to ``exp(log_s)``, the body's
-    placements already set (:func:`_scaled`), to skip both.
+    ``delta`` (K, 3): the keypoints' offsets from their scaled landmarks.
+    ``kps``: the keypoints already scaled to ``exp(log_s)`` and offset, the
+    body's placements already set (:func:`_scaled`), to skip both.
     """
     if kps is None:
-        kps = _scaled(body, scaling, kp, log_s)
+        kps = with_offsets(_scaled(body, scaling, kp, log_s), delta)
     out = []
     for q, im in zip(poses, images, strict=True):
         pred = projected_keypoints(kps.world_points(body, q), rig)[im.camera, im.rows]
@@ -239,13 +254,21 @@ def _residuals(
 
 
 def _cost(
-    norms: np.ndarray, conf: np.ndarray, sigma: float, log_s: np.ndarray, C: np.ndarray
+    norms: np.ndarray,
+    conf: np.ndarray,
+    sigma: float,
+    log_s: np.ndarray,
+    C: np.ndarray,
+    delta: np.ndarray,
+    spread: float,
 ) -> float:
-    """The robust objective the factors minimise: Cauchy reprojection plus the prior."""
+    """The robust objective the factors minimise: Cauchy reprojection plus the priors."""
     c = 4.0 * sigma
     d = C @ log_s
-    return float(np.dot(conf, 0.5 * c**2 * np.log1p((norms / c) ** 2)) / sigma**2) + float(
-        0.5 * d @ d / PRIOR_STD**2
+    return (
+        float(np.dot(conf, 0.5 * c**2 * np.log1p((norms / c) ** 2)) / sigma**2)
+        + float(0.5 * d @ d / PRIOR_STD**2)
+        + float(0.5 * np.sum(delta**2) / spread**2)
     )
 
 
@@ -255,10 +278,13 @@ def fit_scale(
     kp: BodyKeypoints,
     detections: dict[int, list[np.ndarray]],
     iterations: int = 15,
+    landmarks: bool = True,
 ) -> ScaleFit:
     """Fit the segment factors of ``body`` to images ``detections`` (frame -> per camera people).
 
-    ``body`` is left with the fitted placements applied.
+    With ``landmarks``, each keypoint's offset from its landmark too
+    (:mod:`kctrack.fitting.landmarks`). ``body`` is left with the fitted
+    placements applied.
     """
     scaling = BodyScaling.of(body)
     frames = sorted(detections)
@@ -268,87 +294,111 @@ def fit_scale(
     fits = [fit_start_pose(body, rig, kp, detections[f]) for f in frames]
     poses = [f.q for f in fits]
     images = [_Image.of(f.views) for f in fits]
-    n, nv = len(scaling.names), body.nv
-    log_s = np.zeros(n)
+    n, nv, K = len(scaling.names), body.nv, len(kp)
+    m = 3 * K  # offset columns, after the factors'
+    log_s, delta = np.zeros(n), np.zeros((K, 3))
     C = np.eye(n) - 1.0 / n  # log s minus its mean, for the prior
     conf = np.concatenate([im.weight for im in images])
     rest = rest_prior(body).gaussian
     h = 1e-5
-    damping = 1e-6
-    information: np.ndarray | None = None  # the last Gauss-Newton matrix
-    for _ in range(iterations):
-        r2 = _residuals(body, scaling, kp, packed, log_s, poses, images)
-        norms = np.linalg.norm(r2, axis=1)
-        raw = scale_from_median(float(np.median(norms)), 0.0)
-        sigma = max(raw, MIN_SCALE)
-        k_rest = rest_weight(raw)
+    information: np.ndarray | None = None  # the factors' stage's last Gauss-Newton matrix
+    spread = LANDMARK_STD
+    # the factors first, then the offsets with the factors held: an offset along a
+    # segment is the segment's length, so fitted together they trade one for the other
+    for fit_s, fit_d in [(True, False), (False, True)] if landmarks else [(True, False)]:
+        damping = 1e-6
+        n_s = n if fit_s else 0  # where the offsets' block starts among the free columns
+        free = np.r_[np.full(n, fit_s), np.full(m, fit_d), np.ones(nv * len(poses), bool)]
+        for _ in range(iterations):
+            r2 = _residuals(body, scaling, kp, packed, log_s, poses, images, delta)
+            norms = np.linalg.norm(r2, axis=1)
+            raw = scale_from_median(float(np.median(norms)), 0.0)
+            sigma = max(raw, MIN_SCALE)
+            k_rest = rest_weight(raw)
 
-        def rest_cost(qs: list[np.ndarray], k: float = k_rest) -> float:
-            return k * sum(rest.cost(q) for q in qs)
+            def rest_cost(qs: list[np.ndarray], k: float = k_rest) -> float:
+                return k * sum(rest.cost(q) for q in qs)
 
-        w = np.repeat(conf * robust_weights(norms, 4.0 * sigma, "cauchy"), 2) / sigma**2
-        r = r2.ravel()
-        # Jacobian by central differences: the factors, then each image's pose (manifold)
-        J = np.zeros((len(r), n + nv * len(poses)))
-        for g in range(n):
-            e = np.zeros(n)
-            e[g] = h
-            plus = _residuals(body, scaling, kp, packed, log_s + e, poses, images)
-            minus = _residuals(body, scaling, kp, packed, log_s - e, poses, images)
-            J[:, g] = (plus - minus).ravel() / (2 * h)
-        start = 0
-        kps = _scaled(body, scaling, kp, log_s)  # the pose columns share the factors
-        for i, (q, im) in enumerate(zip(poses, images, strict=True)):
-            rows = slice(2 * start, 2 * (start + len(im.rows)))
-            for v in range(nv):
-                e = np.zeros(nv)
-                e[v] = h
-                plus = _residuals(
-                    body, scaling, kp, packed, log_s, [body.integrate(q, e)], [im], kps
+            w = np.repeat(conf * robust_weights(norms, 4.0 * sigma, "cauchy"), 2) / sigma**2
+            r = r2.ravel()
+            # Jacobian by central differences: the factors, offsets, then each image's pose
+            J = np.zeros((len(r), n + m + nv * len(poses)))
+            for g in range(n if fit_s else 0):
+                e = np.zeros(n)
+                e[g] = h
+                plus = _residuals(body, scaling, kp, packed, log_s + e, poses, images, delta)
+                minus = _residuals(body, scaling, kp, packed, log_s - e, poses, images, delta)
+                J[:, g] = (plus - minus).ravel() / (2 * h)
+            start = 0
+            kps = with_offsets(_scaled(body, scaling, kp, log_s), delta)  # shared by the poses
+            for i, (q, im) in enumerate(zip(poses, images, strict=True)):
+                rows = slice(2 * start, 2 * (start + len(im.rows)))
+                if fit_d:  # the residual is target - pixel
+                    dx = np.nan_to_num(-offset_jacobian(body, kps, packed, q)[im.camera, im.rows])
+                    u = 2 * start + 2 * np.arange(len(im.rows))
+                    for a in range(3):
+                        J[u, n + 3 * im.rows + a] = dx[:, 0, a]
+                        J[u + 1, n + 3 * im.rows + a] = dx[:, 1, a]
+                for v in range(nv):
+                    e = np.zeros(nv)
+                    e[v] = h
+                    args = (body, scaling, kp, packed, log_s)
+                    plus = _residuals(*args, [body.integrate(q, e)], [im], delta, kps)
+                    minus = _residuals(*args, [body.integrate(q, -e)], [im], delta, kps)
+                    J[rows, n + m + i * nv + v] = (plus - minus).ravel() / (2 * h)
+                start += len(im.rows)
+            A = J.T @ (w[:, None] * J)
+            b = -J.T @ (w * r)
+            A[:n, :n] += C.T @ C / PRIOR_STD**2
+            b[:n] -= C.T @ (C @ log_s) / PRIOR_STD**2
+            A[n : n + m, n : n + m] += np.eye(m) / spread**2
+            b[n : n + m] -= delta.ravel() / spread**2
+            for i, q in enumerate(poses):
+                Hr, gr = rest.add_to(np.zeros((nv, nv)), np.zeros(nv), q)
+                block = slice(n + m + i * nv, n + m + (i + 1) * nv)
+                A[block, block] += k_rest * Hr
+                b[block] += k_rest * gr
+            A, b = A[np.ix_(free, free)], b[free]
+            if fit_s:
+                information = A
+            cost = _cost(norms, conf, sigma, log_s, C, delta, spread) + rest_cost(poses)
+            # Levenberg-Marquardt: raise the damping until the robust cost goes down
+            for _ in range(12):
+                step = np.zeros(len(free))
+                step[free] = np.linalg.solve(
+                    A + damping * np.diag(np.diag(A)) + 1e-9 * np.eye(len(A)), b
                 )
-                minus = _residuals(
-                    body, scaling, kp, packed, log_s, [body.integrate(q, -e)], [im], kps
-                )
-                J[rows, n + i * nv + v] = (plus - minus).ravel() / (2 * h)
-            start += len(im.rows)
-        A = J.T @ (w[:, None] * J)
-        b = -J.T @ (w * r)
-        A[:n, :n] += C.T @ C / PRIOR_STD**2
-        b[:n] -= C.T @ (C @ log_s) / PRIOR_STD**2
-        for i, q in enumerate(poses):
-            Hr, gr = rest.add_to(np.zeros((nv, nv)), np.zeros(nv), q)
-            block = slice(n + i * nv, n + (i + 1) * nv)
-            A[block, block] += k_rest * Hr
-            b[block] += k_rest * gr
-        information = A
-        cost = _cost(norms, conf, sigma, log_s, C) + rest_cost(poses)
-        # Levenberg-Marquardt: raise the damping until the robust cost goes down
-        for _ in range(12):
-            step = np.linalg.solve(A + damping * np.diag(np.diag(A)) + 1e-9 * np.eye(len(A)), b)
-            trial_s = np.clip(log_s + step[:n], np.log(0.5), np.log(2.0))
-            trial_poses = [
-                body.clip(body.integrate(q, step[n + i * nv : n + (i + 1) * nv]))
-                for i, q in enumerate(poses)
-            ]
-            trial = _residuals(body, scaling, kp, packed, trial_s, trial_poses, images)
-            trial_cost = _cost(np.linalg.norm(trial, axis=1), conf, sigma, trial_s, C)
-            trial_cost += rest_cost(trial_poses)
-            if trial_cost <= cost:
+                trial_s = np.clip(log_s + step[:n], np.log(0.5), np.log(2.0))
+                trial_d = delta + step[n : n + m].reshape(K, 3)
+                trial_poses = [
+                    body.clip(body.integrate(q, step[n + m + i * nv : n + m + (i + 1) * nv]))
+                    for i, q in enumerate(poses)
+                ]
+                args = (body, scaling, kp, packed, trial_s, trial_poses, images, trial_d)
+                trial_norms = np.linalg.norm(_residuals(*args), axis=1)
+                trial_cost = _cost(trial_norms, conf, sigma, trial_s, C, trial_d, spread)
+                trial_cost += rest_cost(trial_poses)
+                if trial_cost <= cost:
+                    break
+                damping *= 10.0
+            else:
+                break  # no step lowers the cost: converged
+            log_s, delta, poses = trial_s, trial_d, trial_poses
+            damping = max(damping / 10.0, 1e-9)
+            if fit_d:  # the offsets' spread, as far as the images tell it
+                block = slice(n_s, n_s + m)
+                spread = offset_spread(delta, np.linalg.inv(A)[block, block], spread)
+            if np.abs(step).max() < 1e-7 or cost - trial_cost < 1e-10 * cost:
                 break
-            damping *= 10.0
-        else:
-            break  # no step lowers the cost: converged
-        log_s, poses, damping = trial_s, trial_poses, max(damping / 10.0, 1e-9)
-        if np.abs(step).max() < 1e-7 or cost - trial_cost < 1e-10 * cost:
-            break
     s = np.exp(log_s)
-    scaling.apply(body, s)
-    r2 = _residuals(body, scaling, kp, packed, log_s, poses, images)
+    fitted = with_offsets(_scaled(body, scaling, kp, log_s), delta)
+    r2 = _residuals(body, scaling, kp, packed, log_s, poses, images, delta, fitted)
     # the log-factors' block of the inverse: every image's pose marginalised
     std = np.full(n, np.nan)
     if information is not None:
         std = s * np.sqrt(np.maximum(np.diag(np.linalg.pinv(information))[:n], 0.0))
-    result = ScaleFit(scaling, s, frames, float(np.median(np.linalg.norm(r2, axis=1))), std)
+    median = float(np.median(np.linalg.norm(r2, axis=1)))
+    result = ScaleFit(scaling, s, frames, median, std, delta, fitted, spread if landmarks else 0.0)
     bad = [
         (name, float(f))
         for name, f in zip(scaling.names, s, strict=True)
