@@ -31,18 +31,27 @@ flow errs in ways no per-pixel noise model holds: its errors are correlated
 over a part, biased at occlusions and on small fast parts (a hand), so
 :math:`H` overstates what it knows and a fixed :math:`Q` lets a biased part
 drift away from its keypoints. Each coordinate's :math:`s_i^2` is therefore
-matched to the corrections the keypoints actually make (covariance matching,
-Myers and Tapley 1976; Mehra 1972): with :math:`\Delta_i` the update's
-correction and :math:`P^-_{ii} - P_{ii}` the share of it the filter expects,
+estimated from the corrections the keypoints actually make, by the
+innovations' autocorrelation (Mehra 1970, 1972). For a random walk tracked
+with gain :math:`k_i = 1 - P_{ii} / P^-_{ii}` (the share of an innovation the
+update takes) and corrections :math:`\Delta_{i,t}`, the lag-0 and lag-1
+moments :math:`c_0 = E[\Delta_t^2]`, :math:`c_1 = E[\Delta_t \Delta_{t-1}]`
+give the walk that produced them,
 
 .. math::
 
-    s_i^2 \leftarrow \mathrm{clip}\big(s_i^2 + \lambda\,
-    (\Delta_i^2 - (P^-_{ii} - P_{ii})),\; s_0^2,\; s_{max}^2\big)
+    s_i^2 = \mathrm{clip}\big(2\, c_1 / k_i + c_0,\; s_0^2,\; s_{max}^2\big),
 
-(``drift`` = :math:`s_0`, ``adapt`` = :math:`\lambda`). Where flow is
-right the corrections are as expected and :math:`s_i` stays at its floor;
-where keypoints keep pulling one way, :math:`s_i` grows until they win.
+both moments running means at the rate :math:`\lambda` (``drift`` =
+:math:`s_0`, ``adapt`` = :math:`\lambda`). A consistent filter's
+corrections are white (:math:`c_1 = 0`, and :math:`c_0 = k^2 (P^- + R)`
+is the walk assumed); a filter whose displacements are biased keeps being
+corrected the same way, :math:`c_1 > 0`, and its walk grows until the
+keypoints hold the track. Unlike matching :math:`c_0` alone against what the
+filter expects, this does not shrink with :math:`k^2`: a small gain (real
+keypoints are noisy against the flow's stated precision) does not stall it.
+On the shared real trial the walk grows to hold the track on the person;
+on exact or rendered flow it stays at its floor (``docs/benchmarks.md``).
 
 **What is reported.** A prior that every update adds (the rest pose,
 :mod:`kctrack.tracking.terms.rest_pose`) steers the estimate where no cue
@@ -65,6 +74,8 @@ from kctrack.tracking.spd_inverse import spd_inverse
 UNKNOWN = 1e2
 #: largest random walk per frame the covariance matching may reach [rad or m]
 MAX_DRIFT = 0.05
+#: the smallest gain the covariance matching divides by (module docstring)
+MIN_GAIN = 0.01
 
 
 def marginalize(H: np.ndarray, P: np.ndarray) -> np.ndarray:
@@ -89,6 +100,8 @@ class PoseFilter:
         self.P_data = self.P.copy()
         self.drift, self.adapt = float(drift), float(adapt)
         self.q = np.full(len(self.P), self.drift**2)
+        n = len(self.P)
+        self._c1, self._c0, self._last = np.zeros(n), np.zeros(n), np.zeros(n)
 
     def predicted(self) -> np.ndarray:
         """:math:`P + Q` for the next frame."""
@@ -124,10 +137,17 @@ class PoseFilter:
             self.P_data = _posterior(H_data, free, P_data_pred)
             self.P = _posterior(H, free, P_pred)
         if correction is not None and self.adapt > 0.0:
-            expected = np.maximum(np.diag(P_pred) - np.diag(self.P), 0.0)
-            q = self.q + self.adapt * (correction**2 - expected)
-            q = np.clip(q, self.drift**2, MAX_DRIFT**2)
             matched = free if measured is None else free & measured
+            expected = np.maximum(np.diag(P_pred) - np.diag(self.P), 0.0)
+            gain = np.maximum(expected / np.maximum(np.diag(P_pred), 1e-30), MIN_GAIN)
+            lam = self.adapt
+            c1 = (1.0 - lam) * self._c1 + lam * correction * self._last
+            c0 = (1.0 - lam) * self._c0 + lam * correction**2
+            self._c1 = np.where(matched, c1, self._c1)
+            self._c0 = np.where(matched, c0, self._c0)
+            self._last = np.where(matched, correction, 0.0)
+            target = np.clip(2.0 * self._c1 / gain + self._c0, self.drift**2, MAX_DRIFT**2)
+            q = self.q + lam * (target - self.q)  # the walk follows its estimate smoothly
             self.q = np.where(matched, q, self.q)
 
 
