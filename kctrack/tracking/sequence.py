@@ -15,6 +15,7 @@ from kctrack.io.observations import Observations
 from kctrack.io.openpose import KeypointFolders
 from kctrack.io.pose_table import PoseTable
 from kctrack.keypoints.keypoint_map import BodyKeypoints
+from kctrack.tracking.evidence import held_to_evidence
 from kctrack.tracking.reacquire import Reacquire
 from kctrack.tracking.smoother import FixedLagSmoother
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
@@ -150,15 +151,31 @@ class FusedSteps:
         self.watch = Reacquire(tracker.body, tracker.rig, kp) if kp is not None else None
         self.smoother = FixedLagSmoother(tracker.body, lag)
         self.results: list[FrameResult] = []
+        #: per image in the smoother's window: the filter's pose and the detections
+        self._evidence: dict[int, tuple[np.ndarray, list[np.ndarray] | None]] = {}
+
+    def _held(self, ready: list[tuple[int, np.ndarray]]) -> list[tuple[int, np.ndarray]]:
+        """The smoothed poses, each held to its image's keypoints (:mod:`~.evidence`)."""
+        kp, out = self.tracker.keypoints, []
+        for f, q_s in ready:
+            q_f, detections = self._evidence.pop(f, (q_s, None))
+            if kp is not None:
+                tracker = self.tracker
+                q_s = held_to_evidence(tracker.body, kp, tracker.packed_rig, q_f, q_s, detections)
+            out.append((f, q_s))
+        return out
 
     @property
     def restarts(self) -> list[int]:
         """The images where the lost body was fitted afresh."""
         return self.watch.restarts if self.watch is not None else []
 
-    def begin(self, frame: int) -> list[tuple[int, np.ndarray]]:
-        """The start pose at image ``frame``; the smoothed poses that are ready."""
-        return self.smoother.push(frame, self.tracker.q.copy())
+    def begin(
+        self, frame: int, detections: list[np.ndarray] | None = None
+    ) -> list[tuple[int, np.ndarray]]:
+        """The start pose at image ``frame`` and its detections; the smoothed poses ready."""
+        self._evidence[frame] = (self.tracker.q.copy(), detections)
+        return self._held(self.smoother.push(frame, self.tracker.q.copy()))
 
     def step(
         self,
@@ -175,13 +192,14 @@ class FusedSteps:
         result = tracker.step(frame, *pixels, keypoints=detections)
         if self.watch is not None and detections is not None:
             self.watch.after(tracker, frame + 1, result, detections)
+        self._evidence[frame + 1] = (result.q.copy(), detections)
         ready = self.smoother.push(frame + 1, result.q.copy(), tracker.smoother_inputs)
         self.results.append(result.summary())
-        return result, ready
+        return result, self._held(ready)
 
     def finish(self) -> list[tuple[int, np.ndarray]]:
         """The poses still in the smoother's window."""
-        return self.smoother.flush()
+        return self._held(self.smoother.flush())
 
 
 def track_sequence(
@@ -224,7 +242,7 @@ def track_sequence(
     P0 = np.zeros((body.nv, body.nv)) if start_covariance is None else start_covariance
     std_rows = [pose_std_columns(body, tracker.q, P0)]
     steps = FusedSteps(tracker, smooth)
-    smoothed = steps.begin(start)
+    smoothed = steps.begin(start, keypoints.detections(start) if keypoints is not None else None)
     empty2, empty = np.zeros((0, 2)), np.zeros(0)
     t0 = time.perf_counter()
     for done, f in enumerate(range(start, last + 1), start=1):
