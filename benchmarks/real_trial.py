@@ -1,4 +1,4 @@
-"""``kctrack run`` on the shared real balancing trial, against Pose2Sim's method on the same cameras.
+"""``kctrack run`` on the shared real balancing trial beside Pose2Sim's method, same cameras.
 
 There is no ground truth for a real person. What can be measured, side by
 side with the time each took:
@@ -195,7 +195,9 @@ def three_camera_trial(trial: Path, rig_path: Path, drop: str, out: Path) -> Pat
     return out
 
 
-def run_kctrack(trial: Path, out: Path, extra: list[str], reuse: bool = False) -> tuple[float, float]:
+def run_kctrack(
+    trial: Path, out: Path, extra: list[str], reuse: bool = False
+) -> tuple[float, float]:
     """``kctrack run`` as a process: wall seconds and the child's peak memory [GB]."""
     if reuse and (out / "keypoints.trc").exists():
         return float("nan"), float("nan")

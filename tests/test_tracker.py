@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import load_body
 
+from kctrack.keypoints.keypoint_map import KeypointMap
 from kctrack.simulate.motion import smooth_motion
 from kctrack.simulate.observe import observe
 from kctrack.simulate.rig import body_center, ring_rig
@@ -318,8 +321,27 @@ def test_observation_weights_change_the_estimate(body_cache):
     assert np.linalg.norm(pin.difference(body.model, a.q, b.q)) > 1e-5
 
 
-def test_a_part_losing_most_of_its_pixels_is_pinned_not_turned(body_cache):
-    """A part going behind another keeps a few edge pixels with the occluder's flow."""
+def chain_keypoints(body, sim, f):
+    """A keypoint at the end of each link of the paper chain, detected exactly in image ``f``."""
+    kmap = KeypointMap(
+        ("p1", "p2", "p3"),
+        np.arange(3),
+        ("part1", "part2", "part3"),
+        np.array([[0.0, 0.0, 0.36], [0.0, 0.0, 0.3], [0.0, 0.0, 0.2]]),
+    )
+    kp = kmap.on_body(body)
+    world = kp.world_points(body, sim.qs[f])
+    people = [np.c_[cam.project(world), np.ones(3)][None] for cam in sim.rig]
+    return kp, people
+
+
+def test_a_part_losing_most_of_its_pixels_is_left_to_the_keypoints(body_cache):
+    """A part going behind another keeps a few edge pixels with the occluder's flow.
+
+    Where a keypoint sees the part, the displacement step leaves it (pinned)
+    and the keypoints estimate it; with displacements alone it is kept, so
+    that exact displacements stay exact (test below).
+    """
     body = load_body(body_cache, "paper_chain")
     sim = simulate(body, SimulationSettings(frames=3, stride=5, seed=10))
     obs = sim.observations
@@ -335,17 +357,37 @@ def test_a_part_losing_most_of_its_pixels_is_pinned_not_turned(body_cache):
         keep = np.union1d(np.setdiff1d(np.arange(len(uv)), on_last), keep_last)
         return uv[keep], duv[keep], cam[keep]
 
+    kp, _ = chain_keypoints(body, sim, 0)
     outcomes = {}
-    for min_share in (0.25, 0.0):
-        tracker = Tracker(body, sim.rig, sim.qs[0], TrackerOptions(min_share=min_share))
+    for with_keypoints in (True, False):
+        kmap = kp if with_keypoints else None
+        tracker = Tracker(body, sim.rig, sim.qs[0], TrackerOptions(), kmap)
         rows = obs.rows(0)
-        tracker.step(0, obs.uv[rows], obs.duv[rows], obs.camera[rows])
-        r = tracker.step(1, *occluded(tracker, 1, 0.1))
-        outcomes[min_share] = (set(r.pinned), joint_error_deg(body, r.q, sim.qs[2]).max())
-    # pinned: the joints coast on their last velocity; not pinned, the few pixels hold them
-    assert outcomes[0.25][0] == {"j3_x", "j3_y"} and not outcomes[0.0][0]
-    # measured: 0.65 deg coasting against 4.6 deg held by the occluder's still pixels
-    assert outcomes[0.25][1] < 0.3 * outcomes[0.0][1]
+        extra = {"keypoints": chain_keypoints(body, sim, 1)[1]} if with_keypoints else {}
+        tracker.step(0, obs.uv[rows], obs.duv[rows], obs.camera[rows], **extra)
+        extra = {"keypoints": chain_keypoints(body, sim, 2)[1]} if with_keypoints else {}
+        r = tracker.step(1, *occluded(tracker, 1, 0.1), **extra)
+        outcomes[with_keypoints] = (set(r.pinned), joint_error_deg(body, r.q, sim.qs[2]).max())
+    # nothing is left unestimated either way
+    assert not outcomes[True][0] and not outcomes[False][0]
+    # measured: 0.004 deg with the keypoints against 4.6 deg held by the occluder's still pixels
+    assert outcomes[True][1] < 0.1 * outcomes[False][1]
+
+
+def test_exact_displacements_stay_exact_where_a_part_is_mostly_hidden(body_cache):
+    """5 cameras with distortion: a wrist hidden in most views is still tracked exactly.
+
+    (Pinned by its share of pixels, it went 0.33 deg off on this sequence.)
+    """
+    body = load_body(body_cache, "human")
+    settings = SimulationSettings(
+        frames=80, cameras=5, size=(800.0, 600.0), distortion=(-0.1, 0.02, 0, 0, 0), seed=2
+    )
+    sim = simulate(body, dataclasses.replace(settings, stride=4.0))
+    results = run(body, sim)
+    worst = max(joint_error_deg(body, r.q, sim.qs[f + 1]).max() for f, r in enumerate(results))
+    assert worst < 1e-3
+    assert not any(r.pinned for r in results)
 
 
 def test_pixel_residuals_are_reported_per_camera(body_cache):

@@ -49,6 +49,7 @@ from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import (
     MIN_KEYPOINTS,
     best_person,
+    inlier_gate,
     mirrored,
     projected_keypoints,
     projected_sizes,
@@ -88,11 +89,6 @@ class StartFit:
     views: list[np.ndarray | None]
     residuals: list[np.ndarray]
     scale: float
-
-
-def inlier_gate(rig: Rig) -> float:
-    """Inlier distance [px]: 3 % of the largest image diagonal, at least 15 px."""
-    return max(15.0, 0.03 * max(float(np.hypot(*c.size)) for c in rig))
 
 
 def choose_person(

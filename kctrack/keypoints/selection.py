@@ -30,6 +30,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from kctrack.camera.rig import Rig
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 
@@ -66,6 +67,11 @@ def projected_sizes(uv: np.ndarray) -> np.ndarray:
     """
     hi, lo = np.fmax.reduce(uv, axis=1), np.fmin.reduce(uv, axis=1)
     return np.nan_to_num(np.hypot(*(hi - lo).T), nan=0.0)
+
+
+def inlier_gate(rig: Rig) -> float:
+    """Inlier distance [px]: 3 % of the largest image diagonal, at least 15 px."""
+    return max(15.0, 0.03 * max(float(np.hypot(*c.size)) for c in rig))
 
 
 def size_weights(sizes: Sequence[float]) -> list[float]:

@@ -23,8 +23,9 @@ import numpy as np
 
 from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
-from kctrack.fitting.start_pose import StartPoseError, fit_start_pose, inlier_gate
+from kctrack.fitting.start_pose import StartPoseError, fit_start_pose
 from kctrack.keypoints.keypoint_map import BodyKeypoints
+from kctrack.keypoints.selection import inlier_gate
 from kctrack.tracking.tracker import FrameResult, Tracker
 
 #: images in a row where nobody agrees with the body before it is fitted afresh

@@ -31,16 +31,17 @@ from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.exceptions import SettingsError
 from kctrack.keypoints.keypoint_map import BodyKeypoints
-from kctrack.keypoints.selection import select_people
+from kctrack.keypoints.selection import inlier_gate, select_people
 from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 from kctrack.motion.pixel_jacobian import NormalEquations, normal_equations
 from kctrack.motion.point_velocity import placements_arrays
 from kctrack.settings import MOTION_PRIOR
 from kctrack.tracking.configuration import Configuration
 from kctrack.tracking.covariance import motion_covariance
-from kctrack.tracking.gauss_newton import LoopSettings, Objective, minimize
+from kctrack.tracking.gauss_newton import LoopSettings, Objective, Solution, minimize
+from kctrack.tracking.lost_chains import refit_lost
 from kctrack.tracking.motion_prior import MotionPrior, StepFilter
-from kctrack.tracking.pose_filter import PoseFilter, marginalize
+from kctrack.tracking.pose_filter import MAX_DRIFT, PoseFilter, marginalize
 from kctrack.tracking.qp import LimitedStep
 from kctrack.tracking.robust import DEFAULT_K, Loss, median_and_scale, scale_from_median
 from kctrack.tracking.terms import GaussianTerm, KeypointTerm, PixelTerm
@@ -176,6 +177,9 @@ class FrameResult:
     keypoint_residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))
     keypoint_scale: float = float("nan")
     sides_exchanged: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    #: names of the keypoints whose chain was lost and re-acquired in this image
+    #: (:mod:`kctrack.tracking.lost_chains`)
+    reacquired: list[str] = field(default_factory=list)
     _covariance_inputs: _CovarianceInputs | None = field(default=None, repr=False)
     _posterior: np.ndarray | None = field(default=None, repr=False)
     _valid: np.ndarray | None = field(default=None, repr=False)
@@ -297,6 +301,11 @@ class Tracker:
             #: the rest prior's weight from the last keypoint noise (none before any)
             self._rest_weight = 0.0
 
+    @property
+    def packed_rig(self) -> PackedRig:
+        """The rig as the kernels take it."""
+        return self._packed_rig
+
     # ----------------------------------------------------------- structure
     def _root_first_stages(self) -> list[np.ndarray]:
         """Masks of the coordinates freed at each root-first stage (cumulative)."""
@@ -332,24 +341,30 @@ class Tracker:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Coordinates the displacements cannot estimate, and those nothing estimates.
 
-        The first: moved by fewer than ``min_pixels`` pixels, or by fewer than
-        ``min_share`` of their running mean count. The second: those of the
-        first that no detected keypoint moves either.
+        The first: moved by fewer than ``min_pixels`` pixels, or, where a
+        detected keypoint takes the coordinate over, by fewer than
+        ``min_share`` of their running mean count (a part going behind
+        another). Displacements alone keep every coordinate they see: exact
+        ones stay exact. The second: those of the first that no detected
+        keypoint moves either.
         """
         count = np.bincount(pts.part, minlength=len(self.body.parts)) @ self._support
         if self._pixel_ref is None:
             self._pixel_ref = count.astype(float)
-        few = (count < self.options.min_pixels) | (count < self.options.min_share * self._pixel_ref)
-        # the reference follows the counts of the frames the coordinate is estimated in
-        self._pixel_ref = np.where(few, self._pixel_ref, 0.9 * self._pixel_ref + 0.1 * count)
-        unseen = few.copy()
-        if unseen.any() and keypoints is not None and self.keypoints is not None:
-            seen = np.zeros(len(self.keypoints), bool)
+        scarce = count < self.options.min_pixels
+        shrunk = count < self.options.min_share * self._pixel_ref
+        # the reference follows the counts of the frames the coordinate is fully seen in
+        self._pixel_ref = np.where(
+            scarce | shrunk, self._pixel_ref, 0.9 * self._pixel_ref + 0.1 * count
+        )
+        seen = np.zeros(self.body.nv, bool)
+        if keypoints is not None and self.keypoints is not None and (scarce | shrunk).any():
+            detected = np.zeros(len(self.keypoints), bool)
             for people in keypoints:
                 if people.size:
-                    seen |= (self.keypoints.select(people)[:, :, 2] > 0).any(axis=0)
-            unseen &= ~self._joint_support[self.keypoints.joint[seen]].any(axis=0)
-        return few, unseen
+                    detected |= (self.keypoints.select(people)[:, :, 2] > 0).any(axis=0)
+            seen = self._joint_support[self.keypoints.joint[detected]].any(axis=0)
+        return scarce | (shrunk & seen), scarce & ~seen
 
     # ----------------------------------------------------------------- step
     def step(
@@ -551,6 +566,8 @@ class Tracker:
         self._pose_filter.update(H_post, ~unseen, P_pred, correction, ~pinned, cues)
         result.q = body.clip(sol.x.q)
         result.iterations += sol.iterations
+        if kp_term is not None:
+            self._reacquire(result, kp_term, objective, sol, unseen)
         result._posterior = self._pose_filter.P_data.copy()
         if kp_term is not None:
             kstate = sol.states[1]
@@ -559,6 +576,45 @@ class Tracker:
             result.keypoint_residuals = kstate.points.norm[valid]
             result.keypoint_scale = kp_term.sigma
             self._rest_weight = rest_weight(scale_from_median(kstate.median, 0.0))
+
+    def _reacquire(
+        self,
+        result: FrameResult,
+        kp_term: KeypointTerm,
+        objective: Objective,
+        sol: Solution,
+        unseen: np.ndarray,
+    ) -> None:
+        """Lost chains refitted to their keypoints (:mod:`kctrack.tracking.lost_chains`).
+
+        The refitted coordinates forget their velocity and take the start
+        fit's uncertainty, so the next displacement step does not pull them back.
+        """
+        assert self.keypoints is not None and self._pose_filter is not None
+        x = Configuration(self.body, result.q, parts=False, joints=self._keypoint_joints)
+        refit = refit_lost(
+            self.body,
+            self.rig,
+            self.keypoints,
+            kp_term,
+            kp_term.evaluate(x),
+            self._solve,
+            self._keypoint_loop,
+            unseen,
+            inlier_gate(self.rig),
+        )
+        if refit is None:
+            return
+        q, free, names = refit
+        result.q = self.body.clip(q)
+        result.reacquired = names
+        P = self._pose_filter.P
+        P[free, :] = 0.0
+        P[:, free] = 0.0
+        P[free, free] = self.options.start_std**2
+        self._pose_filter.q[free] = MAX_DRIFT**2
+        x = Configuration(self.body, result.q, parts=False, joints=self._keypoint_joints)
+        sol.states = objective.evaluate(result.q, x)[1]
 
     # ------------------------------------------------------------ keypoints
     def _keypoint_term(
@@ -588,4 +644,5 @@ class Tracker:
             opt.loss_k,
             KEYPOINT_MIN_SCALE,
         )
+        term.keypoint = index
         return term, exchanged

@@ -29,12 +29,13 @@ import numpy as np
 from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.data import body_urdf
+from kctrack.fitting.landmarks import fitted_map
 from kctrack.fitting.scale import fit_scale
 from kctrack.fitting.start_pose import fit_start_pose
 from kctrack.flow import IMAGE_SUFFIXES, check_size, read_frames
 from kctrack.io.bvh import write_bvh
 from kctrack.io.calibration import read_calibration
-from kctrack.io.keypoint_map import load_keypoint_map
+from kctrack.io.keypoint_map import load_keypoint_map, write_keypoint_map
 from kctrack.io.openpose import KeypointFolders
 from kctrack.io.pose_table import PoseTable
 from kctrack.io.scaled_urdf import write_scaled_urdf
@@ -70,6 +71,7 @@ class RunSettings:
     scale: bool = True
     keypoint_map: str | None = None
     scale_images: int = 10
+    landmarks: bool = True
     flow: RegionFlowSettings = RegionFlowSettings()
     tracker: TrackerOptions = field(default_factory=TrackerOptions)
     smooth_seconds: float = 2.0
@@ -202,6 +204,11 @@ def _track(
         result, ready = steps.step(f, pixels, detections)
         if steps.restarts[-1:] == [f + 1]:
             say(f"image {f + 1}: nobody agreed with the body for {PATIENCE} images: refitted")
+        if result.reacquired:
+            say(
+                f"image {f + 1}: {', '.join(result.reacquired)} lost (their detections agree "
+                "in 2+ cameras, far from the body): the chain refitted to them"
+            )
         each(current, result.q, detections, ready)
         if progress is not None:
             progress(len(steps.results), total, result)
@@ -244,7 +251,13 @@ def run_trial(
             raise TrialError("no image with keypoints in two cameras to scale on", source.pose)
         chosen = usable[:: max(1, len(usable) // settings.scale_images)][: settings.scale_images]
         kp0 = load_keypoint_map(skeleton, body).on_body(body)
-        fit = fit_scale(body, rig, kp0, {f: scale_folders.detections(f) for f in chosen})
+        fit = fit_scale(
+            body,
+            rig,
+            kp0,
+            {f: scale_folders.detections(f) for f in chosen},
+            landmarks=settings.landmarks,
+        )
         out.mkdir(parents=True, exist_ok=True)
         tmp = out / ".subject.urdf.tmp"
         write_scaled_urdf(body.urdf_path, tmp, *fit.scaling.urdf_factors(body, fit.factors))
@@ -256,7 +269,19 @@ def run_trial(
             f"{sc.links[g]} ({sc.names[g]}) x{f[g]:.3f} +- {sd[g]:.3f}" for g in loose
         )
         say(f"scaled on {len(chosen)} image(s) of {source.root.name}; least determined: {shown}")
-    kp = load_keypoint_map(skeleton, body).on_body(body)
+    if fit is not None and settings.landmarks:  # where the size fit placed the keypoints
+        kmap = fitted_map(body, fit.keypoints)
+        moved = np.linalg.norm(fit.offsets, axis=1) * 1000
+        top = np.argsort(-moved)[:3]
+        say(
+            "keypoints placed on the subject's segments (keypoint_map.toml): median "
+            f"{np.median(moved):.0f} mm from the bundled landmarks (spread "
+            f"{fit.spread * 1000:.0f} mm), most "
+            + ", ".join(f"{kmap.names[k]} {moved[k]:.0f} mm" for k in top)
+        )
+    else:
+        kmap = load_keypoint_map(skeleton, body)
+    kp = kmap.on_body(body)
     start = next(
         (
             f
@@ -323,8 +348,10 @@ def run_trial(
         with outputs():
             if fit is not None:
                 write_segment_lengths(out / "segment_lengths.csv", fit)
+            if fit is not None and settings.landmarks:
+                write_keypoint_map(out / "keypoint_map.toml", kmap)
             with TrackWriter(out, body, names, fps, expected) as rows:
-                each(previous, tracker.q, detections, steps.begin(start))
+                each(previous, tracker.q, detections, steps.begin(start, detections))
                 _track(
                     steps,
                     readers,

@@ -14,6 +14,8 @@ loses its pull.
 
 from __future__ import annotations
 
+import numpy as np
+
 from kctrack.tracking.terms.reprojection import ReprojectionTerm
 
 #: floor of the keypoint scale [px]: no detector places a keypoint better than a pixel, and
@@ -27,3 +29,5 @@ class KeypointTerm(ReprojectionTerm):
     name = "keypoints"
     relative = False
     on_joints = True
+    #: each row's keypoint in the map (set by whoever chose the detections)
+    keypoint: np.ndarray | None = None
