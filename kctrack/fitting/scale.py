@@ -61,6 +61,7 @@ from kctrack.tracking.terms.rest_pose import rest_prior, rest_weight
 PLAUSIBLE = (0.6, 1.6)
 #: spread of the log-factors around their mean (the prior)
 PRIOR_STD = 0.15
+STAGES = [(True, False), (False, True), (True, True)]
 
 
 class ScaleError(KctrackError):
@@ -305,7 +306,7 @@ def fit_scale(
     spread = LANDMARK_STD
     # the factors first, then the offsets with the factors held: an offset along a
     # segment is the segment's length, so fitted together they trade one for the other
-    for fit_s, fit_d in [(True, False), (False, True)] if landmarks else [(True, False)]:
+    for fit_s, fit_d in STAGES if landmarks else [(True, False)]:
         damping = 1e-6
         n_s = n if fit_s else 0  # where the offsets' block starts among the free columns
         free = np.r_[np.full(n, fit_s), np.full(m, fit_d), np.ones(nv * len(poses), bool)]
