@@ -1,12 +1,6 @@
-r"""The subject's segment lengths from keypoints (``kctrack scale``).
+r"""The subject's segment lengths and keypoint placement from keypoints (``kctrack scale``).
 
-Each URDF joint whose origin is offset from its parent's (a hip, a knee, a
-shoulder...) starts a segment of length :math:`\|t_j\|`; left and right
-joints of the same name (``_l``/``_r``, ``left_``/``right_``) share one
-factor, so a segment group ``g`` scales as :math:`t_j \leftarrow s_g t_j`.
-A keypoint offset on a part scales with the segment the part spans (its
-child segments' mean factor; a leaf such as a foot, a hand or the head
-takes the factor of the segment it hangs from).
+The segment groups and what each factor moves: :mod:`kctrack.fitting.segments`.
 
 The factors are fitted to several images of a trial (a static one is
 typical): each image's pose starts from :mod:`kctrack.fitting.start_pose`,
@@ -29,26 +23,30 @@ percent (0.5-1.1 % on ``benchmarks/run_accuracy.py``'s renders, 0.7-1.7 % on
 Pose2Sim's static trial); one that they do not (the lumbar / thorax split, a
 clavicle) keeps much of the prior's spread (4-11 %), which tells what a
 fitted size can be trusted for.
+
+With ``landmarks`` the keypoints' offsets from their landmarks are fitted
+too (:mod:`kctrack.fitting.landmarks`), in stages: the factors alone, then
+the offsets with the factors held (an offset along a segment is the
+segment's length: fitted together from the start, the two trade one for the
+other and the lengths take the offsets' errors), then both together from
+there. The factors' standard deviations are the first stage's.
 """
 
 from __future__ import annotations
 
-import functools
-import re
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
-from kctrack.exceptions import KctrackError
 from kctrack.fitting.landmarks import (
     LANDMARK_STD,
     offset_jacobian,
     offset_spread,
     with_offsets,
 )
+from kctrack.fitting.segments import BodyScaling, ScaleError
 from kctrack.fitting.start_pose import fit_start_pose, view_rows
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import projected_keypoints
@@ -62,119 +60,6 @@ PLAUSIBLE = (0.6, 1.6)
 #: spread of the log-factors around their mean (the prior)
 PRIOR_STD = 0.15
 STAGES = [(True, False), (False, True), (True, True)]
-
-
-class ScaleError(KctrackError):
-    """The fitted segment lengths are implausible, or there is too little to fit."""
-
-
-def segment_group(name: str) -> str:
-    """A joint name without its side: ``knee_angle_r`` and ``left_knee_Z`` -> ``knee_angle``..."""
-    out = re.sub(r"^(left|right|l|r)_", "", name, flags=re.IGNORECASE)
-    return re.sub(r"_(l|r|left|right)(?=_|$)", "", out, flags=re.IGNORECASE)
-
-
-@dataclass
-class BodyScaling:
-    """Segment groups of a body and what each factor moves.
-
-    ``joints`` the Pinocchio joints with an offset origin, ``group`` each
-    one's group index, ``t0`` their original translations (n, 3);
-    ``link_group`` per Pinocchio joint the groups whose mean factor scales
-    the geometry and keypoint offsets of its part; ``links`` per group the
-    link its segment lies on (the parent's, side removed: ``femur`` for
-    ``knee_angle``), what a person calls the segment.
-    """
-
-    names: list[str]
-    joints: np.ndarray
-    group: np.ndarray
-    t0: np.ndarray
-    link_groups: list[list[int]]
-    links: list[str]
-
-    @classmethod
-    def of(cls, body: Body) -> BodyScaling:
-        """The groups of ``body``'s model."""
-        model = body.model
-        first = 1 if body.fixed_base else 2
-        joints, groups, t0 = [], [], []
-        names: list[str] = []
-        for j in range(first, model.njoints):
-            t = np.array(model.jointPlacements[j].translation)
-            if body.fixed_base and model.parents[j] == 0:
-                continue  # where the base is mounted, not a segment
-            if np.linalg.norm(t) < 1e-6:
-                continue
-            g = segment_group(model.names[j])
-            if g not in names:
-                names.append(g)
-            joints.append(j)
-            groups.append(names.index(g))
-            t0.append(t)
-        if not joints:
-            raise ScaleError("the body has no segment to scale (no offset joint)")
-        parents = list(model.parents)
-        link_groups: list[list[int]] = []
-        for j in range(model.njoints):
-            children = [g for jj, g in zip(joints, groups, strict=True) if parents[jj] == j]
-            if not children:  # a leaf: the segment it hangs from
-                k = j
-                while k > 0 and k not in joints:
-                    k = parents[k]
-                children = [groups[joints.index(k)]] if k > 0 else []
-            link_groups.append(children)
-        links = []
-        for g in range(len(names)):
-            parent = model.parents[joints[groups.index(g)]]
-            on = [f.name for f in model.frames if f.type == pin.BODY and f.parentJoint == parent]
-            links.append(segment_group(on[0]) if on else names[g])
-        return cls(names, np.array(joints), np.array(groups), np.array(t0), link_groups, links)
-
-    @functools.cached_property
-    def _averaging(self) -> tuple[np.ndarray, np.ndarray]:
-        """Per joint, the weights of its groups' mean ``(njoints, ngroups)``; joints without."""
-        M = np.zeros((len(self.link_groups), len(self.names)))
-        for j, g in enumerate(self.link_groups):
-            for k in g:
-                M[j, k] += 1.0 / len(g)
-        return M, np.array([not g for g in self.link_groups])
-
-    def link_factors(self, s: np.ndarray) -> np.ndarray:
-        """Per Pinocchio joint, the factor of its part's geometry and offsets.
-
-        The mean of its groups' factors; a part without one takes the factors'
-        geometric mean.
-        """
-        M, alone = self._averaging
-        out = M @ s
-        out[alone] = float(np.exp(np.mean(np.log(s))))
-        return out
-
-    def apply(self, body: Body, s: np.ndarray) -> None:
-        """Set ``body``'s joint placements to the factors ``s`` (in place)."""
-        for j, g, t in zip(self.joints, self.group, self.t0, strict=True):
-            body.model.jointPlacements[int(j)].translation = s[g] * t
-
-    def urdf_factors(self, body: Body, s: np.ndarray) -> tuple[dict[str, float], dict[str, float]]:
-        """The factors by URDF name: joint origins (fixed joints too) and link geometry."""
-        model = body.model
-        link_f = self.link_factors(s)
-        joint = {
-            model.names[int(j)]: float(s[g]) for j, g in zip(self.joints, self.group, strict=True)
-        }
-        link = {}
-        for frame in model.frames:
-            if frame.type == pin.BODY:
-                link[frame.name] = float(link_f[frame.parentJoint])
-            elif frame.type == pin.FIXED_JOINT:
-                joint[frame.name] = float(link_f[frame.parentJoint])
-        return joint, link
-
-    def keypoints(self, kp: BodyKeypoints, s: np.ndarray) -> BodyKeypoints:
-        """``kp`` with each offset scaled by its part's factor."""
-        f = self.link_factors(s)[kp.joint]
-        return BodyKeypoints(kp.map, kp.joint, kp.local * f[:, None])
 
 
 @dataclass
@@ -302,10 +187,9 @@ def fit_scale(
     conf = np.concatenate([im.weight for im in images])
     rest = rest_prior(body).gaussian
     h = 1e-5
-    information: np.ndarray | None = None  # the factors' stage's last Gauss-Newton matrix
+    information: np.ndarray | None = None  # the factors' last Gauss-Newton matrix
     spread = LANDMARK_STD
-    # the factors first, then the offsets with the factors held: an offset along a
-    # segment is the segment's length, so fitted together they trade one for the other
+    # the stages of the module docstring
     for fit_s, fit_d in STAGES if landmarks else [(True, False)]:
         damping = 1e-6
         n_s = n if fit_s else 0  # where the offsets' block starts among the free columns
@@ -360,7 +244,7 @@ def fit_scale(
                 A[block, block] += k_rest * Hr
                 b[block] += k_rest * gr
             A, b = A[np.ix_(free, free)], b[free]
-            if fit_s:
+            if fit_s and not fit_d:
                 information = A
             cost = _cost(norms, conf, sigma, log_s, C, delta, spread) + rest_cost(poses)
             # Levenberg-Marquardt: raise the damping until the robust cost goes down

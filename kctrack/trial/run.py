@@ -30,7 +30,6 @@ from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.data import body_urdf
 from kctrack.fitting.landmarks import fitted_map
-from kctrack.fitting.scale import fit_scale
 from kctrack.fitting.start_pose import fit_start_pose
 from kctrack.flow import IMAGE_SUFFIXES, check_size, read_frames
 from kctrack.io.bvh import write_bvh
@@ -54,6 +53,7 @@ from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
 from kctrack.trial.layout import Trial, TrialError
 from kctrack.trial.overlay import OverlayWriter, draw_body
+from kctrack.trial.subject import fit_subject
 
 
 @dataclass
@@ -240,23 +240,10 @@ def run_trial(
     staged: list[tuple[Path, Path]] = []
     fit = None
     if settings.scale:
-        source = Trial.discover(settings.static) if settings.static else trial
-        scale_folders = KeypointFolders.open(source.pose, rig) if settings.static else folders
-        usable = [
-            f
-            for f in scale_folders.frames
-            if scale_folders.cameras_with_detections(f) >= 2 and source.in_range(f)
-        ]
-        if not usable:
-            raise TrialError("no image with keypoints in two cameras to scale on", source.pose)
-        chosen = usable[:: max(1, len(usable) // settings.scale_images)][: settings.scale_images]
+        static = Trial.discover(settings.static) if settings.static else None
         kp0 = load_keypoint_map(skeleton, body).on_body(body)
-        fit = fit_scale(
-            body,
-            rig,
-            kp0,
-            {f: scale_folders.detections(f) for f in chosen},
-            landmarks=settings.landmarks,
+        fit, source_name = fit_subject(
+            body, rig, kp0, trial, folders, static, settings.scale_images, settings.landmarks, say
         )
         out.mkdir(parents=True, exist_ok=True)
         tmp = out / ".subject.urdf.tmp"
@@ -268,7 +255,7 @@ def run_trial(
         shown = ", ".join(
             f"{sc.links[g]} ({sc.names[g]}) x{f[g]:.3f} +- {sd[g]:.3f}" for g in loose
         )
-        say(f"scaled on {len(chosen)} image(s) of {source.root.name}; least determined: {shown}")
+        say(f"scaled on {len(fit.frames)} image(s) of {source_name}; least determined: {shown}")
     if fit is not None and settings.landmarks:  # where the size fit placed the keypoints
         kmap = fitted_map(body, fit.keypoints)
         moved = np.linalg.norm(fit.offsets, axis=1) * 1000

@@ -1,0 +1,136 @@
+r"""Segment groups of a body: which joint origins one size factor scales (``kctrack scale``).
+
+Each URDF joint whose origin is offset from its parent's (a hip, a knee, a
+shoulder...) starts a segment of length :math:`\|t_j\|`; left and right
+joints of the same name (``_l``/``_r``, ``left_``/``right_``) share one
+factor, so a segment group ``g`` scales as :math:`t_j \leftarrow s_g t_j`.
+A keypoint offset on a part scales with the segment the part spans (its
+child segments' mean factor; a leaf such as a foot, a hand or the head
+takes the factor of the segment it hangs from).
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from kctrack.body.body import Body
+from kctrack.exceptions import KctrackError
+from kctrack.keypoints.keypoint_map import BodyKeypoints
+
+
+class ScaleError(KctrackError):
+    """The fitted segment lengths are implausible, or there is too little to fit."""
+
+
+def segment_group(name: str) -> str:
+    """A joint name without its side: ``knee_angle_r`` and ``left_knee_Z`` -> ``knee_angle``..."""
+    out = re.sub(r"^(left|right|l|r)_", "", name, flags=re.IGNORECASE)
+    return re.sub(r"_(l|r|left|right)(?=_|$)", "", out, flags=re.IGNORECASE)
+
+
+@dataclass
+class BodyScaling:
+    """Segment groups of a body and what each factor moves.
+
+    ``joints`` the Pinocchio joints with an offset origin, ``group`` each
+    one's group index, ``t0`` their original translations (n, 3);
+    ``link_group`` per Pinocchio joint the groups whose mean factor scales
+    the geometry and keypoint offsets of its part; ``links`` per group the
+    link its segment lies on (the parent's, side removed: ``femur`` for
+    ``knee_angle``), what a person calls the segment.
+    """
+
+    names: list[str]
+    joints: np.ndarray
+    group: np.ndarray
+    t0: np.ndarray
+    link_groups: list[list[int]]
+    links: list[str]
+
+    @classmethod
+    def of(cls, body: Body) -> BodyScaling:
+        """The groups of ``body``'s model."""
+        model = body.model
+        first = 1 if body.fixed_base else 2
+        joints, groups, t0 = [], [], []
+        names: list[str] = []
+        for j in range(first, model.njoints):
+            t = np.array(model.jointPlacements[j].translation)
+            if body.fixed_base and model.parents[j] == 0:
+                continue  # where the base is mounted, not a segment
+            if np.linalg.norm(t) < 1e-6:
+                continue
+            g = segment_group(model.names[j])
+            if g not in names:
+                names.append(g)
+            joints.append(j)
+            groups.append(names.index(g))
+            t0.append(t)
+        if not joints:
+            raise ScaleError("the body has no segment to scale (no offset joint)")
+        parents = list(model.parents)
+        link_groups: list[list[int]] = []
+        for j in range(model.njoints):
+            children = [g for jj, g in zip(joints, groups, strict=True) if parents[jj] == j]
+            if not children:  # a leaf: the segment it hangs from
+                k = j
+                while k > 0 and k not in joints:
+                    k = parents[k]
+                children = [groups[joints.index(k)]] if k > 0 else []
+            link_groups.append(children)
+        links = []
+        for g in range(len(names)):
+            parent = model.parents[joints[groups.index(g)]]
+            on = [f.name for f in model.frames if f.type == pin.BODY and f.parentJoint == parent]
+            links.append(segment_group(on[0]) if on else names[g])
+        return cls(names, np.array(joints), np.array(groups), np.array(t0), link_groups, links)
+
+    @functools.cached_property
+    def _averaging(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per joint, the weights of its groups' mean ``(njoints, ngroups)``; joints without."""
+        M = np.zeros((len(self.link_groups), len(self.names)))
+        for j, g in enumerate(self.link_groups):
+            for k in g:
+                M[j, k] += 1.0 / len(g)
+        return M, np.array([not g for g in self.link_groups])
+
+    def link_factors(self, s: np.ndarray) -> np.ndarray:
+        """Per Pinocchio joint, the factor of its part's geometry and offsets.
+
+        The mean of its groups' factors; a part without one takes the factors'
+        geometric mean.
+        """
+        M, alone = self._averaging
+        out = M @ s
+        out[alone] = float(np.exp(np.mean(np.log(s))))
+        return out
+
+    def apply(self, body: Body, s: np.ndarray) -> None:
+        """Set ``body``'s joint placements to the factors ``s`` (in place)."""
+        for j, g, t in zip(self.joints, self.group, self.t0, strict=True):
+            body.model.jointPlacements[int(j)].translation = s[g] * t
+
+    def urdf_factors(self, body: Body, s: np.ndarray) -> tuple[dict[str, float], dict[str, float]]:
+        """The factors by URDF name: joint origins (fixed joints too) and link geometry."""
+        model = body.model
+        link_f = self.link_factors(s)
+        joint = {
+            model.names[int(j)]: float(s[g]) for j, g in zip(self.joints, self.group, strict=True)
+        }
+        link = {}
+        for frame in model.frames:
+            if frame.type == pin.BODY:
+                link[frame.name] = float(link_f[frame.parentJoint])
+            elif frame.type == pin.FIXED_JOINT:
+                joint[frame.name] = float(link_f[frame.parentJoint])
+        return joint, link
+
+    def keypoints(self, kp: BodyKeypoints, s: np.ndarray) -> BodyKeypoints:
+        """``kp`` with each offset scaled by its part's factor."""
+        f = self.link_factors(s)[kp.joint]
+        return BodyKeypoints(kp.map, kp.joint, kp.local * f[:, None])
