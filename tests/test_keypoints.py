@@ -477,6 +477,11 @@ def test_init_and_scale_commands_write_their_files(tmp_path, keypoint_sequence):
     # the data are of the unscaled body: every factor comes back 1
     for a, b in zip(subject.model.jointPlacements, body.model.jointPlacements, strict=True):
         np.testing.assert_allclose(a.translation, b.translation, atol=2e-3)
+    # beside it, the keypoints where the fit placed them: on exact data, at their landmarks
+    placed = read_keypoint_map(tmp_path / "subject.keypoints.toml").on_body(subject)
+    bundled = named_map("COCO_133", subject).on_body(subject)
+    assert placed.map.names == bundled.map.names
+    np.testing.assert_allclose(placed.local, bundled.local, atol=2e-3)
 
 
 @pytest.mark.parametrize(

@@ -23,14 +23,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Fit, report and write."""
+    from kctrack.body.body import Body
     from kctrack.commands.keypoint_inputs import open_keypoints
     from kctrack.exceptions import InputError
+    from kctrack.fitting.landmarks import fitted_map
     from kctrack.fitting.scale import fit_scale
     from kctrack.io.calibration import read_calibration
+    from kctrack.io.keypoint_map import write_keypoint_map
     from kctrack.io.scaled_urdf import write_scaled_urdf
     from kctrack.io_utils import check_outputs
 
-    check_outputs([args.out], [args.cameras, args.urdf, args.keypoint_map])
+    keypoints_out = Path(args.out).with_suffix(".keypoints.toml")
+    check_outputs([args.out, keypoints_out], [args.cameras, args.urdf, args.keypoint_map])
     body = load_body(args)
     source = Path(body.urdf_path)
     out = Path(args.out)
@@ -45,6 +49,11 @@ def run(args: argparse.Namespace) -> int:
     chosen = usable[::step][: args.images]
     fit = fit_scale(body, rig, kp, {f: folders.detections(f) for f in chosen})
     write_scaled_urdf(source, out, *fit.scaling.urdf_factors(body, fit.factors))
+    try:  # the offsets read in the written subject's frames; both files or neither
+        write_keypoint_map(keypoints_out, fitted_map(Body.from_urdf(out), fit.keypoints))
+    except BaseException:
+        out.unlink(missing_ok=True)
+        raise
     print(
         f"kctrack: segment lengths fitted to {len(chosen)} image(s), median keypoint residual "
         f"{fit.residual_median:.1f} px:",
@@ -58,5 +67,8 @@ def run(args: argparse.Namespace) -> int:
             f"(x{after / before:.3f} +- {std:.3f})",
             file=sys.stderr,
         )
-    print(f"kctrack: wrote {out}")
+    print(
+        f"kctrack: wrote {out} and {keypoints_out} (the subject's keypoints on its segments, "
+        "for --keypoint-map)"
+    )
     return 0
