@@ -15,13 +15,16 @@ people chosen at the filter's pose :math:`q_f`),
     \alpha^\ast = \max\{\alpha \in \{1, \tfrac12, \tfrac14, \tfrac18, 0\} :
     e(q_f \oplus \alpha (q^s_f \ominus q_f)) \le e(q_f)\}
 
-is what is kept, with :math:`e(\cdot) \le 1.1\, e(q_f)` read for
-:math:`\le e(q_f)`: the smoothed pose itself where it fits as well, else
-the furthest point towards it on the geodesic that still does. The 10 %
-are the detections' own noise: a pose nearer the truth fits noisy keypoints
-a little worse than the filter's, which follows them (on
-``benchmarks/run_accuracy.py``'s render, the strict bound cost 10 % of the
-joint-centre accuracy, 3.41 to 3.73 mm; 1.1 keeps 3.42).
+is what is kept, with :math:`e(\cdot) \le 1.25\, e(q_f)` read for
+:math:`\le e(q_f)`: the smoothed pose itself where it fits about as well,
+else the furthest point towards it on the geodesic that does. The margin is
+the detections' own noise: a pose nearer the truth fits noisy keypoints a
+little worse than the filter's, which follows them. Measured: on
+``benchmarks/run_accuracy.py``'s render a strict bound cost 10 % of the
+joint-centre accuracy (3.41 to 3.73 mm; 1.1 and 1.25 keep 3.42 and 3.41);
+on the shared real trial 1.1 raised the jitter from 2.60 to 3.24 mm/image^2
+and 1.25 keeps 2.61, the reprojection the same. What it stops is a smoothed
+pose that leaves its image (a first image moved from 15 to 27 px).
 """
 
 from __future__ import annotations
@@ -36,9 +39,8 @@ from kctrack.motion.fused_kernels import PackedRig
 
 #: the shares of the smoother's correction tried, largest first
 SHARES = (1.0, 0.5, 0.25, 0.125)
-#: how much above the filter's distance a smoothed pose may fit its image (the keypoints'
-#: own noise: a pose nearer the truth fits noisy detections a little worse than the filter's)
-TOLERANCE = 1.1
+#: how much above the filter's distance a smoothed pose may fit its image (module docstring)
+TOLERANCE = 1.25
 
 
 def keypoint_distance(
