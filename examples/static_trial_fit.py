@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import sys
 from pathlib import Path
 
 import cv2
@@ -46,8 +47,13 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("static_trial_fit"))
     args = parser.parse_args()
     trial, out = args.trial, args.out
+    calib = next((trial / "calibration").glob("*.toml"), None)
+    if calib is None:
+        sys.exit(
+            f"no trial at {trial}: give --trial a Pose2Sim trial folder (calibration/, pose/), "
+            "for example the static trial of Pose2Sim's demo (S00_Demo_Session)"
+        )
     out.mkdir(parents=True, exist_ok=True)
-    calib = next((trial / "calibration").glob("*.toml"))
     common = ["--cameras", str(calib), "--keypoints", str(trial / "pose")]
     with contextlib.redirect_stderr(io.StringIO()) as log:
         assert (

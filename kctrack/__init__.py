@@ -35,7 +35,15 @@ _WHERE = {
     "fit_scale": "kctrack.fitting.scale",
 }
 
+try:  # the installed distribution's version, one place: pyproject.toml
+    from importlib.metadata import PackageNotFoundError, version
+
+    __version__ = version("kctrack")
+except PackageNotFoundError:  # a source tree that was never installed
+    __version__ = "0+unknown"
+
 __all__ = [
+    "__version__",
     "Body",
     "Camera",
     "FrameResult",

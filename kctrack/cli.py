@@ -42,6 +42,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Multi-view tracking of articulated bodies (URDF) in 3D.",
         epilog=DOCS,
     )
+    from kctrack import __version__
+
+    parser.add_argument("--version", action="version", version=f"kctrack {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for module in (track, init_pose, scale_body, run, batch, simulate, flow, evaluate, demo):
         module.add_parser(sub)

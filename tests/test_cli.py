@@ -268,3 +268,16 @@ def test_a_bug_raising_valueerror_is_an_internal_error_not_bad_input(
     monkeypatch.setattr(sequence_module, "track_sequence", bug)
     assert main(track_args(sequence, tmp_path / "o.csv")) == 1
     assert "internal error" in capsys.readouterr().err
+
+
+def test_version_is_the_installed_distributions(capsys):
+    import importlib.metadata
+
+    from kctrack import __version__
+    from kctrack.cli import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--version"])
+    assert exit_info.value.code == 0
+    assert capsys.readouterr().out.strip() == f"kctrack {__version__}"
+    assert __version__ == importlib.metadata.version("kctrack")

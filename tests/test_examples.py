@@ -21,12 +21,29 @@ CASES = {
 }
 
 
+def test_an_example_without_its_data_says_where_to_get_it(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, str(EXAMPLES / "static_trial_fit.py"), "--trial", str(tmp_path / "none"),
+         "--out", str(tmp_path / "out")],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 1 and "Pose2Sim" in proc.stderr and "Traceback" not in proc.stderr
+    assert not (tmp_path / "out").exists()
+
+
 def test_every_example_is_covered():
     assert {p.name for p in EXAMPLES.glob("*.py")} == set(CASES)
 
 
+#: examples that run on the shared real data beside the checkout (CI has it; a clone may not)
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "pose2sim_static_trial"
+NEEDS_SHARED = {"static_trial_fit.py"}
+
+
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_example_runs(tmp_path, name):
+    if name in NEEDS_SHARED and not SHARED.is_dir():
+        pytest.skip("the shared Pose2Sim trial is not beside the checkout")
     args, png = CASES[name]
     out = ["--out", str(tmp_path)] if png else []
     proc = subprocess.run(
