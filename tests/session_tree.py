@@ -15,11 +15,12 @@ import cv2
 TRIAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "pose2sim_static_trial"
 
 
-def copy_trial(target: Path, frames: int) -> Path:
-    """The shared trial's first ``frames`` images and keypoint files in ``target``."""
+def copy_videos(source: Path, target: Path, frames: int, first: int = 0) -> None:
+    """Images ``first`` .. ``first + frames - 1`` of each of ``source/videos`` in ``target``."""
     (target / "videos").mkdir(parents=True)
-    for video in sorted((TRIAL / "videos").glob("*.mp4")):
+    for video in sorted((source / "videos").glob("*.mp4")):
         capture = cv2.VideoCapture(str(video))
+        capture.set(cv2.CAP_PROP_POS_FRAMES, first)
         images = [capture.read()[1] for _ in range(frames)]
         capture.release()
         h, w = images[0].shape[:2]
@@ -29,6 +30,11 @@ def copy_trial(target: Path, frames: int) -> Path:
         for image in images:
             writer.write(image)
         writer.release()
+
+
+def copy_trial(target: Path, frames: int) -> Path:
+    """The shared trial's first ``frames`` images and keypoint files in ``target``."""
+    copy_videos(TRIAL, target, frames)
     for folder in sorted((TRIAL / "pose").iterdir()):
         (target / "pose" / folder.name).mkdir(parents=True)
         for path in sorted(folder.glob("*.json"))[:frames]:

@@ -13,9 +13,9 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
+from session_tree import copy_videos
 
 from kctrack import Body, read_calibration, read_pose_csv
 from kctrack.cli import main as kctrack
@@ -31,19 +31,7 @@ def stretch(target: Path) -> Path:
     """Images ``FIRST`` .. ``FIRST + COUNT - 1`` of the trial as a trial of their own."""
     shutil.copytree(TRIAL / "calibration", target / "calibration")
     shutil.copy(TRIAL / "Config.toml", target / "Config.toml")
-    (target / "videos").mkdir()
-    for video in sorted((TRIAL / "videos").glob("*.mp4")):
-        capture = cv2.VideoCapture(str(video))
-        capture.set(cv2.CAP_PROP_POS_FRAMES, FIRST)
-        images = [capture.read()[1] for _ in range(COUNT)]
-        capture.release()
-        h, w = images[0].shape[:2]
-        writer = cv2.VideoWriter(
-            str(target / "videos" / video.name), cv2.VideoWriter_fourcc(*"mp4v"), 60, (w, h)
-        )
-        for image in images:
-            writer.write(image)
-        writer.release()
+    copy_videos(TRIAL, target, COUNT, FIRST)
     for folder in sorted((TRIAL / "pose").iterdir()):
         (target / "pose" / folder.name).mkdir(parents=True)
         for k in range(COUNT):
