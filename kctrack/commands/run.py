@@ -27,7 +27,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Process the trial; the outputs appear together at the end."""
+    from kctrack.exceptions import InputError
     from kctrack.io_utils import check_outputs
+    from kctrack.out_lock import locked
     from kctrack.trial.run import RunSettings, run_trial
 
     out = Path(args.out)
@@ -40,7 +42,15 @@ def run(args: argparse.Namespace) -> int:
         "segment_lengths.csv",
         "subject.urdf",
         "viewer.html",
+        "keypoint_map.toml",
     )
+    for source in (args.trial, args.static):
+        inside = source is not None and Path(source).resolve() in [
+            out.resolve(),
+            *out.resolve().parents,
+        ]
+        if inside:
+            raise InputError(f"--out must not be inside the trial {source} (its inputs)", out)
     check_outputs([out / n for n in names], [args.trial, args.static])
     settings = RunSettings(
         urdf=args.urdf,
@@ -49,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
         keypoint_map=args.keypoint_map,
     )
     t0 = time.perf_counter()
-    figures = run_trial(args.trial, out, settings, Progress(not args.quiet))
+    with locked(out):
+        figures = run_trial(args.trial, out, settings, Progress(not args.quiet))
     print(
         f"kctrack: {figures['frames']} frames of {args.trial} in {time.perf_counter() - t0:.1f} s, "
         f"{figures['pixels']} pixels per frame (median), keypoint residual "

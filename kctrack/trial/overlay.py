@@ -8,6 +8,7 @@ Frames are written as they come, to a temporary file renamed at the end.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import cv2
@@ -55,7 +56,7 @@ class OverlayWriter:
 
     def __init__(self, final: Path, fps: float, size: tuple[int, int]) -> None:
         self.final = final
-        self.tmp = final.with_name(f".{final.stem}.tmp{final.suffix}")
+        self.tmp = final.with_name(f".{final.stem}.{os.getpid()}.tmp{final.suffix}")
         final.parent.mkdir(parents=True, exist_ok=True)
         self.writer = cv2.VideoWriter(str(self.tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, size)
         if not self.writer.isOpened():

@@ -18,6 +18,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -31,7 +32,6 @@ from kctrack.camera.rig import Rig
 from kctrack.data import body_urdf
 from kctrack.fitting.landmarks import fitted_map
 from kctrack.fitting.start_pose import fit_start_pose
-from kctrack.flow import IMAGE_SUFFIXES, check_size, read_frames
 from kctrack.io.bvh import write_bvh
 from kctrack.io.calibration import read_calibration
 from kctrack.io.keypoint_map import load_keypoint_map, write_keypoint_map
@@ -41,7 +41,7 @@ from kctrack.io.scaled_urdf import write_scaled_urdf
 from kctrack.io.segment_lengths import write_segment_lengths
 from kctrack.io.track_stream import TrackWriter
 from kctrack.io.viewer import write_viewer
-from kctrack.io_utils import outputs, silenced_stderr
+from kctrack.io_utils import outputs
 from kctrack.tracking.reacquire import PATIENCE
 from kctrack.tracking.sequence import (
     FusedSteps,
@@ -54,6 +54,7 @@ from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
 from kctrack.trial.layout import Trial, TrialError
 from kctrack.trial.overlay import OverlayWriter, draw_body
 from kctrack.trial.subject import fit_subject
+from kctrack.trial.videos import frame_rate, open_videos
 
 
 @dataclass
@@ -91,62 +92,6 @@ def _skeleton(trial: Trial, folders: KeypointFolders, spec: str | None) -> str:
     name = folders.skeleton()
     say(f"{folders.keypoint_count()} keypoints per person: skeleton {name}")
     return name
-
-
-def _frame_count(source: Path) -> int:
-    """Images in a video (its container's count) or an image folder."""
-    if source.is_dir():
-        return sum(1 for p in source.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
-    with silenced_stderr():  # ffmpeg's own lines about a broken file
-        capture = cv2.VideoCapture(str(source))
-    opened = capture.isOpened()
-    count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) if opened else 0
-    capture.release()
-    if not opened or count <= 0:
-        raise TrialError("cannot read as a video", source)
-    return count
-
-
-def _frames(trial: Trial, rig: Rig) -> tuple[list[Iterator[np.ndarray]], int]:
-    """One BGR-image iterator per camera and their image count; sizes and counts checked."""
-    counts = {rig.cameras[k].name: _frame_count(s) for k, s in trial.videos.items()}
-    if len(set(counts.values())) > 1:
-        shown = ", ".join(f"{n} {c}" for n, c in counts.items())
-        raise TrialError(f"the cameras' videos hold different numbers of images ({shown})")
-    readers = []
-    for k, cam in enumerate(rig):
-        source = trial.videos[k]
-        frames = read_frames(source, colour=True)
-        try:
-            first = next(frames)
-        except StopIteration:
-            raise TrialError("no image in the video", source) from None
-        if check_size(first, cam, source):
-            h, w = first.shape[:2]
-            cw, ch = cam.size
-            say(
-                f"{source.name}: {w} x {h} px against the calibration's {cw:g} x {ch:g}; used as is"
-            )
-
-        def chain(first: np.ndarray = first, rest: Iterator[np.ndarray] = frames):
-            yield first
-            yield from rest
-
-        readers.append(chain())
-    return readers, next(iter(counts.values()))
-
-
-def _fps(trial: Trial) -> float:
-    if trial.frame_rate:
-        return trial.frame_rate
-    source = next(iter(trial.videos.values()))
-    if source.is_file():
-        capture = cv2.VideoCapture(str(source))
-        fps = capture.get(cv2.CAP_PROP_FPS)
-        capture.release()
-        if fps and fps > 0:
-            return float(fps)
-    return 30.0
 
 
 def _track(
@@ -222,7 +167,27 @@ def run_trial(
     settings: RunSettings | None = None,
     progress: Callable[[int, int, FrameResult], None] | None = None,
 ) -> dict[str, object]:
-    """Process one trial into ``out`` (module docstring); returns figures for a summary."""
+    """Process one trial into ``out`` (module docstring); returns figures for a summary.
+
+    Whatever ends it early (an error, Ctrl-C, SIGTERM under ``kctrack run``)
+    removes what it had staged: nothing of it is left in ``out``.
+    """
+    staged: list[tuple[Path, Path]] = []
+    try:
+        return _run_trial(trial_dir, out, settings, progress, staged)
+    except BaseException:
+        for tmp, _ in staged:
+            tmp.unlink(missing_ok=True)
+        raise
+
+
+def _run_trial(
+    trial_dir: str | Path,
+    out: str | Path,
+    settings: RunSettings | None,
+    progress: Callable[[int, int, FrameResult], None] | None,
+    staged: list[tuple[Path, Path]],
+) -> dict[str, object]:
     settings = settings or RunSettings()
     out = Path(out)
     trial = Trial.discover(trial_dir)
@@ -235,9 +200,8 @@ def run_trial(
         say(folders.pairing)
     body = Body.from_urdf(body_urdf(settings.urdf))
     skeleton = _skeleton(trial, folders, settings.keypoint_map)
-    fps = _fps(trial)
+    fps = frame_rate(trial)
     subject = out / "subject.urdf"
-    staged: list[tuple[Path, Path]] = []
     fit = None
     if settings.scale:
         static = Trial.discover(settings.static) if settings.static else None
@@ -246,7 +210,7 @@ def run_trial(
             body, rig, kp0, trial, folders, static, settings.scale_images, settings.landmarks, say
         )
         out.mkdir(parents=True, exist_ok=True)
-        tmp = out / ".subject.urdf.tmp"
+        tmp = out / f".subject.urdf.{os.getpid()}.tmp"
         write_scaled_urdf(body.urdf_path, tmp, *fit.scaling.urdf_factors(body, fit.factors))
         staged.append((tmp, subject))
         body = Body.from_urdf(tmp)
@@ -283,7 +247,7 @@ def run_trial(
     fit0 = fit_start_pose(body, rig, kp, folders.detections(start))
     tracker = Tracker(body, rig, fit0.q, settings.tracker, kp, fit0.covariance)
     regions = BodyRegions(body)
-    readers, images = _frames(trial, rig)
+    readers, images = open_videos(trial, rig, say)
     say(f"calibration {trial.calibration} ({len(rig)} cameras), {images} images per video")
     if trial.frame_range is not None:
         a, b = trial.frame_range

@@ -1,0 +1,73 @@
+"""A trial's videos for ``kctrack run``: one BGR image iterator per camera, checked."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from kctrack.camera.rig import Rig
+from kctrack.flow import IMAGE_SUFFIXES, check_size, read_frames
+from kctrack.io_utils import silenced_stderr
+from kctrack.trial.layout import Trial, TrialError
+
+
+def _frame_count(source: Path) -> int:
+    """Images in a video (its container's count) or an image folder."""
+    if source.is_dir():
+        return sum(1 for p in source.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+    with silenced_stderr():  # ffmpeg's own lines about a broken file
+        capture = cv2.VideoCapture(str(source))
+    opened = capture.isOpened()
+    count = int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) if opened else 0
+    capture.release()
+    if not opened or count <= 0:
+        raise TrialError("cannot read as a video", source)
+    return count
+
+
+def open_videos(
+    trial: Trial, rig: Rig, say: Callable[[str], None]
+) -> tuple[list[Iterator[np.ndarray]], int]:
+    """One BGR-image iterator per camera and their image count; sizes and counts checked."""
+    counts = {rig.cameras[k].name: _frame_count(s) for k, s in trial.videos.items()}
+    if len(set(counts.values())) > 1:
+        shown = ", ".join(f"{n} {c}" for n, c in counts.items())
+        raise TrialError(f"the cameras' videos hold different numbers of images ({shown})")
+    readers = []
+    for k, cam in enumerate(rig):
+        source = trial.videos[k]
+        frames = read_frames(source, colour=True)
+        try:
+            first = next(frames)
+        except StopIteration:
+            raise TrialError("no image in the video", source) from None
+        if check_size(first, cam, source):
+            h, w = first.shape[:2]
+            cw, ch = cam.size
+            say(
+                f"{source.name}: {w} x {h} px against the calibration's {cw:g} x {ch:g}; used as is"
+            )
+
+        def chain(first: np.ndarray = first, rest: Iterator[np.ndarray] = frames):
+            yield first
+            yield from rest
+
+        readers.append(chain())
+    return readers, next(iter(counts.values()))
+
+
+def frame_rate(trial: Trial) -> float:
+    """The trial's frame rate: its Config.toml's, else the first video's, else 30."""
+    if trial.frame_rate:
+        return trial.frame_rate
+    source = next(iter(trial.videos.values()))
+    if source.is_file():
+        capture = cv2.VideoCapture(str(source))
+        fps = capture.get(cv2.CAP_PROP_FPS)
+        capture.release()
+        if fps and fps > 0:
+            return float(fps)
+    return 30.0
