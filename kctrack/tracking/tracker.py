@@ -591,13 +591,12 @@ class Tracker:
         fit's uncertainty, so the next displacement step does not pull them back.
         """
         assert self.keypoints is not None and self._pose_filter is not None
-        x = Configuration(self.body, result.q, parts=False, joints=self._keypoint_joints)
         refit = refit_lost(
             self.body,
             self.rig,
             self.keypoints,
             kp_term,
-            kp_term.evaluate(x),
+            sol.states[1],  # the keypoints at the update's estimate
             self._solve,
             self._keypoint_loop,
             unseen,
