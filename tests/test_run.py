@@ -53,7 +53,7 @@ def test_run_on_the_shared_static_trial_writes_every_output(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "least determined: " in captured.err
     assert "1080 x 1920 px against the calibration's 1088 x 1920" in captured.err
-    assert "11 frames" in captured.out and "keypoint residual" in captured.out
+    assert "11 images" in captured.out and "keypoint residual" in captured.out
 
 
 @needs_trial

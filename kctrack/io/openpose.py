@@ -58,8 +58,8 @@ def pair_folders(
     return pairs, f"keypoint folders paired with cameras in sorted order: {text}"
 
 
-def read_openpose_json(path: Path) -> np.ndarray:
-    """The people of one OpenPose file, ``(P, K, 3)`` as (u, v, c); NaNs and c <= 0 -> c = 0."""
+def read_openpose_raw(path: Path) -> np.ndarray:
+    """The people of one OpenPose file as written, ``(P, K, 3)`` (u, v, c); shorter rows padded."""
     try:
         with open(path, encoding="utf-8-sig") as handle:
             doc = json.load(handle)
@@ -89,7 +89,33 @@ def read_openpose_json(path: Path) -> np.ndarray:
     out = np.zeros((len(rows), count, 3))
     for k, r in enumerate(rows):
         out[k, : len(r)] = r
-    bad = ~np.all(np.isfinite(out), axis=2) | ~(out[:, :, 2] > 0.0)
+    return out
+
+
+def unusable(people: np.ndarray, size: tuple[float, float] | None = None) -> np.ndarray:
+    """``(P, K)``: keypoints given as detected (c != 0) that cannot be one.
+
+    A non-finite value, a confidence outside (0, 1], or (with the image's
+    ``size``) a position more than an image's width or height off the image.
+    """
+    u, v, c = people[..., 0], people[..., 1], people[..., 2]
+    given = c != 0
+    bad = ~np.all(np.isfinite(people), axis=-1) | (c < 0) | (c > 1)
+    if size is not None:
+        w, h = size
+        with np.errstate(invalid="ignore"):
+            bad |= (u < -w) | (u > 2 * w) | (v < -h) | (v > 2 * h)
+    return given & bad
+
+
+def read_openpose_json(path: Path, size: tuple[float, float] | None = None) -> np.ndarray:
+    """The people of one OpenPose file, ``(P, K, 3)`` as (u, v, c), usable keypoints only.
+
+    What :func:`unusable` flags, NaNs and ``c <= 0`` become undetected
+    (``c = 0``); a confidence just over 1 is clipped to 1.
+    """
+    out = read_openpose_raw(path)
+    bad = unusable(out, size) | ~np.all(np.isfinite(out), axis=2) | ~(out[:, :, 2] > 0.0)
     out[bad] = 0.0
     out[:, :, 2] = np.minimum(out[:, :, 2], 1.0)
     return out
@@ -102,6 +128,10 @@ class KeypointFolders:
     root: Path
     files: list[dict[int, Path]]
     pairing: str | None = None
+    #: per camera, the image size (w, h) beyond which a keypoint is dropped (:func:`unusable`)
+    sizes: list[tuple[float, float]] | None = None
+    #: subfolders that pair with no camera of the rig (not used)
+    unpaired: tuple[Path, ...] = ()
 
     @classmethod
     def open(cls, root: str | Path, rig: Rig) -> KeypointFolders:
@@ -126,7 +156,10 @@ class KeypointFolders:
                 files[k][frame] = path
         if not any(files):
             raise KeypointError("no JSON files in the camera subfolders", root)
-        return cls(root, files, message)
+        used = set(pairs.values())
+        unpaired = tuple(f for f in folders if f not in used)
+        sizes = [(float(c.size[0]), float(c.size[1])) for c in rig]
+        return cls(root, files, message, sizes, unpaired)
 
     @property
     def frames(self) -> list[int]:
@@ -142,9 +175,10 @@ class KeypointFolders:
     def detections(self, frame: int) -> list[np.ndarray]:
         """Per rig camera, the people detected in image ``frame``, ``(P, K, 3)`` (P may be 0)."""
         out = []
-        for files in self.files:
+        for k, files in enumerate(self.files):
             path = files.get(frame)
-            out.append(read_openpose_json(path) if path is not None else np.zeros((0, 0, 3)))
+            size = self.sizes[k] if self.sizes else None
+            out.append(read_openpose_json(path, size) if path is not None else np.zeros((0, 0, 3)))
         return out
 
     def keypoint_count(self) -> int:

@@ -67,13 +67,15 @@ def calibration_file(trial: Path) -> Path | None:
     return max(folder.glob("*.toml"), key=lambda p: (p.stat().st_mtime, p.name))
 
 
+def config_files(trial: Path) -> list[Path]:
+    """The ``Config.toml`` files of ``trial`` and the folders above it, nearest first."""
+    return [f / "Config.toml" for f in (trial, *trial.parents) if (f / "Config.toml").is_file()]
+
+
 def pose2sim_configs(trial: Path) -> list[dict]:
     """The ``Config.toml`` files of ``trial`` and the folders above it, nearest first, parsed."""
     docs = []
-    for folder in (trial, *trial.parents):
-        config = folder / "Config.toml"
-        if not config.is_file():
-            continue
+    for config in config_files(trial):
         try:
             docs.append(tomllib.loads(config.read_text(encoding="utf-8-sig")))
         except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
@@ -91,6 +93,19 @@ def pose2sim_setting(configs: list[dict], section: str, key: str) -> object | No
         if isinstance(table, dict) and key in table:
             return table[key]
     return None
+
+
+def _frame_rate(value: object, root: Path) -> float | None:
+    """Pose2Sim's ``frame_rate``: a positive number, or "auto" / absent for the videos' own."""
+    if value is None or value == "auto":
+        return None
+    if isinstance(value, int | float) and not isinstance(value, bool) and 0 < value < 1e4:
+        return float(value)
+    raise TrialError(
+        f"Config.toml [project] frame_rate = {value!r}: expected a positive number of images "
+        "per second, or 'auto' for the videos' own",
+        root,
+    )
 
 
 def _frame_range(value: object, root: Path) -> tuple[int, int] | None:
@@ -124,6 +139,12 @@ class Trial:
     pairing: str | None = None
     #: Pose2Sim's ``[project] frame_range``: images ``[start, end)``, None for all
     frame_range: tuple[int, int] | None = None
+    #: Config.toml's ``[pose] pose_model`` as written (None when no Config.toml sets it)
+    pose_model: str | None = None
+    #: the other TOMLs beside the calibration used (not used)
+    other_calibrations: tuple[Path, ...] = ()
+    #: sources in ``videos/`` that pair with no camera (not used)
+    unpaired_videos: tuple[Path, ...] = ()
 
     @classmethod
     def discover(cls, root: str | Path) -> Trial:
@@ -144,11 +165,14 @@ class Trial:
             raise TrialError("no videos/ folder (a video or image folder per camera)", root)
         configs = pose2sim_configs(root)
         model = pose2sim_setting(configs, "pose", "pose_model")
-        skeleton = skeleton_name(str(model)) if model else None
-        rate = pose2sim_setting(configs, "project", "frame_rate")  # a number, or "auto"
-        frame_rate = float(rate) if isinstance(rate, int | float) and rate > 0 else None
+        model = None if model is None else str(model)
+        skeleton = skeleton_name(model) if model else None
+        frame_rate = _frame_rate(pose2sim_setting(configs, "project", "frame_rate"), root)
         frames = _frame_range(pose2sim_setting(configs, "project", "frame_range"), root)
-        return cls(root, calibration, {}, root / "pose", skeleton, frame_rate, None, frames)
+        others = tuple(sorted(p for p in calibration.parent.glob("*.toml") if p != calibration))
+        return cls(
+            root, calibration, {}, root / "pose", skeleton, frame_rate, None, frames, model, others
+        )
 
     def in_range(self, frame: int) -> bool:
         """Whether image ``frame`` is in the trial's ``frame_range`` (every image without one)."""
@@ -172,3 +196,5 @@ class Trial:
                 self.root,
             )
         self.videos, self.pairing = pairs, message
+        used = set(pairs.values())
+        self.unpaired_videos = tuple(p for p in sources if p not in used)

@@ -41,7 +41,7 @@ from kctrack.io.scaled_urdf import write_scaled_urdf
 from kctrack.io.segment_lengths import write_segment_lengths
 from kctrack.io.track_stream import TrackWriter
 from kctrack.io.viewer import write_viewer
-from kctrack.io_utils import outputs
+from kctrack.io_utils import check_outputs, outputs
 from kctrack.tracking.reacquire import PATIENCE
 from kctrack.tracking.sequence import (
     FusedSteps,
@@ -51,6 +51,14 @@ from kctrack.tracking.sequence import (
 )
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
+from kctrack.trial.inputs import (
+    Used,
+    check_inputs,
+    image_warnings,
+    skeleton_of,
+    span,
+    survey_detections,
+)
 from kctrack.trial.layout import Trial, TrialError
 from kctrack.trial.overlay import OverlayWriter, draw_body
 from kctrack.trial.subject import fit_subject
@@ -84,16 +92,6 @@ def say(text: str) -> None:
     print(f"kctrack: {text}", file=sys.stderr, flush=True)
 
 
-def _skeleton(trial: Trial, folders: KeypointFolders, spec: str | None) -> str:
-    if spec:
-        return spec
-    if trial.skeleton:
-        return trial.skeleton
-    name = folders.skeleton()
-    say(f"{folders.keypoint_count()} keypoints per person: skeleton {name}")
-    return name
-
-
 def _track(
     steps: FusedSteps,
     readers: list[Iterator[np.ndarray]],
@@ -106,20 +104,21 @@ def _track(
     last: int,
     progress: Callable[[int, int, FrameResult], None] | None,
     each: Callable[[list[np.ndarray], np.ndarray, list[np.ndarray], list], None],
-) -> None:
-    """Decode, measure flow in the body's box, fuse with the keypoints, frame after frame.
+) -> tuple[int, list[str]]:
+    """Decode, measure flow in the body's box, fuse with the keypoints, image after image.
 
     ``each(images, q, detections, ready)`` gets every tracked image, its pose,
     its detections and the smoothed poses that became ready; images after
-    ``last`` are not tracked.
+    ``last`` are not tracked. Returns the last image tracked and the cameras
+    whose video ended before ``last``.
     """
     tracker = steps.tracker
-    total = max(last - start, 0)
+    total = max(last - start + 1, 1)
     f = start
     while f + 1 <= last:
         current = [next(reader, None) for reader in readers]
         if any(c is None for c in current):
-            break
+            return f, [rig.cameras[k].name for k, c in enumerate(current) if c is None]
         grey = [cv2.cvtColor(c, cv2.COLOR_BGR2GRAY) for c in current]
         uv, duv, cam, w = [], [], [], []
         for k, camera in enumerate(rig):
@@ -156,9 +155,10 @@ def _track(
             )
         each(current, result.q, detections, ready)
         if progress is not None:
-            progress(len(steps.results), total, result)
+            progress(len(steps.results) + 1, total, result)
         previous = grey
         f += 1
+    return f, []
 
 
 def run_trial(
@@ -198,14 +198,21 @@ def _run_trial(
     folders = KeypointFolders.open(trial.pose, rig)
     if folders.pairing:
         say(folders.pairing)
+    check_outputs([out / "overlay" / f"{c.name}.mp4" for c in rig], [])
     body = Body.from_urdf(body_urdf(settings.urdf))
-    skeleton = _skeleton(trial, folders, settings.keypoint_map)
-    fps = frame_rate(trial)
+    skeleton, skeleton_source = skeleton_of(trial, folders, settings.keypoint_map)
+    kmap0 = load_keypoint_map(skeleton, body)
+    survey = survey_detections(folders)
+    for warning in check_inputs(trial, rig, folders, survey, kmap0, skeleton, skeleton_source):
+        say(f"warning: {warning}")
+    fps, fps_source = frame_rate(trial)
+    if fps_source.startswith("assumed"):
+        say(f"warning: {fps:g} images/s {fps_source}")
     subject = out / "subject.urdf"
     fit = None
     if settings.scale:
         static = Trial.discover(settings.static) if settings.static else None
-        kp0 = load_keypoint_map(skeleton, body).on_body(body)
+        kp0 = kmap0.on_body(body)
         fit, source_name = fit_subject(
             body, rig, kp0, trial, folders, static, settings.scale_images, settings.landmarks, say
         )
@@ -231,7 +238,7 @@ def _run_trial(
             + ", ".join(f"{kmap.names[k]} {moved[k]:.0f} mm" for k in top)
         )
     else:
-        kmap = load_keypoint_map(skeleton, body)
+        kmap = load_keypoint_map(skeleton, body)  # on the scaled body
     kp = kmap.on_body(body)
     start = next(
         (
@@ -269,9 +276,10 @@ def _run_trial(
     detections = folders.detections(start)
 
     names = list(kp.map.names)
-    last = folders.last_frame if trial.frame_range is None else trial.frame_range[1] - 1
-    last = min(last, folders.last_frame)
-    expected = min(last, images - 1) - start + 1
+    last = images - 1 if trial.frame_range is None else min(images, trial.frame_range[1]) - 1
+    for warning in image_warnings(start, last, images, folders, trial):
+        say(f"warning: {warning}")
+    expected = last - start + 1
 
     steps = FusedSteps(tracker, round(settings.smooth_seconds * fps))
     smoothed: list[tuple[int, np.ndarray]] = []
@@ -303,7 +311,7 @@ def _run_trial(
                 write_keypoint_map(out / "keypoint_map.toml", kmap)
             with TrackWriter(out, body, names, fps, expected) as rows:
                 each(previous, tracker.q, detections, steps.begin(start, detections))
-                _track(
+                end, dry = _track(
                     steps,
                     readers,
                     grey,
@@ -316,6 +324,11 @@ def _run_trial(
                     progress,
                     each,
                 )
+                if dry:
+                    say(
+                        f"warning: the video of {', '.join(dry)} ends after image {end} although "
+                        f"its header says {images} images: {span(end + 1, last)} not tracked"
+                    )
                 results = steps.results
                 if not results:
                     raise TrialError("fewer than two images to track", trial.root)
@@ -352,6 +365,10 @@ def _run_trial(
     sides = sides_exchanged_message(results, rig.names)
     if sides is not None:
         say(sides)
+    detected = [sum(start <= f <= end for f in survey.frames[k]) for k in range(len(rig))]
+    used = Used(rig.names, trial.calibration, skeleton, skeleton_source, fps, fps_source)
+    used.detected, used.images = detected, (start, end)
+    say(used.line())
     return {
         "frames": len(frames),
         "pixels": int(np.median([r.n_used for r in results])),

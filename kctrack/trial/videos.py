@@ -59,15 +59,15 @@ def open_videos(
     return readers, next(iter(counts.values()))
 
 
-def frame_rate(trial: Trial) -> float:
-    """The trial's frame rate: its Config.toml's, else the first video's, else 30."""
+def frame_rate(trial: Trial) -> tuple[float, str]:
+    """The trial's frame rate and its source: its Config.toml's, else the first video's, else 30."""
     if trial.frame_rate:
-        return trial.frame_rate
+        return trial.frame_rate, "Config.toml"
     source = next(iter(trial.videos.values()))
     if source.is_file():
         capture = cv2.VideoCapture(str(source))
         fps = capture.get(cv2.CAP_PROP_FPS)
         capture.release()
-        if fps and fps > 0:
-            return float(fps)
-    return 30.0
+        if fps and 0 < fps < 1e4:
+            return float(fps), f"{source.name}'s"
+    return 30.0, "assumed: no Config.toml rate, image folders"
