@@ -55,7 +55,28 @@ def test_batch_runs_isolates_failures_resumes_and_summarises(tmp_path, capsys):
     rows = read_summary(out)
     assert rows["P01/T01"]["status"] == "skipped" and rows["P01/P01_static"]["status"] == "skipped"
     assert rows["P01/T02"]["status"] == "failed"
+    # the skipped rows keep the earlier run's figures
+    assert (
+        int(rows["P01/T01"]["frames"]) == 3 and float(rows["P01/T01"]["keypoint_residual_px"]) > 0
+    )
+    # the session's Config.toml shaped every result: changing it redoes them all
+    config = root / "Config.toml"
+    config.write_text(config.read_text().replace("frame_rate = 60", "frame_rate = 50"))
+    capsys.readouterr()
+    assert main(args) == 0
+    rows = read_summary(out)
+    assert rows["P01/T01"]["status"] == "ok" and rows["P01/P01_static"]["status"] == "ok"
     (root / "P01" / "T02").rename(tmp_path / "gone")  # only good trials left: no work at all
     capsys.readouterr()
     assert main(args) == 0
     assert "nothing to do" in capsys.readouterr().err
+
+
+@needs_trial
+def test_batch_refuses_outputs_among_the_trials_inputs(tmp_path, capsys):
+    root = make_session(tmp_path / "session", participants=1, trials=1, frames=3)
+    for out in (root, root / "P01" / "T01" / "results"):
+        assert main(["batch", str(root), "--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "among its inputs" in err[0]
+    assert not (root / "P01" / "T01" / "results").exists()

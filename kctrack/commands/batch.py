@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import sys
 from pathlib import Path
@@ -27,6 +28,19 @@ def _has_bokeh() -> bool:
     return importlib.util.find_spec("bokeh") is not None
 
 
+def _shut_down(client: object, cluster: object | None) -> None:
+    """Close the client, then the local cluster, without Dask's shutdown chatter.
+
+    A worker's connection closing while the cluster stops is how it stops,
+    not an error: Dask's loggers are silenced for it.
+    """
+    for name in ("distributed", "tornado", "asyncio"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    client.close()  # type: ignore[attr-defined]
+    if cluster is not None:
+        cluster.close()  # type: ignore[attr-defined]
+
+
 def run(args: argparse.Namespace) -> int:
     """Discover, submit, report, summarise."""
     from kctrack.exceptions import KctrackError
@@ -37,10 +51,24 @@ def run(args: argparse.Namespace) -> int:
         raise KctrackError(
             "kctrack batch runs on Dask: pip install 'kctrack[batch]' (dask[distributed])"
         ) from None
-    from kctrack.trial.batch import discover, memory_limit, run_batch, write_summary
+    from kctrack.exceptions import InputError
+    from kctrack.trial.batch import (
+        discover,
+        memory_limit,
+        outputs_among_inputs,
+        run_batch,
+        write_summary,
+    )
 
     jobs = discover(args.root, args.static_name)
     out = Path(args.out)
+    among = outputs_among_inputs(jobs, out)
+    if among is not None:
+        raise InputError(
+            f"--out would put the outputs of {among.relative} among its inputs; give a folder "
+            "outside every trial (e.g. beside the session)",
+            out,
+        )
     out.mkdir(parents=True, exist_ok=True)
     statics = sum(j.is_static for j in jobs)
     print(f"kctrack: {len(jobs)} trial(s) under {args.root}, {statics} static", file=sys.stderr)
@@ -53,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
             threads_per_worker=1,
             processes=True,
             memory_limit=memory_limit(workers),
+            silence_logs=logging.CRITICAL,  # no worker's traceback at shutdown
             host="127.0.0.1",
             dashboard_address="127.0.0.1:0",
         )
@@ -67,9 +96,7 @@ def run(args: argparse.Namespace) -> int:
 
         results = run_batch(jobs, out, client, args.force, report)
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        _shut_down(client, cluster)
     summary = write_summary(out, results)
     counts = {s: sum(r.status == s for r in results) for s in ("ok", "failed", "skipped")}
     if counts["skipped"] == len(results):

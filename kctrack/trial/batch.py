@@ -7,7 +7,9 @@ and scales the subject; the participant's other trials depend on it in the
 task graph and track with its ``subject.urdf``. A participant without a
 static trial scales each trial on itself. Each trial's failure is its own:
 it is reported with its one-line reason and log, and the others go on.
-A trial whose outputs are complete and newer than its inputs is skipped.
+A trial whose outputs are complete and were made from the same inputs,
+options and kctrack version (:mod:`kctrack.trial.resume`) is skipped, and its
+earlier figures stay in the summary.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from pathlib import Path
 
 from kctrack.exceptions import KctrackError
 from kctrack.io_utils import atomic_write
+from kctrack.trial.resume import fingerprint, stored_row, write_stamp
 
 OUTPUTS = ("poses.csv", "keypoints.trc", "angles.mot", "body.bvh", "viewer.html", "report.png")
 COLUMNS = (
@@ -90,23 +93,14 @@ def discover(root: str | Path, static_name: str | None = None) -> list[TrialJob]
     return list(jobs.values())
 
 
-def newest_input(trial: Path) -> float:
-    """The latest modification time of the trial's files (and its calibration)."""
-    times = [p.stat().st_mtime for p in trial.rglob("*") if p.is_file()]
-    from kctrack.trial.layout import calibration_folder
-
-    calib = calibration_folder(trial)
-    if calib is not None:
-        times += [p.stat().st_mtime for p in calib.glob("*") if p.is_file()]
-    return max(times, default=0.0)
-
-
-def complete(out: Path, trial: Path) -> bool:
-    """Whether every output exists and is newer than every input."""
-    files = [out / n for n in OUTPUTS]
-    if not all(f.is_file() for f in files):
-        return False
-    return min(f.stat().st_mtime for f in files) > newest_input(trial)
+def outputs_among_inputs(jobs: list[TrialJob], out: Path) -> TrialJob | None:
+    """The first trial whose outputs ``out/<trial>/`` would land in its own folder, or None."""
+    root = out.resolve()
+    for job in jobs:
+        folder, target = job.path.resolve(), (out / job.relative).resolve()
+        if folder == target or folder in target.parents or folder in [root, *root.parents]:
+            return job
+    return None
 
 
 def run_one(
@@ -124,6 +118,8 @@ def run_one(
         return TrialResult(relative, "failed", f"its static trial failed: {depends.reason}")
     if isinstance(depends, TrialResult) and urdf is not None and not Path(urdf).is_file():
         return TrialResult(relative, "failed", f"its static trial wrote no {Path(urdf).name}")
+    options = {"urdf": urdf, "scale": scale}
+    inputs = fingerprint(Path(trial), options, Path(urdf) if urdf else None)
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
     log = out_dir / "kctrack.log"
@@ -141,7 +137,7 @@ def run_one(
         reason = f"internal error ({type(exc).__name__}: {exc})"
         messages.write(traceback.format_exc())
     log.write_text(messages.getvalue() + (f"kctrack: error: {reason}\n" if reason else ""))
-    return TrialResult(
+    result = TrialResult(
         relative,
         status,
         reason,
@@ -152,6 +148,20 @@ def run_one(
         str(out_dir),
         str(log),
     )
+    if status == "ok":
+        write_stamp(out_dir, inputs, {c: getattr(result, c) for c in COLUMNS})
+    return result
+
+
+def _kept(job: TrialJob, target: Path, urdf: str | None, scale: bool) -> TrialResult | None:
+    """The earlier run's row, marked skipped, if ``target`` holds its outputs for these inputs."""
+    inputs = fingerprint(job.path, {"urdf": urdf, "scale": scale}, Path(urdf) if urdf else None)
+    row = stored_row(target, inputs, OUTPUTS)
+    if row is None:
+        return None
+    kept = TrialResult(**{c: row[c] for c in COLUMNS if c in row})
+    kept.status, kept.reason = "skipped", "outputs up to date"
+    return kept
 
 
 def run_batch(
@@ -168,20 +178,21 @@ def run_batch(
     order = sorted(jobs, key=lambda j: not j.is_static)  # statics first: others depend on them
     for job in order:
         target = out / job.relative
-        if not force and complete(target, job.path):
-            skipped.append(TrialResult(str(job.relative), "skipped", "outputs up to date",
-                                       out=str(target)))  # fmt: skip
-            continue
         depends = static_future.get(id(job.static)) if job.static else None
-        urdf = scale = None
+        urdf, scale = None, True
         if job.static is not None:
             urdf, scale = str(out / job.static.relative / "subject.urdf"), False
             if depends is None and not (out / job.static.relative / "subject.urdf").is_file():
                 # the static trial was skipped but has no subject: scale on this trial
                 urdf, scale = None, True
+        # a static trial that runs again may change the subject: its trials run again too
+        kept = None if force or depends is not None else _kept(job, target, urdf, scale)
+        if kept is not None:
+            skipped.append(kept)
+            continue
         future = client.submit(
-            run_one, str(job.path), str(job.relative), str(target), urdf,
-            True if scale is None else scale, depends, key=f"trial-{job.relative}", pure=False,
+            run_one, str(job.path), str(job.relative), str(target), urdf, scale, depends,
+            key=f"trial-{job.relative}", pure=False,
         )  # fmt: skip
         if job.is_static:
             static_future[id(job)] = future
