@@ -190,31 +190,71 @@ def _run_trial(
 ) -> dict[str, object]:
     settings = settings or RunSettings()
     out = Path(out)
+    notes: list[str] = []  # said once every input is checked: a refusal is one line
     trial = Trial.discover(trial_dir)
+    static = Trial.discover(settings.static) if settings.scale and settings.static else None
     rig = read_calibration(trial.calibration)
     trial.pair_videos(rig)
     if trial.pairing:
-        say(trial.pairing.replace("keypoint folders", "videos"))
+        notes.append(trial.pairing.replace("keypoint folders", "videos"))
     folders = KeypointFolders.open(trial.pose, rig)
     if folders.pairing:
-        say(folders.pairing)
+        notes.append(folders.pairing)
     check_outputs([out / "overlay" / f"{c.name}.mp4" for c in rig], [])
     body = Body.from_urdf(body_urdf(settings.urdf))
     skeleton, skeleton_source = skeleton_of(trial, folders, settings.keypoint_map)
     kmap0 = load_keypoint_map(skeleton, body)
     survey = survey_detections(folders)
-    for warning in check_inputs(trial, rig, folders, survey, kmap0, skeleton, skeleton_source):
-        say(f"warning: {warning}")
+    warnings = check_inputs(trial, rig, folders, survey, kmap0, skeleton, skeleton_source)
+    static_folders = None
+    if static is not None:  # the static trial's keypoints are read with the same map
+        static_folders = KeypointFolders.open(static.pose, rig)
+        static_survey = survey_detections(static_folders)
+        warnings += [
+            f"static trial {static.root.name}: {w}"
+            for w in check_inputs(
+                static, rig, static_folders, static_survey, kmap0, skeleton, skeleton_source
+            )
+        ]
     fps, fps_source = frame_rate(trial)
     if fps_source.startswith("assumed"):
-        say(f"warning: {fps:g} images/s {fps_source}")
+        warnings.append(f"{fps:g} images/s {fps_source}")
+    readers, images = open_videos(trial, rig, notes.append)
+    notes.append(f"calibration {trial.calibration} ({len(rig)} cameras), {images} images per video")
+    last = images - 1 if trial.frame_range is None else min(images, trial.frame_range[1]) - 1
+    start = next(
+        (
+            f
+            for f in folders.frames
+            if folders.cameras_with_detections(f) >= 2 and trial.in_range(f)
+        ),
+        None,
+    )
+    if start is None or start > last:
+        where = "" if trial.frame_range is None else " in Config.toml's frame_range"
+        within = "" if start is None else f" within the videos' {images} images"
+        raise TrialError(f"no image{where}{within} has keypoints in two cameras", trial.pose)
+    if trial.frame_range is not None:
+        a, b = trial.frame_range
+        notes.append(f"images {a} to {b - 1} only, as Config.toml's frame_range = [{a}, {b}] says")
+    warnings += image_warnings(start, last, images, folders, trial)
+    for line in [*notes, *(f"warning: {w}" for w in warnings)]:
+        say(line)
     subject = out / "subject.urdf"
     fit = None
     if settings.scale:
-        static = Trial.discover(settings.static) if settings.static else None
         kp0 = kmap0.on_body(body)
         fit, source_name = fit_subject(
-            body, rig, kp0, trial, folders, static, settings.scale_images, settings.landmarks, say
+            body,
+            rig,
+            kp0,
+            trial,
+            folders,
+            static,
+            static_folders,
+            settings.scale_images,
+            settings.landmarks,
+            say,
         )
         out.mkdir(parents=True, exist_ok=True)
         tmp = out / f".subject.urdf.{os.getpid()}.tmp"
@@ -240,25 +280,9 @@ def _run_trial(
     else:
         kmap = load_keypoint_map(skeleton, body)  # on the scaled body
     kp = kmap.on_body(body)
-    start = next(
-        (
-            f
-            for f in folders.frames
-            if folders.cameras_with_detections(f) >= 2 and trial.in_range(f)
-        ),
-        None,
-    )
-    if start is None:
-        where = "" if trial.frame_range is None else " in Config.toml's frame_range"
-        raise TrialError(f"no image{where} has keypoints in two cameras", trial.pose)
     fit0 = fit_start_pose(body, rig, kp, folders.detections(start))
     tracker = Tracker(body, rig, fit0.q, settings.tracker, kp, fit0.covariance)
     regions = BodyRegions(body)
-    readers, images = open_videos(trial, rig, say)
-    say(f"calibration {trial.calibration} ({len(rig)} cameras), {images} images per video")
-    if trial.frame_range is not None:
-        a, b = trial.frame_range
-        say(f"images {a} to {b - 1} only, as Config.toml's frame_range = [{a}, {b}] says")
     overlays: list[OverlayWriter] = []
     previous = []
     for reader in readers:  # skip to the start image
@@ -274,11 +298,7 @@ def _run_trial(
             h, w = previous[k].shape[:2]
             overlays.append(OverlayWriter(out / "overlay" / f"{camera.name}.mp4", fps, (w, h)))
     detections = folders.detections(start)
-
     names = list(kp.map.names)
-    last = images - 1 if trial.frame_range is None else min(images, trial.frame_range[1]) - 1
-    for warning in image_warnings(start, last, images, folders, trial):
-        say(f"warning: {warning}")
     expected = last - start + 1
 
     steps = FusedSteps(tracker, round(settings.smooth_seconds * fps))

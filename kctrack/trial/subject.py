@@ -59,15 +59,15 @@ def fit_subject(
     trial: Trial,
     folders: KeypointFolders,
     static: Trial | None,
+    static_folders: KeypointFolders | None,
     images: int,
     landmarks: bool,
     say: Callable[[str], None],
 ) -> tuple[ScaleFit, str]:
     """The fit to use and the name of the trial it came from; ``body`` left with its placements."""
-    if static is None:
+    if static is None or static_folders is None:
         fit = fit_scale(body, rig, kp, _images(trial, folders, images), landmarks=landmarks)
         return fit, trial.root.name
-    static_folders = KeypointFolders.open(static.pose, rig)
     own_body = Body.from_urdf(body.urdf_path)
     own = fit_scale(own_body, rig, kp, _images(trial, folders, images), landmarks=landmarks)
     fit = fit_scale(body, rig, kp, _images(static, static_folders, images), landmarks=landmarks)
