@@ -31,3 +31,20 @@ def test_bvh_joints_are_where_pinocchio_puts_them(tmp_path, body_cache, name):
         for j in range(first + 1, body.model.njoints):
             got = np.array(joints[body.model.names[j]].PositionWorld)
             np.testing.assert_allclose(got, P @ oMi[j].translation, atol=1e-4)
+
+
+def test_the_bvh_rest_pose_stands_as_the_urdf_stands(tmp_path, body_cache):
+    """The bind pose (offsets only) is the neutral body seen Y-up: feet down, head up."""
+    body = load_body(body_cache, "human")
+    write_bvh(tmp_path / "b.bvh", body, [body.neutral()], 30.0)
+    root = bvhio.readAsHierarchy(str(tmp_path / "b.bvh"))
+    root.loadRestPose()
+    joints = {j.Name: np.array(j.PositionWorld) for j, _, _ in root.layout()}
+    pin.forwardKinematics(body.model, body.data, body.neutral())
+    base = body.joint_placements()[1].translation
+    for j in range(2, body.model.njoints):  # every joint at its neutral place, Y-up
+        expected = P @ (body.joint_placements()[j].translation - base)
+        np.testing.assert_allclose(joints[body.model.names[j]], expected, atol=1e-6)
+    ankle = next(n for n in joints if "ankle" in n.lower())
+    head = max(joints, key=lambda n: joints[n][1])
+    assert joints[ankle][1] < -0.7 and joints[head][1] > 0.4  # metres, from the pelvis

@@ -1,14 +1,22 @@
 """BVH motion of a tracked body (Blender, MotionBuilder), from its Pinocchio tree.
 
+Axes are Pose2Sim's Y-up (BVH's convention): with ``T`` the change from
+the calibration world to it (X, Y, Z = world Y, Z, X), every BVH frame is
+aligned with those axes at the body's rest pose (Pinocchio's neutral
+configuration), so the bind pose stands as the URDF stands. For joint ``j``
+at rest ``oMj(q0) = (R0_j, p0_j)`` and at ``q`` ``(R_j, p_j)``:
+
+- its BVH frame's rotation in the Y-up world is ``G_j = T R_j R0_j^T T^T``
+  (identity at rest), its origin ``T p_j``;
+- its OFFSET is ``T (p0_j - p0_parent)`` [m], its parent's BVH frame at rest;
+- its rotation channels hold ``G_parent^T G_j`` as Z, X, Y Euler angles [deg];
+  joints that can translate (prismatic, mimic) also hold their position in
+  the parent's BVH frame, ``G_parent^T T (p_j - p_parent)``, which replaces
+  the offset as BVH readers take it.
+
 HIERARCHY: the free-flyer (or the fixed base) is the ROOT, with position and
-rotation channels; every other Pinocchio joint is a JOINT whose OFFSET is
-its placement in its parent joint's frame [m], with rotation channels (and,
-for joints that can translate, position channels holding the whole local
-position, which replace the offset as BVH readers take them). A joint's rotation is its frame's
-whole rotation relative to the parent's (the URDF origin's fixed rotation
-included, which BVH offsets cannot hold), as Z, X, Y Euler angles [deg].
-Leaves end in an End Site at their part's centre. Axes are Pose2Sim's Y-up
-(BVH's convention): X, Y, Z = calibration world Y, Z, X, applied at the root.
+rotation channels; every other Pinocchio joint is a JOINT. Leaves end in an
+End Site at their part's centre.
 """
 
 from __future__ import annotations
@@ -50,7 +58,19 @@ def write_bvh(path: str | Path, body: Body, qs: list[np.ndarray], fps: float) ->
     prismatic = {
         j for j in range(1, model.njoints) if not _rotates_only(model.joints[j].shortname())
     }
-    centre = {p.joint_id: p.center for p in body.parts}
+    data = model.createData()
+
+    def placements(q: np.ndarray) -> list[pin.SE3]:
+        """``oMj`` of every joint at ``q`` (joint 0: the fixed base's placement)."""
+        pin.forwardKinematics(model, data, q)
+        oMi = [M.copy() for M in data.oMi]  # a fixed base's placement is in the model
+        oMi[0] = body.base_placement
+        return oMi
+
+    rest = placements(pin.neutral(model))
+    # R0_j^T T^T: from the Y-up world's axes to joint j's at rest
+    align = [M.rotation.T @ WORLD_TO_TRC.T for M in rest]
+    centre = {p.joint_id: WORLD_TO_TRC @ rest[p.joint_id].rotation @ p.center for p in body.parts}
     order: list[int] = []
     lines = ["HIERARCHY"]
 
@@ -58,9 +78,10 @@ def write_bvh(path: str | Path, body: Body, qs: list[np.ndarray], fps: float) ->
         pad = "  " * depth
         root = j == first
         name = body.root_link if root else model.names[j]
-        offset = np.zeros(3) if root else model.jointPlacements[j].translation
-        if root and body.fixed_base:
-            offset = np.zeros(3)
+        parent = model.parents[j]
+        offset = (
+            np.zeros(3) if root else WORLD_TO_TRC @ (rest[j].translation - rest[parent].translation)
+        )
         lines.append(f"{pad}{'ROOT' if root else 'JOINT'} {name}")
         lines.append(f"{pad}{{")
         lines.append(f"{pad}  OFFSET {offset[0]:.6f} {offset[1]:.6f} {offset[2]:.6f}")
@@ -81,23 +102,21 @@ def write_bvh(path: str | Path, body: Body, qs: list[np.ndarray], fps: float) ->
 
     emit(first, 0)
     lines += ["MOTION", f"Frames: {len(qs)}", f"Frame Time: {1.0 / fps:.8f}"]
-    data = body.data
     for q in qs:
-        pin.forwardKinematics(model, data, q)
-        oMi = body.joint_placements()
+        oMi = placements(q)
+        G = [WORLD_TO_TRC @ M.rotation @ A for M, A in zip(oMi, align, strict=True)]
         values: list[float] = []
         for j in order:
             if j == first:
-                M = oMi[j] if not body.fixed_base else body.base_placement
-                values += list(WORLD_TO_TRC @ M.translation)
-                # the root's frame stays the model's; only its placement is seen Y-up
-                values += list(_euler(WORLD_TO_TRC @ M.rotation))
+                values += list(WORLD_TO_TRC @ oMi[j].translation)
+                values += list(_euler(G[j]))
                 continue
-            parent = oMi[model.parents[j]] if model.parents[j] != 0 else oMi[0]
-            local = parent.inverse() * oMi[j]
+            parent = model.parents[j]
             if j in prismatic:  # a joint's position channels replace its offset (as bvhio reads)
-                values += list(local.translation)
-            values += list(_euler(local.rotation))
+                values += list(
+                    G[parent].T @ WORLD_TO_TRC @ (oMi[j].translation - oMi[parent].translation)
+                )
+            values += list(_euler(G[parent].T @ G[j]))
         lines.append(" ".join(f"{v:.6f}" for v in values))
     with atomic_write(path) as handle:
         handle.write("\n".join(lines) + "\n")
