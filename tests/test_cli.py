@@ -60,7 +60,7 @@ def test_track_recovers_the_truth(tmp_path, sequence, capsys):
     out = tmp_path / "poses.csv"
     assert main(track_args(sequence, out) + ["--std"]) == 0
     summary = capsys.readouterr().out
-    assert "tracked 6 frames" in summary and "median residual" in summary
+    assert "tracked images 0-6 (7 images)" in summary and "median residual" in summary
     body = Body.from_urdf(body_urdf("paper_chain"))
     est, truth = read_pose_csv(out, body), read_pose_csv(sequence / "truth.csv", body)
     assert est.frames.tolist() == list(range(7))

@@ -140,7 +140,7 @@ def blas_threads() -> Iterator[None]:
 class Progress:
     """Progress of a long run on stderr: a bar on a terminal, else a plain line every ~10 %."""
 
-    def __init__(self, enabled: bool, what: str = "frames") -> None:
+    def __init__(self, enabled: bool, what: str = "images") -> None:
         self.enabled, self.what = enabled, what
         self.tty = sys.stderr.isatty()
         self.t0: float | None = None  # from the first report: set-up before it is not counted
@@ -154,6 +154,7 @@ class Progress:
         if self.t0 is None:
             self.t0 = now
         rate = (done - 1) / (now - self.t0) if now > self.t0 else 0.0
+        shown = f", {rate:.1f}/s" if rate > 0 else ""  # no rate before a second report
         residual = getattr(result, "residual_median", None)
         tail = f"  residual {residual:.3g} px" if residual is not None else ""
         if self.tty:
@@ -161,7 +162,7 @@ class Progress:
             filled = int(width * done / max(total, 1))
             sys.stderr.write(
                 f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {self.what} "
-                f"{rate:5.1f}/s{tail}"
+                f"{shown[2:]:>7}{tail}"
             )
             if done == total:
                 sys.stderr.write("\n")
@@ -169,5 +170,5 @@ class Progress:
             step = max(total // 10, 1)
             if done // step != self._last_line or done == total:
                 self._last_line = done // step
-                sys.stderr.write(f"kctrack: {done}/{total} {self.what}, {rate:.1f}/s{tail}\n")
+                sys.stderr.write(f"kctrack: {done}/{total} {self.what}{shown}{tail}\n")
         sys.stderr.flush()

@@ -55,8 +55,8 @@ def run(args: argparse.Namespace) -> int:
     sim = simulate(body, settings)
     paths = write_simulation(out, body, sim)
     print(
-        f"simulated {args.frames} frames, 3 cameras, "
-        f"{len(sim.observations) / args.frames:.0f} pixels per frame -> {out}"
+        f"simulated {args.frames + 1} images, 3 cameras, "
+        f"{len(sim.observations) / args.frames:.0f} pixels per step -> {out}"
     )
     initial = read_pose_csv(paths["start"], body)
     truth = read_pose_csv(paths["truth"], body)
@@ -119,7 +119,7 @@ def run_rendered_trial(body: Body, name: str, out: Path, frames: int, seed: int)
     kp_model = named_map(skeleton, model).on_body(model)
     errors = keypoint_distances(table, model, kp_model, truth, body, kp)
     print(
-        f"kctrack run: {figures['frames']} frames, keypoints {1e3 * np.mean(errors):.1f} mm from "
+        f"kctrack run: {figures['frames']} images, keypoints {1e3 * np.mean(errors):.1f} mm from "
         f"the truth (mean), wrote {results}/"
         "{poses.csv, keypoints.trc, angles.mot, body.bvh, viewer.html, report.png, overlay/}"
     )

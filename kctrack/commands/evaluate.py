@@ -33,12 +33,13 @@ def run(args: argparse.Namespace) -> int:
     per_joint = np.degrees(np.sqrt(np.mean(err.joints**2, axis=0)))
     worst = np.argsort(-per_joint)[:5]
     print(
-        f"frames {len(err.frames)}: joint RMS {np.degrees(err.joint_rms):.4f} deg, worst "
+        f"kctrack: {len(err.frames)} images: joint RMS {np.degrees(err.joint_rms):.4f} deg, worst "
         f"{np.degrees(err.joint_worst):.4f} deg; base position max "
         f"{1e3 * err.base_position.max(initial=0):.4f} mm, base rotation max "
         f"{np.degrees(err.base_rotation.max(initial=0)):.4f} deg"
     )
-    print("largest RMS: " + ", ".join(f"{body.joint_names[k]} {per_joint[k]:.4f}" for k in worst))
+    shown = ", ".join(f"{body.joint_names[k]} {per_joint[k]:.4f}" for k in worst)
+    print(f"kctrack: largest RMS [deg]: {shown}")
     if args.plot:
         from kctrack.plots import plot_tracking
 

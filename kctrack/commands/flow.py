@@ -66,10 +66,14 @@ def run(args: argparse.Namespace) -> int:
             raise KctrackError(f"--input: camera {name!r} is given twice")
         sources[name] = path
     check_outputs([args.out], [args.cameras, *sources.values()])
-    show = not args.quiet and sys.stderr.isatty()
+    show, tty = not args.quiet, sys.stderr.isatty()
 
     def progress(name: str, image: int) -> None:
-        sys.stderr.write(f"\rflow: camera {name}, image {image}   ")
+        if tty:
+            sys.stderr.write(f"\rkctrack: flow: camera {name}, image {image}   ")
+        elif image % 50 == 0:  # plain lines when stderr is a file or a pipe
+            sys.stderr.write(f"kctrack: flow: camera {name}, image {image}\n")
+        sys.stderr.flush()
 
     obs = observations_from_images(
         rig,
@@ -80,12 +84,13 @@ def run(args: argparse.Namespace) -> int:
         finest_scale=args.finest_scale,
         smoothness=args.smoothness,
     )
-    if show:
+    if show and tty:
         sys.stderr.write("\n")
     write_observations(args.out, obs)
     frames = obs.last_frame + 1
     print(
-        f"kctrack: {len(obs)} flow vectors over {frames} frame pairs and {len(sources)} "
+        f"kctrack: {len(obs)} flow vectors over {frames + 1} images ({frames} pairs) and "
+        f"{len(sources)} "
         f"camera(s), median weight {np.median(obs.weight):.2f}; wrote {args.out}"
     )
     return 0

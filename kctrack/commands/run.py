@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         figures = run_trial(args.trial, out, settings, Progress(not args.quiet))
     print(
         f"kctrack: {figures['frames']} images of {args.trial} in {time.perf_counter() - t0:.1f} s, "
-        f"{figures['pixels']} pixels per frame (median), keypoint residual "
+        f"{figures['pixels']} pixels per image (median), keypoint residual "
         f"{figures['keypoint_residual']:.1f} px (median); wrote {out}/"
         + "{poses.csv, keypoints.trc, angles.mot, body.bvh, viewer.html, report.png, overlay/}"
     )

@@ -80,8 +80,8 @@ def run(args: argparse.Namespace) -> int:
     paths = write_simulation(args.out, body, sim, args.format)
     per_frame = len(sim.observations) / max(settings.frames, 1)
     print(
-        f"kctrack: simulated {settings.frames} frames at {settings.fps:g} fps, "
-        f"{len(sim.rig)} cameras, {per_frame:.0f} pixels per frame; wrote "
+        f"kctrack: simulated {settings.frames + 1} images ({settings.frames} steps between them) "
+        f"at {settings.fps:g} fps, {len(sim.rig)} cameras, {per_frame:.0f} pixels per step; wrote "
         + ", ".join(str(p) for p in paths.values())
     )
     return 0

@@ -193,8 +193,8 @@ def _warn_after(seq, options, rig) -> None:  # noqa: ANN001
         shown = ", ".join(f"{n} ({counts[n]})" for n in pinned[:12])
         print(
             f"kctrack: warning: too few pixels to estimate these joints, "
-            f"{'coasting' if options.unobserved == 'coast' else 'held still'} (frames): {shown}"
-            + (" ..." if len(pinned) > 12 else ""),
+            f"{'coasting' if options.unobserved == 'coast' else 'held still'} "
+            f"(in how many images): {shown}" + (" ..." if len(pinned) > 12 else ""),
             file=sys.stderr,
         )
     lost = [
@@ -250,9 +250,10 @@ def _summary(seq, out: Path, rig) -> str:  # noqa: ANN001
     ms = 1e3 * seq.seconds / len(res)
     first, last = int(seq.table.frames[0]), int(seq.table.frames[-1])
     return (
-        f"kctrack: tracked {len(res)} frames ({first}..{last}), {used} pixels used per frame "
+        f"kctrack: tracked images {first}-{last} ({last - first + 1} images), {used} pixels used "
+        "per image "
         f"(median; per camera {_per_camera(seq, rig)}), median residual {med:.3g} px, "
-        f"{its:.1f} iterations and {ms:.1f} ms per frame; wrote {out}"
+        f"{its:.1f} iterations and {ms:.1f} ms per image; wrote {out}"
     )
 
 

@@ -262,7 +262,7 @@ def track_sequence(
         if with_std:
             std_rows.append(pose_std_columns(body, result.q, result.covariance))
         if progress is not None:
-            progress(done, total, result)
+            progress(done + 1, total + 1, result)  # images tracked, the start's included
     smoothed += steps.finish()
     seconds = time.perf_counter() - t0
     frames, qs = [f for f, _ in smoothed], [q for _, q in smoothed]

@@ -319,8 +319,8 @@ def _run_trial(
         """One tracked image: its overlays drawn, the rows that left the smoother written."""
         points = kp.world_points(body, q)
         for k, (writer, camera) in enumerate(zip(overlays, rig, strict=False)):
-            shown = people[k].reshape(-1, 3) if people[k].size else None
-            writer.write(draw_body(frames[k], regions, q, camera, points, shown))
+            image = draw_body(frames[k], regions, q, camera, points, people[k], kp.map.indices)
+            writer.write(image)
         keep(ready)
 
     try:
