@@ -296,7 +296,9 @@ def concurrency_cases(base: Path, work: Path) -> list[Result]:
     for sig in (signal.SIGINT, signal.SIGTERM):
         out = work / f"signal-{sig.name}"
         proc = start(["run", str(base), "--out", str(out)])
-        time.sleep(8.0)
+        deadline = time.time() + 120
+        while time.time() < deadline and not any(out.glob(".subject.urdf.*.tmp")):
+            time.sleep(0.05)  # until the run has staged its first output
         proc.send_signal(sig)
         _, err = proc.communicate()
         left = [p.name for p in out.rglob("*")] if out.exists() else []
@@ -348,6 +350,9 @@ def main() -> None:
     parser.add_argument("--trial", type=Path, default=TRIAL)
     parser.add_argument("--only", help="only the cases whose name holds these words")
     parser.add_argument("--keep", type=Path, help="keep the cases here")
+    parser.add_argument(
+        "--groups", default="inputs,concurrency,batch", help="which groups of cases to run"
+    )
     args = parser.parse_args()
     if not (args.trial / "videos").is_dir():
         sys.exit(f"input_probe: {args.trial} is not a trial folder (the shared balancing trial)")
@@ -355,9 +360,10 @@ def main() -> None:
     work.mkdir(parents=True, exist_ok=True)
     base = work / "base"
     frames = make_base(args.trial, base)
-    results = run_cases(base, work, frames, args.only)
-    if not args.only:
-        results += concurrency_cases(base, work) + batch_cases(base, work)
+    groups = args.groups.split(",")
+    results = run_cases(base, work, frames, args.only) if "inputs" in groups else []
+    results += concurrency_cases(base, work) if "concurrency" in groups else []
+    results += batch_cases(base, work) if "batch" in groups else []
     good = sum(g for _, g, _ in results)
     print(f"\n{good} of {len(results)} cases handled well")
     if args.keep is None:

@@ -36,7 +36,11 @@ def _terminate(signum: int, frame: object) -> None:
 
 @contextmanager
 def locked(out: Path) -> Iterator[None]:
-    """Hold ``out``'s lock for the block (module docstring); ``out`` is created."""
+    """Hold ``out``'s lock for the block (module docstring); ``out`` is created.
+
+    A block that fails removes ``out`` again if it created it and left it empty.
+    """
+    created = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
         fd = os.open(out / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
@@ -57,6 +61,14 @@ def locked(out: Path) -> Iterator[None]:
         previous = signal.signal(signal.SIGTERM, _terminate)
         try:
             yield
+        except BaseException:
+            (out / LOCK_NAME).unlink(missing_ok=True)
+            if created:
+                try:
+                    out.rmdir()
+                except OSError:  # it holds something that was there or is kept
+                    pass
+            raise
         finally:
             signal.signal(signal.SIGTERM, previous)
             (out / LOCK_NAME).unlink(missing_ok=True)

@@ -57,4 +57,4 @@ def test_a_stopped_run_leaves_nothing_in_its_folder(tmp_path, sig):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "interrupted; no output written" in err
-    assert list(out.iterdir()) == []
+    assert not out.exists()  # the run made the folder: it took it away again

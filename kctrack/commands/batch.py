@@ -49,7 +49,8 @@ def run(args: argparse.Namespace) -> int:
         from distributed import Client, LocalCluster
     except ImportError:
         raise KctrackError(
-            "kctrack batch runs on Dask: pip install 'kctrack[batch]' (dask[distributed])"
+            "kctrack batch runs on Dask: pip install 'dask[distributed]' "
+            "(or '.[batch]' in kctrack's clone)"
         ) from None
     from kctrack.exceptions import InputError
     from kctrack.trial.batch import (

@@ -105,6 +105,10 @@ class OverlayWriter:
         return self.final
 
     def discard(self) -> None:
-        """Drop the unfinished file."""
+        """Drop the unfinished file, and its folder if that is left empty."""
         self.writer.release()
         self.tmp.unlink(missing_ok=True)
+        try:
+            self.final.parent.rmdir()
+        except OSError:  # other files in it, or already gone
+            pass
