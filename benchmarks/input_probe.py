@@ -250,7 +250,12 @@ def run(args: list[str]) -> tuple[int, str]:
 def start(args: list[str]) -> subprocess.Popen:
     """``kctrack ARGS`` started in the background, its stderr piped."""
     return subprocess.Popen(
-        ["kctrack", *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+        ["kctrack", *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        # as from a terminal: a probe started in the background has SIGINT ignored
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
 
 
