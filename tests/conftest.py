@@ -20,6 +20,14 @@ BODIES = {
 DATA = Path(__file__).resolve().parent / "data"
 
 
+@pytest.fixture(autouse=True)
+def _temporary_files_in_pytests_folder(tmp_path_factory, monkeypatch) -> None:
+    """What the code puts in the system's temp folder (an error log, say) goes to pytest's."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path_factory.getbasetemp()))
+
+
 @pytest.fixture(scope="session")
 def body_cache() -> dict[str, Body]:
     return {}

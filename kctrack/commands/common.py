@@ -13,12 +13,21 @@ import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
 if TYPE_CHECKING:
     from kctrack.body.body import Body
 
-DOCS = "file formats: docs/commands.md in kctrack's repository"
+
+def _reference() -> Path:
+    """``commands.md``, the reference of every command and format, as installed or in the clone."""
+    here = Path(__file__).resolve().parents[1]
+    installed = here / "docs" / "commands.md"
+    return installed if installed.is_file() else here.parent / "docs" / "commands.md"
+
+
+DOCS = f"every option and file format: {_reference()}"
 
 
 class ClosedPipeTolerant:

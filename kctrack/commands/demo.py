@@ -25,8 +25,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``demo``."""
     p = sub.add_parser("demo", help="simulate, track (iterative and linear) and plot")
     p.add_argument("--body", default="human", help="bundled body or example-robot-data name")
-    p.add_argument("--frames", type=int, default=60)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--frames", type=int, default=60, help="steps of the simulated sequence")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the motion and noise")
     p.add_argument(
         "--trial-frames",
         type=int,

@@ -1,4 +1,4 @@
-"""``kctrack simulate``: a synthetic sequence as the contract's files."""
+"""``kctrack simulate``: a synthetic sequence as kctrack's files (contract sections 1-3)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,10 @@ from kctrack.commands.common import body_args, load_body
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``simulate``."""
-    p = sub.add_parser("simulate", help="synthetic sequence from any URDF (contract files)")
+    p = sub.add_parser(
+        "simulate",
+        help="a synthetic sequence from any URDF: calibration, displacements, true poses",
+    )
     body_args(p)
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--frames", type=int, default=40)

@@ -15,7 +15,7 @@ from kctrack.settings import MOTION_PRIOR
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``track``."""
-    p = sub.add_parser("track", help="track a body from pixel displacements (the contract)")
+    p = sub.add_parser("track", help="track a body from pixel displacements and/or 2D keypoints")
     body_args(p)
     p.add_argument("--cameras", required=True, help="calibration TOML")
     p.add_argument("--observations", help="observation table (.npz or .csv)")

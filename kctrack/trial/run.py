@@ -264,9 +264,12 @@ def _run_trial(
         loose = np.argsort(-fit.factor_std / fit.factors)[:2]
         sc, f, sd = fit.scaling, fit.factors, fit.factor_std
         shown = ", ".join(
-            f"{sc.links[g]} ({sc.names[g]}) x{f[g]:.3f} +- {sd[g]:.3f}" for g in loose
+            f"{sc.links[g]} x{f[g]:.3f} +- {sd[g]:.3f} (joints {sc.names[g]})" for g in loose
         )
-        say(f"scaled on {len(fit.frames)} image(s) of {source_name}; least determined: {shown}")
+        say(
+            f"scaled on {len(fit.frames)} image(s) of {source_name} (segment_lengths.csv: each "
+            f"segment's length factor +- 1 standard deviation); least determined: {shown}"
+        )
     if fit is not None and settings.landmarks:  # where the size fit placed the keypoints
         kmap = fitted_map(body, fit.keypoints)
         moved = np.linalg.norm(fit.offsets, axis=1) * 1000
