@@ -67,67 +67,101 @@ def plot_track_report(
     title: str = "",
     keypoint_residuals: dict[str, Sequence[float]] | None = None,
     pixel_residuals: dict[str, Sequence[float]] | None = None,
+    keypoint_table: tuple[Sequence[str], np.ndarray] | None = None,
 ) -> Path:
-    """What a run did, without a truth: joint angles, pixels used and residuals per frame.
+    """What a run did, without a truth: where it fits poorly, and how the body moved.
 
-    ``keypoint_residuals`` maps a camera name to its median keypoint residual
-    [px] per step (NaN where it had none): drawn in a fourth panel.
-    ``pixel_residuals``, the same for the pixels, replaces the median over all
-    cameras (``residuals``) in the third.
+    Panels, top to bottom: with ``keypoint_table`` (names, ``(K, F)`` median
+    keypoint residual [px] per keypoint and step over the cameras), a map of
+    which keypoints fit poorly when; ``keypoint_residuals`` (camera name ->
+    median keypoint residual per step) per camera; ``pixel_residuals`` (the
+    same for the displacements; else ``residuals``, their median over all
+    cameras); the pixels used; the six joint angles that move most. Steps
+    where a camera's keypoint residual is over twice its median are shaded,
+    and the title names the worst keypoints, camera and images.
     """
     path = Path(path)
-    rows = 4 if keypoint_residuals else 3
+    panels = ["map"] if keypoint_table is not None else []
+    panels += ["cameras"] if keypoint_residuals else []
+    panels += ["pixels", "used", "angles"]
+    heights = {"map": 3.0, "cameras": 1.4, "pixels": 1.2, "used": 0.9, "angles": 2.2}
     fig, axes = plt.subplots(
-        rows,
+        len(panels),
         1,
-        figsize=(9, 2 + 2 * rows),
+        figsize=(10, 1.3 * sum(heights[p] for p in panels) + 0.8),
         sharex=True,
-        gridspec_kw={"height_ratios": [3] + [1] * (rows - 1)},
+        gridspec_kw={"height_ratios": [heights[p] for p in panels]},
     )
-    ax = axes[0]
-    for k, name in enumerate(joint_names):
-        ax.plot(
-            table.frames,
-            np.degrees(table.joints[:, k]),
-            lw=1,
-            label=name if len(joint_names) <= 12 else None,
-        )
-    ax.set_ylabel("joint angles [deg]")
-    if len(joint_names) <= 12:
-        ax.legend(fontsize=7, ncol=3)
-    ax.grid(alpha=0.3)
+    ax_of = dict(zip(panels, np.atleast_1d(axes), strict=True))
     steps = table.frames[1:]
-    axes[1].plot(steps, pixels_used, "k.-", lw=1)
-    axes[1].set_ylabel("pixels used")
-    axes[1].grid(alpha=0.3)
-    if pixel_residuals:
-        for name, values in pixel_residuals.items():
-            axes[2].semilogy(
-                steps, np.maximum(np.asarray(values, float), 1e-9), ".-", lw=1, label=name
+    notes = []
+    if keypoint_table is not None:
+        names, values = keypoint_table
+        ax = ax_of["map"]
+        values = np.asarray(values, float)
+        top = 3.0 * np.nanmedian(values) if np.isfinite(values).any() else 1.0
+        extent = (steps[0] - 0.5, steps[-1] + 0.5, len(names) - 0.5, -0.5) if len(steps) else None
+        shown = ax.imshow(values, aspect="auto", cmap="magma_r", vmin=0, vmax=top, extent=extent)
+        ax.set_yticks(range(len(names)), names, fontsize=6)
+        ax.set_ylabel("keypoint residual\n[px, median\nover cameras]", fontsize=8)
+        fig.colorbar(shown, ax=ax, pad=0.01, fraction=0.03)
+        with np.errstate(all="ignore"):
+            typical = np.nanmedian(values, axis=1)
+        worst = [
+            k for k in np.argsort(-np.nan_to_num(typical, nan=-1.0))[:3] if np.isfinite(typical[k])
+        ]
+        if worst:
+            notes.append(
+                "worst keypoints " + ", ".join(f"{names[k]} {typical[k]:.0f} px" for k in worst)
             )
-        axes[2].legend(fontsize=7, ncol=4)
-    else:
-        axes[2].semilogy(steps, np.maximum(np.asarray(residuals, float), 1e-9), "k.-", lw=1)
-    axes[2].set_ylabel("median pixel\nresidual [px]")
-    axes[2].grid(alpha=0.3, which="both")
     if keypoint_residuals:
+        ax = ax_of["cameras"]
+        typical = {}
         for name, values in keypoint_residuals.items():
-            axes[3].plot(steps, values, ".-", lw=1, label=name)
-        axes[3].set_ylabel("median keypoint\nresidual [px]")
-        axes[3].legend(fontsize=7, ncol=4)
-        axes[3].grid(alpha=0.3)
+            ax.plot(steps, values, ".-", lw=1, ms=3, label=name)
+            v = np.asarray(values, float)
+            typical[name] = np.nanmedian(v) if np.isfinite(v).any() else np.nan
+        ax.set_ylabel("keypoint residual\nper camera [px]", fontsize=8)
+        ax.legend(fontsize=7, ncol=6, loc="upper right")
+        ax.grid(alpha=0.3)
+        known = {n: t for n, t in typical.items() if np.isfinite(t)}
+        if known:
+            name = max(known, key=known.get)
+            notes.append(f"worst camera {name} ({known[name]:.0f} px median)")
         poor = poorly_fitted(keypoint_residuals)
         for k in np.flatnonzero(poor):
-            for ax in axes:
-                ax.axvspan(steps[k] - 0.5, steps[k] + 0.5, color="tab:red", alpha=0.15, lw=0)
+            for ax in ax_of.values():
+                ax.axvspan(steps[k] - 0.5, steps[k] + 0.5, color="tab:red", alpha=0.12, lw=0)
         if poor.any():
-            title = (title + "; " if title else "") + (
-                f"{int(poor.sum())} frame(s) fitted poorly (shaded: a camera's keypoint "
-                "residual over twice its median)"
-            )
-    axes[-1].set_xlabel("frame")
-    if title:
-        fig.suptitle(title, fontsize=10)
+            shown_steps = ", ".join(str(int(steps[k])) for k in np.flatnonzero(poor)[:8])
+            more = " ..." if poor.sum() > 8 else ""
+            notes.append(f"{int(poor.sum())} image(s) fitted poorly, shaded: {shown_steps}{more}")
+    ax = ax_of["pixels"]
+    if pixel_residuals:
+        for name, values in pixel_residuals.items():
+            v = np.maximum(np.asarray(values, float), 1e-9)
+            ax.semilogy(steps, v, ".-", lw=1, ms=3, label=name)
+        ax.legend(fontsize=7, ncol=6, loc="upper right")
+    else:
+        ax.semilogy(steps, np.maximum(np.asarray(residuals, float), 1e-9), "k.-", lw=1)
+    ax.set_ylabel("displacement\nresidual [px]", fontsize=8)
+    ax.grid(alpha=0.3, which="both")
+    ax = ax_of["used"]
+    ax.plot(steps, pixels_used, "k.-", lw=1, ms=3)
+    ax.set_ylabel("pixels used", fontsize=8)
+    ax.grid(alpha=0.3)
+    ax = ax_of["angles"]
+    moving = _most_moving(joint_names, table, 6)
+    for name in moving:
+        k = list(joint_names).index(name)
+        ax.plot(table.frames, np.degrees(table.joints[:, k]), lw=1.2, label=name)
+    ax.set_ylabel("the 6 joint angles\nthat move most [deg]", fontsize=8)
+    ax.legend(fontsize=7, ncol=3, loc="upper right")
+    ax.grid(alpha=0.3)
+    ax.set_xlabel("image")
+    heading = "\n".join(t for t in (title, "; ".join(notes)) if t)
+    if heading:
+        fig.suptitle(heading, fontsize=9)
     return save_figure(fig, path.parent, path.name)
 
 

@@ -136,6 +136,7 @@ def run(args: argparse.Namespace) -> int:
                 [r.residual_median for r in seq.results],
                 title=f"kctrack track: {args.observations or args.keypoints}",
                 keypoint_residuals=_keypoint_series(seq, rig) if kp is not None else None,
+                keypoint_table=_keypoint_table(seq, kp) if kp is not None else None,
                 pixel_residuals=dict(
                     zip(rig.names, pixel_residual_series(seq.results, len(rig)), strict=True)
                 ),
@@ -269,6 +270,14 @@ def _keypoint_series(seq, rig) -> dict[str, np.ndarray]:  # noqa: ANN001
 
     series = keypoint_residual_series(seq.results, len(rig))
     return dict(zip(rig.names, series, strict=True))
+
+
+def _keypoint_table(seq, kp) -> tuple[list[str], np.ndarray]:  # noqa: ANN001
+    """The map's keypoint names and their median residual [px] per step (NaN without any)."""
+    from kctrack.tracking.sequence import keypoint_residual_table
+
+    names = list(kp.map.names)
+    return names, keypoint_residual_table(seq.results, len(names))
 
 
 def _keypoint_summary(seq, rig) -> str:  # noqa: ANN001

@@ -80,6 +80,17 @@ def keypoint_residual_series(results: list[FrameResult], n_cameras: int) -> np.n
     return out
 
 
+def keypoint_residual_table(results: list[FrameResult], n_keypoints: int) -> np.ndarray:
+    """Per map keypoint and step, the median residual [px] over cameras ``(K, F)``; NaN: none."""
+    out = np.full((n_keypoints, len(results)), np.nan)
+    for f, r in enumerate(results):
+        if len(r.keypoint_index) != len(r.keypoint_residuals):
+            continue
+        for k in np.unique(r.keypoint_index):
+            out[k, f] = np.median(r.keypoint_residuals[r.keypoint_index == k])
+    return out
+
+
 def sides_exchanged_share(results: list[FrameResult], n_cameras: int) -> np.ndarray:
     """Per camera, the share of its views with keypoints whose sides were exchanged (NaN: none)."""
     used = np.zeros(n_cameras)

@@ -156,9 +156,10 @@ class FrameResult:
     (NaN for a camera without any);
     ``costs`` the robust objective under the frame's final scale, before and
     after each step taken with it; ``pinned`` the joints not estimated;
-    ``keypoint_residuals`` [px] and ``keypoint_camera`` the keypoints used
-    (rig indices), at the estimate; ``sides_exchanged`` per rig camera the
-    left/right pairs of its detections taken the other way round
+    ``keypoint_residuals`` [px], ``keypoint_camera`` (rig indices) and
+    ``keypoint_index`` (map rows) the keypoints used, at the estimate;
+    ``sides_exchanged`` per rig camera the left/right pairs of its
+    detections taken the other way round
     (:mod:`kctrack.keypoints.selection`).
     """
 
@@ -175,6 +176,8 @@ class FrameResult:
     pixel_residual_per_camera: np.ndarray = field(default_factory=lambda: np.zeros(0))
     keypoint_camera: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     keypoint_residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: each used keypoint's row in the keypoint map
+    keypoint_index: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     keypoint_scale: float = float("nan")
     sides_exchanged: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     #: names of the keypoints whose chain was lost and re-acquired in this image
@@ -574,6 +577,8 @@ class Tracker:
             valid = kstate.points.valid
             result.keypoint_camera = kp_term.camera[valid]
             result.keypoint_residuals = kstate.points.norm[valid]
+            if kp_term.keypoint is not None:
+                result.keypoint_index = kp_term.keypoint[valid]
             result.keypoint_scale = kp_term.sigma
             self._rest_weight = rest_weight(scale_from_median(kstate.median, 0.0))
 

@@ -46,6 +46,7 @@ from kctrack.tracking.reacquire import PATIENCE
 from kctrack.tracking.sequence import (
     FusedSteps,
     keypoint_residual_series,
+    keypoint_residual_table,
     pixel_residual_series,
     sides_exchanged_message,
 )
@@ -372,6 +373,7 @@ def _run_trial(
                 [r.residual_median for r in results],
                 title=f"kctrack run: {trial.root.name}",
                 keypoint_residuals=series,
+                keypoint_table=(names, keypoint_residual_table(results, len(names))),
                 pixel_residuals=dict(
                     zip(rig.names, pixel_residual_series(results, len(rig)), strict=True)
                 ),
