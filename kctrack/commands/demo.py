@@ -88,6 +88,8 @@ def run(args: argparse.Namespace) -> int:
 
 def run_rendered_trial(body: Body, name: str, out: Path, frames: int, seed: int) -> None:
     """Part 2 of the module docstring, under ``out``: the trial and ``run``'s outputs."""
+    import tomli_w
+
     from kctrack.body.body import Body
     from kctrack.commands.common import Progress
     from kctrack.evaluation import keypoint_distances
@@ -105,14 +107,19 @@ def run_rendered_trial(body: Body, name: str, out: Path, frames: int, seed: int)
     except KctrackError:
         print(f"{name} has no bundled {skeleton} keypoint map: no trial to run")
         return
-    sim = simulate(body, SimulationSettings(frames=frames, fps=30.0, seed=seed + 1, amplitude=0.2))
+    # 4.5 m away, the whole body (1.7 m) fits a 480 px high image with a margin
+    settings = SimulationSettings(
+        frames=frames, fps=30.0, seed=seed + 1, amplitude=0.2, distance=4.5
+    )
+    sim = simulate(body, settings)
     write_calibration(out / "session" / "calibration" / "calibration.toml", sim.rig)
+    config = {"project": {"frame_rate": settings.fps}, "pose": {"pose_model": skeleton}}
+    (out / "session" / "Config.toml").write_text(tomli_w.dumps(config))  # as Pose2Sim's
     rng = np.random.default_rng(seed)
     trial = write_rendered_trial(out / "session" / "trial", body, sim.qs, sim.rig, skeleton, rng)
     print(f"rendered {len(sim.rig)} x {len(sim.qs)} images and {skeleton} keypoints -> {trial}")
     results = out / "run"
-    settings = RunSettings(urdf=name, keypoint_map=skeleton)
-    figures = run_trial(trial, results, settings, Progress(True))
+    figures = run_trial(trial, results, RunSettings(urdf=name), Progress(True))
     model = Body.from_urdf(results / "subject.urdf")
     table = read_pose_csv(results / "poses.csv", model)
     truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))
