@@ -64,7 +64,8 @@ def main() -> None:
         "body box, at most 240 px": ("box", 0, 240, -1, False),
         "body box, 480 px, silhouette": ("box", 0, 480, 0, False),
         "body box, 480 px, silhouette - 4 px": ("box", 0, 480, 4, False),
-        "body box, 480 px, - 4 px, part edges too (run's)": ("box", 0, 480, 4, True),
+        "body box, 480 px, - 4 px, part edges too (DIS)": ("box", 0, 480, 4, True),
+        "same pixels, Lucas-Kanade at full resolution": ("lk", 0, 480, 4, True),
     }
     print(f"bundled human, {args.frames} image pairs, 2 cameras 1088 x 1920, 3 grey levels noise")
     for label, (kind, finest, side, edge, parts) in settings.items():
@@ -77,11 +78,15 @@ def main() -> None:
                     uv, duv, _ = grid_flow(a, b, 4.0, finest_scale=finest)
                 else:
                     box = regions.box(qs[f], cam, 0.15)
+                    stride = 3.0
+                    method = "lk" if kind == "lk" else "dis"
                     uv, duv, _ = region_flow(
                         a,
                         b,
                         box,
-                        RegionFlowSettings(max_side=side, edge=edge, part_edges=parts),
+                        RegionFlowSettings(
+                            max_side=side, edge=edge, part_edges=parts, stride=stride, method=method
+                        ),
                         lambda shape, q=qs[f], cam=cam, box=box: regions.part_labels(
                             q, cam, box, shape
                         ),

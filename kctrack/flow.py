@@ -78,6 +78,14 @@ def read_frames(source: str | Path, colour: bool = False) -> Iterator[np.ndarray
         capture.release()
 
 
+def pixel_grid(shape: tuple[int, ...], stride: float) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns ``(v, u)`` of whole pixels every ``stride`` (rounded), 2-D arrays."""
+    h, w = shape[:2]
+    rows = np.unique(np.clip(np.rint(np.arange(0, h, stride)), 0, h - 1).astype(int))
+    cols = np.unique(np.clip(np.rint(np.arange(0, w, stride)), 0, w - 1).astype(int))
+    return np.meshgrid(rows, cols, indexing="ij")
+
+
 def grid_flow(
     first: np.ndarray,
     second: np.ndarray,
@@ -104,12 +112,7 @@ def grid_flow(
     dis.setVariationalRefinementAlpha(float(smoothness))
     forward = dis.calc(first, second, None)
     backward = dis.calc(second, first, None)
-    h, w = first.shape
-    # whole pixels every ``stride`` (rounded when the stride is fractional), where the
-    # flow field is sampled
-    rows = np.unique(np.clip(np.rint(np.arange(0, h, stride)), 0, h - 1).astype(int))
-    cols = np.unique(np.clip(np.rint(np.arange(0, w, stride)), 0, w - 1).astype(int))
-    v, u = np.meshgrid(rows, cols, indexing="ij")
+    v, u = pixel_grid(first.shape, stride)
     grid = v.shape  # remap's maps keep this 2-D shape: OpenCV limits each side to 32767
     duv = forward[v.ravel(), u.ravel()]
     u, v = u.ravel().astype(np.float32), v.ravel().astype(np.float32)
@@ -125,11 +128,59 @@ def grid_flow(
         borderValue=(np.nan, np.nan),
     ).reshape(-1, 2)
     fb_error = np.linalg.norm(duv + back, axis=1)
-    keep = np.isfinite(fb_error) & (fb_error <= max_fb_error)
-    weight = np.exp(-((fb_error[keep] / fb_scale) ** 2))
-    weight = np.clip(weight, 1e-3, 1.0)
+    keep, weight = _fb_weight(fb_error, max_fb_error, fb_scale)
     uv = np.column_stack([u[keep], v[keep]]).astype(float)
     return uv, duv[keep].astype(float), weight
+
+
+def _fb_weight(fb_error: np.ndarray, max_fb_error: float, fb_scale: float) -> tuple:
+    """Kept rows (forward-backward error finite and within ``max_fb_error``) and their weights."""
+    keep = np.isfinite(fb_error) & (fb_error <= max_fb_error)
+    weight = np.clip(np.exp(-((fb_error[keep] / fb_scale) ** 2)), 1e-3, 1.0)
+    return keep, weight
+
+
+#: pyramidal Lucas-Kanade: window [px], pyramid levels above the image, stopping rule
+LK_WINDOW, LK_LEVELS = 15, 3
+LK_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01)
+#: smallest eigenvalue of a window's gradient matrix (per pixel, OpenCV's scaling) kept
+LK_MIN_EIGEN = 1e-3
+
+
+def point_flow(
+    first: np.ndarray,
+    second: np.ndarray,
+    points: np.ndarray,
+    max_fb_error: float = 1.0,
+    fb_scale: float = 0.5,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Displacements of ``first`` -> ``second`` at ``points`` only: pyramidal Lucas-Kanade.
+
+    OpenCV's ``calcOpticalFlowPyrLK`` forward from ``points`` (N, 2) [px],
+    then backward from where they went; a point is kept when both converge,
+    its window has texture (smallest gradient eigenvalue over
+    :data:`LK_MIN_EIGEN`) and it comes back within ``max_fb_error`` px,
+    weighted as :func:`grid_flow` weights. Returns ``uv``, ``duv`` and weights.
+    """
+    if first.shape != second.shape:
+        raise InputError(f"images differ in size: {first.shape} and {second.shape}")
+    if not len(points):
+        return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0)
+    p0 = np.ascontiguousarray(points, np.float32).reshape(-1, 1, 2)
+    lk = dict(
+        winSize=(LK_WINDOW, LK_WINDOW),
+        maxLevel=LK_LEVELS,
+        criteria=LK_CRITERIA,
+        flags=cv2.OPTFLOW_LK_GET_MIN_EIGENVALS,
+        minEigThreshold=LK_MIN_EIGEN,
+    )
+    p1, ok1, _ = cv2.calcOpticalFlowPyrLK(first, second, p0, None, **lk)
+    back, ok2, _ = cv2.calcOpticalFlowPyrLK(second, first, p1, None, **lk)
+    fb_error = np.linalg.norm((back - p0).reshape(-1, 2), axis=1)
+    fb_error[(ok1.ravel() == 0) | (ok2.ravel() == 0)] = np.nan
+    keep, weight = _fb_weight(fb_error, max_fb_error, fb_scale)
+    uv = p0.reshape(-1, 2)[keep].astype(float)
+    return uv, (p1 - p0).reshape(-1, 2)[keep].astype(float), weight
 
 
 def check_size(image: np.ndarray, camera: Camera, source: str | Path) -> bool:

@@ -202,3 +202,48 @@ def test_flow_refuses_inputs_that_do_not_fit_the_calibration(tmp_path, capsys, c
     needle = {"twice": "given twice", "size": "calibrated for", "counts": "numbers of images"}
     assert len(err) == 1 and needle[case] in err[0]
     assert not out.exists()
+
+
+def test_lucas_kanade_at_the_body_pixels_against_dis_and_the_truth():
+    """A rendered pair (the bundled human moving, blurred and noisy): the same pixels.
+
+    Exact displacements: each pixel's ray cast at the first pose, its point
+    projected at the second. Measured: Lucas-Kanade median 0.121 px (90th
+    percentile 0.310), DIS 0.145 (0.315), on 1358 pixels.
+    """
+    import cv2
+
+    from kctrack import Body
+    from kctrack.association import RayCaster
+    from kctrack.data import bundled_urdf
+    from kctrack.simulate.motion import smooth_motion
+    from kctrack.simulate.observe import displaced_pixels
+    from kctrack.simulate.render import render
+    from kctrack.simulate.rig import body_center, ring_rig
+    from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
+
+    body = Body.from_urdf(bundled_urdf("human"))
+    rng = np.random.default_rng(0)
+    q0 = body.neutral()
+    q0[2] = 1.0
+    qs = smooth_motion(body, 2, 60.0, rng, amplitude=0.3, q_start=q0)
+    rig = ring_rig(1, 3.5, body_center(body, qs[0]), size=(1088.0, 1920.0), focal=1700.0)
+    caster, regions, cam = RayCaster(body), BodyRegions(body), rig.cameras[0]
+    pair = []
+    for q in qs:
+        image = cv2.GaussianBlur(render(caster, body, q, rig, 0).astype(float), (0, 0), 0.7)
+        pair.append(np.clip(image + rng.normal(0, 3.0, image.shape), 0, 255).astype(np.uint8))
+    box = regions.box(qs[0], cam, 0.15)
+
+    def errors(method: str) -> np.ndarray:
+        uv, duv, _ = region_flow(
+            pair[0], pair[1], box, RegionFlowSettings(method=method),
+            lambda shape: regions.part_labels(qs[0], cam, box, shape),
+        )  # fmt: skip
+        rows, uv1 = displaced_pixels(caster, rig, qs[0], qs[1], np.zeros(len(uv), int), uv)
+        return np.linalg.norm(duv[rows] - (uv1 - uv[rows]), axis=1)
+
+    lk, dis = errors("lk"), errors("dis")
+    assert len(lk) > 0.9 * len(dis) > 500
+    assert np.median(lk) < 0.15 and np.percentile(lk, 90) < 0.35
+    assert np.median(lk) <= np.median(dis) and np.percentile(lk, 90) <= 1.1 * np.percentile(dis, 90)

@@ -121,7 +121,8 @@ def test_bad_trial_folders_exit_2_with_one_line_and_no_output(tmp_path, capsys, 
     assert not out.exists() or not any(out.iterdir())
 
 
-def test_region_flow_returns_full_image_pixels():
+@pytest.mark.parametrize("method", ["dis", "lk"])
+def test_region_flow_returns_full_image_pixels(method):
     import cv2
 
     from kctrack.trial.body_flow import RegionFlowSettings, region_flow
@@ -133,7 +134,8 @@ def test_region_flow_returns_full_image_pixels():
         texture, M, (1280, 960), flags=cv2.INTER_CUBIC, borderMode=cv2.BORDER_REFLECT
     )
     box = (300, 200, 1100, 900)
-    uv, duv, w = region_flow(texture, moved, box, RegionFlowSettings(max_side=400))
+    settings = RegionFlowSettings(max_side=400, method=method)
+    uv, duv, w = region_flow(texture, moved, box, settings)
     assert uv[:, 0].min() >= 300 - 1 and uv[:, 0].max() <= 1100 and uv[:, 1].min() >= 200 - 1
     np.testing.assert_allclose(np.median(duv, axis=0), [4.0, -2.0], atol=0.1)
 

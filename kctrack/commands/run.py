@@ -20,6 +20,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-scale", action="store_true", help="keep the model's segment lengths")
     p.add_argument("--urdf", default="human", help="body (default: the bundled human)")
     p.add_argument("--keypoint-map", help="map TOML or skeleton name (default: the trial's)")
+    p.add_argument(
+        "--flow",
+        choices=("lk", "dis"),
+        default="lk",
+        help="displacements: Lucas-Kanade at the body's pixels (default) or DIS dense flow",
+    )
+    p.add_argument("--no-overlays", action="store_true", help="no overlay videos (faster)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--quiet", action="store_true", help="no progress")
     p.set_defaults(func=run)
@@ -30,6 +37,7 @@ def run(args: argparse.Namespace) -> int:
     from kctrack.exceptions import InputError
     from kctrack.io_utils import check_outputs
     from kctrack.out_lock import locked
+    from kctrack.trial.body_flow import RegionFlowSettings
     from kctrack.trial.run import RunSettings, run_trial
 
     out = Path(args.out)
@@ -57,6 +65,8 @@ def run(args: argparse.Namespace) -> int:
         static=Path(args.static) if args.static else None,
         scale=not args.no_scale,
         keypoint_map=args.keypoint_map,
+        flow=RegionFlowSettings(method=args.flow),
+        overlays=not args.no_overlays,
     )
     t0 = time.perf_counter()
     with locked(out):
@@ -65,7 +75,8 @@ def run(args: argparse.Namespace) -> int:
         f"kctrack: {figures['frames']} images of {args.trial} in {time.perf_counter() - t0:.1f} s, "
         f"{figures['pixels']} pixels per image (median), keypoint residual "
         f"{figures['keypoint_residual']:.1f} px (median); wrote {out}/"
-        + "{poses.csv, keypoints.trc, angles.mot, body.bvh, viewer.html, report.png, overlay/}"
+        + "{poses.csv, keypoints.trc, angles.mot, body.bvh, viewer.html, report.png"
+        + (", overlay/}" if settings.overlays else "}")
     )
     if figures["restarts"]:
         shown = ", ".join(map(str, figures["restarts"][:10]))

@@ -33,7 +33,7 @@ import numpy as np
 
 from kctrack.body.body import Body
 from kctrack.camera.camera import Camera
-from kctrack.flow import grid_flow
+from kctrack.flow import grid_flow, pixel_grid, point_flow
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,8 @@ class RegionFlowSettings:
     max_fb_error: float = 1.0
     edge: int = 4
     part_edges: bool = True
+    #: "dis": a dense field over the crop, sampled; "lk": Lucas-Kanade at the kept pixels only
+    method: str = "lk"
 
 
 class BodyRegions:
@@ -123,6 +125,25 @@ class BodyRegions:
         return (x0, y0, x1, y1) if x1 - x0 >= 16 and y1 - y0 >= 16 else None
 
 
+def _usable(
+    labels: Callable[[tuple[int, int]], np.ndarray] | None,
+    shape: tuple[int, int],
+    settings: RegionFlowSettings,
+) -> np.ndarray | None:
+    """Where in the scaled crop displacements are kept (module docstring), or None for all."""
+    if labels is None or settings.edge < 0:
+        return None
+    parts = labels(shape)
+    mask = parts if settings.part_edges else (parts > 0).astype(parts.dtype)
+    if settings.edge > 0:
+        size = 2 * settings.edge + 1
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+        # off the body (0) or near another label: the neighbourhood's min and max differ
+        low = cv2.erode(mask, kernel)
+        mask = np.where(low == cv2.dilate(mask, kernel), low, 0)
+    return mask > 0
+
+
 def region_flow(
     first: np.ndarray,
     second: np.ndarray,
@@ -130,37 +151,40 @@ def region_flow(
     settings: RegionFlowSettings,
     labels: Callable[[tuple[int, int]], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """DIS flow of the crop ``box`` of two grey images, in full-image pixels (module doc).
+    """Displacements in the crop ``box`` of two grey images, in full-image pixels (module doc).
 
     ``labels(shape)`` gives the body's part labels in the scaled crop
     (:meth:`BodyRegions.part_labels`); with it (and ``settings.edge`` >= 0)
     only pixels at least ``edge`` px inside it, and with ``part_edges`` as far
-    from a boundary between parts, are returned.
+    from a boundary between parts, are returned. ``settings.method``: "lk"
+    measures only those pixels (:func:`kctrack.flow.point_flow`), "dis" a
+    dense field over the crop, sampled there (:func:`kctrack.flow.grid_flow`).
     """
     x0, y0, x1, y1 = box
     h, w = first.shape[:2]
     x1, y1 = min(x1, w), min(y1, h)
     # DIS wants contiguous images: a crop of a wider image is a strided view
-    a = np.ascontiguousarray(first[y0:y1, x0:x1])
-    b = np.ascontiguousarray(second[y0:y1, x0:x1])
+    a = full_a = np.ascontiguousarray(first[y0:y1, x0:x1])
+    b = full_b = np.ascontiguousarray(second[y0:y1, x0:x1])
     scale = min(1.0, settings.max_side / max(a.shape))
     if scale < 1.0:
         size = (max(int(round(a.shape[1] * scale)), 8), max(int(round(a.shape[0] * scale)), 8))
         a = cv2.resize(a, size, interpolation=cv2.INTER_AREA)
         b = cv2.resize(b, size, interpolation=cv2.INTER_AREA)
     sx, sy = a.shape[1] / (x1 - x0), a.shape[0] / (y1 - y0)
-    uv, duv, weight = grid_flow(a, b, settings.stride, settings.max_fb_error * min(sx, sy))
-    if labels is not None and settings.edge >= 0:
-        parts = labels(a.shape[:2])
-        mask = parts if settings.part_edges else (parts > 0).astype(parts.dtype)
-        if settings.edge > 0:
-            size = 2 * settings.edge + 1
-            kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
-            # off the body (0) or near another label: the neighbourhood's min and max differ
-            low = cv2.erode(mask, kernel)
-            mask = np.where(low == cv2.dilate(mask, kernel), low, 0)
-        inside = mask[uv[:, 1].astype(int), uv[:, 0].astype(int)] > 0
-        uv, duv, weight = uv[inside], duv[inside], weight[inside]
+    mask = _usable(labels, a.shape[:2], settings)
+    max_fb = settings.max_fb_error * min(sx, sy)
+    if settings.method == "lk":  # the pixels chosen in the scaled crop, measured at full size
+        v, u = pixel_grid(a.shape, settings.stride)
+        inside = np.ones(v.shape, bool) if mask is None else mask[v, u]
+        points = np.column_stack([(u[inside] + 0.5) / sx - 0.5, (v[inside] + 0.5) / sy - 0.5])
+        uv, duv, weight = point_flow(full_a, full_b, points, settings.max_fb_error)
+        return uv + np.array([x0, y0]), duv, weight
+    else:
+        uv, duv, weight = grid_flow(a, b, settings.stride, max_fb)
+        if mask is not None:
+            inside = mask[uv[:, 1].astype(int), uv[:, 0].astype(int)]
+            uv, duv, weight = uv[inside], duv[inside], weight[inside]
     # pixel centres: x_full + 0.5 = (x_small + 0.5) / s + x0
     full = np.column_stack([(uv[:, 0] + 0.5) / sx - 0.5 + x0, (uv[:, 1] + 0.5) / sy - 0.5 + y0])
     return full, duv / np.array([sx, sy]), weight

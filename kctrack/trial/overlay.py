@@ -6,12 +6,19 @@ person used (the one whose mapped keypoints lie nearest the drawn body's,
 by their median distance, as the tracker chooses) as red dots and anybody
 else's as small grey ones, so a person sees at a glance where the track
 holds and who it follows.
-Frames are written as they come, to a temporary file renamed at the end.
+The geometry is computed in the caller's thread (the body's kinematics are
+not shared across threads); drawing and encoding run in a worker thread per
+video, which OpenCV lets run beside the tracker (it releases Python's lock),
+so the overlays stay off the tracker's path. Frames are written as they
+come, to a temporary file renamed at the end.
 """
 
 from __future__ import annotations
 
 import os
+import queue
+import threading
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -21,6 +28,8 @@ from kctrack.camera.camera import Camera
 from kctrack.trial.body_flow import BodyRegions
 
 BODY_COLOUR = (80, 200, 255)  # BGR
+#: images each overlay video may hold queued for its encoder
+QUEUE_IMAGES = 3
 
 
 def person_used(people: np.ndarray, projected: np.ndarray, indices: np.ndarray) -> int | None:
@@ -42,49 +51,75 @@ def person_used(people: np.ndarray, projected: np.ndarray, indices: np.ndarray) 
     return int(np.argmin(median))
 
 
-def draw_body(
-    image: np.ndarray,
+@dataclass
+class Shapes:
+    """What :func:`draw_shapes` draws: part outlines, detections and keypoints [px]."""
+
+    hulls: list[np.ndarray]
+    dots: list[tuple[np.ndarray, tuple[int, int, int], bool]]  # (uv (N, 2), BGR, small)
+    rings: np.ndarray
+
+
+def body_shapes(
     regions: BodyRegions,
     q: np.ndarray,
     camera: Camera,
     model_points: np.ndarray | None = None,
     people: np.ndarray | None = None,
     indices: np.ndarray | None = None,
-) -> np.ndarray:
-    """``image`` (BGR) with the body at ``q`` drawn (module docstring).
+) -> Shapes:
+    """The body at ``q`` as ``camera`` sees it, and the detections (module docstring).
 
     ``model_points`` (M, 3) the map's keypoints on the body [m, world];
     ``people`` (P, K, 3) the camera's detections and ``indices`` (M,) the
-    map's detector indices.
+    map's detector indices. Geometry only: the body's kinematics run here, in
+    the caller's thread; the drawing can go to another.
     """
-    layer = image.copy()
+    hulls = []
     for vertices, M in zip(regions.vertices, regions.body.part_placements(q), strict=True):
         world = vertices @ M.rotation.T + M.translation
         front = camera.in_front(world)
         if front.sum() < 3:
             continue
         uv = camera.project(world[front]).astype(np.float32)
-        hull = cv2.convexHull(uv).astype(np.int32)
-        cv2.fillConvexPoly(layer, hull, BODY_COLOUR, lineType=cv2.LINE_AA)
-    out = cv2.addWeighted(layer, 0.45, image, 0.55, 0.0)
-    radius = max(3, int(round(out.shape[0] / 300)))
+        hulls.append(cv2.convexHull(uv).astype(np.int32))
     used = None
     if people is not None and people.size and model_points is not None and indices is not None:
         used = person_used(people, camera.project(model_points), indices)
+    dots = []
     for p, person in enumerate(people if people is not None and people.size else []):
-        colour, size = ((0, 0, 255), radius) if p == used else ((150, 150, 150), radius // 2 + 1)
-        for u, v, c in person:
-            if c > 0:
-                cv2.circle(out, (int(round(u)), int(round(v))), size, colour, -1)
+        colour = (0, 0, 255) if p == used else (150, 150, 150)
+        dots.append((person[person[:, 2] > 0, :2], colour, p != used))
+    rings = np.zeros((0, 2))
     if model_points is not None:
         front = camera.in_front(model_points)
-        for u, v in camera.project(model_points[front]) if front.any() else []:
-            cv2.circle(out, (int(round(u)), int(round(v))), radius + 2, (255, 255, 0), 2)
+        rings = camera.project(model_points[front]) if front.any() else rings
+    return Shapes(hulls, dots, rings)
+
+
+def draw_shapes(image: np.ndarray, shapes: Shapes) -> np.ndarray:
+    """``image`` (BGR) with ``shapes`` drawn: translucent parts, dots, rings."""
+    layer = image.copy()
+    for hull in shapes.hulls:
+        cv2.fillConvexPoly(layer, hull, BODY_COLOUR, lineType=cv2.LINE_AA)
+    out = cv2.addWeighted(layer, 0.45, image, 0.55, 0.0)
+    radius = max(3, int(round(out.shape[0] / 300)))
+    for uv, colour, small in shapes.dots:
+        for u, v in uv:
+            size = radius // 2 + 1 if small else radius
+            cv2.circle(out, (int(round(u)), int(round(v))), size, colour, -1)
+    for u, v in shapes.rings:
+        cv2.circle(out, (int(round(u)), int(round(v))), radius + 2, (255, 255, 0), 2)
     return out
 
 
 class OverlayWriter:
-    """One camera's overlay video, written to ``<final>.tmp.mp4`` until :meth:`close`."""
+    """One camera's overlay video, drawn and encoded in a worker thread (module docstring).
+
+    Frames go through a bounded queue (:data:`QUEUE_IMAGES`), so the
+    tracker is held up only when the encoder falls that far behind. The file
+    is ``<final>.<pid>.tmp`` until :meth:`close` renames it.
+    """
 
     def __init__(self, final: Path, fps: float, size: tuple[int, int]) -> None:
         self.final = final
@@ -93,20 +128,49 @@ class OverlayWriter:
         self.writer = cv2.VideoWriter(str(self.tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, size)
         if not self.writer.isOpened():
             raise OSError(f"cannot write a video to {final}")
+        self.written = 0
+        self._queue: queue.Queue = queue.Queue(maxsize=QUEUE_IMAGES)
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._work, name=f"overlay {final.stem}")
+        self._thread.daemon = True
+        self._thread.start()
 
-    def write(self, image: np.ndarray) -> None:
-        """Append one BGR frame."""
-        self.writer.write(image)
+    def _work(self) -> None:
+        while (item := self._queue.get()) is not None:
+            if self._error is not None:
+                continue  # drain: the caller hears of it at its next call
+            try:
+                image, shapes = item
+                self.writer.write(image if shapes is None else draw_shapes(image, shapes))
+                self.written += 1
+            except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+                self._error = exc
+
+    def _raise(self) -> None:
+        if self._error is not None:
+            raise self._error
+
+    def write(self, image: np.ndarray, shapes: Shapes | None = None) -> None:
+        """Queue one BGR frame, with ``shapes`` to draw on it first."""
+        self._raise()
+        self._queue.put((image, shapes))
+
+    def _finish(self) -> None:
+        if self._thread.is_alive():
+            self._queue.put(None)
+            self._thread.join()
+        self.writer.release()
 
     def close(self) -> Path:
-        """Finish the file and give it its name."""
-        self.writer.release()
+        """Encode what is queued, finish the file and give it its name."""
+        self._finish()
+        self._raise()
         self.tmp.replace(self.final)
         return self.final
 
     def discard(self) -> None:
         """Drop the unfinished file, and its folder if that is left empty."""
-        self.writer.release()
+        self._finish()
         self.tmp.unlink(missing_ok=True)
         try:
             self.final.parent.rmdir()

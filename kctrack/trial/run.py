@@ -61,7 +61,7 @@ from kctrack.trial.inputs import (
     survey_detections,
 )
 from kctrack.trial.layout import Trial, TrialError
-from kctrack.trial.overlay import OverlayWriter, draw_body
+from kctrack.trial.overlay import OverlayWriter, body_shapes
 from kctrack.trial.subject import fit_subject
 from kctrack.trial.videos import frame_rate, open_videos
 
@@ -321,10 +321,9 @@ def _run_trial(
         ready: list[tuple[int, np.ndarray]],
     ) -> None:
         """One tracked image: its overlays drawn, the rows that left the smoother written."""
-        points = kp.world_points(body, q)
+        points, indices = kp.world_points(body, q), kp.map.indices
         for k, (writer, camera) in enumerate(zip(overlays, rig, strict=False)):
-            image = draw_body(frames[k], regions, q, camera, points, people[k], kp.map.indices)
-            writer.write(image)
+            writer.write(frames[k], body_shapes(regions, q, camera, points, people[k], indices))
         keep(ready)
 
     try:
