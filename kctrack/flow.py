@@ -167,8 +167,9 @@ def point_flow(
     if not len(points):
         return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0)
     p0 = np.ascontiguousarray(points, np.float32).reshape(-1, 1, 2)
+    window = (LK_WINDOW, LK_WINDOW)
     lk = dict(
-        winSize=(LK_WINDOW, LK_WINDOW),
+        winSize=window,
         maxLevel=LK_LEVELS,
         criteria=LK_CRITERIA,
         flags=cv2.OPTFLOW_LK_GET_MIN_EIGENVALS,

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+import pinocchio as pin
 
 from kctrack.body.body import Body
 from kctrack.camera.camera import Camera
@@ -70,16 +71,19 @@ class BodyRegions:
 
     def part_labels(
         self,
-        q: np.ndarray,
+        q: np.ndarray | None,
         camera: Camera,
         box: tuple[int, int, int, int],
         shape: tuple[int, int],
+        placements: list[pin.SE3] | None = None,
     ) -> np.ndarray:
         """The body's parts in ``box`` of ``camera`` at ``q``, as a label image of ``shape`` (h, w).
 
         0 off the body, ``1 + i`` where part ``i``'s projected convex hull is
         the nearest drawn (parts drawn far to near by their centres); uint8,
         or uint16 for a body of 255 parts or more; the box scaled to ``shape``.
+        With the parts' ``placements`` given (computed once by the caller) the
+        body's kinematics are not run, and worker threads may call it.
         """
         x0, y0, x1, y1 = box
         h, w = shape
@@ -87,7 +91,7 @@ class BodyRegions:
         mask = np.zeros(shape, np.uint8 if len(self.hulls) < 255 else np.uint16)
         worlds = [
             hull @ M.rotation.T + M.translation
-            for hull, M in zip(self.hulls, self.body.part_placements(q), strict=True)
+            for hull, M in zip(self.hulls, placements or self.body.part_placements(q), strict=True)
         ]
         far = [-np.linalg.norm(world.mean(axis=0) - camera.center) for world in worlds]
         for i in np.argsort(far, kind="stable"):
@@ -104,9 +108,15 @@ class BodyRegions:
             cv2.fillConvexPoly(mask, hull2d, int(i) + 1, lineType=cv2.LINE_8, shift=4)
         return mask
 
-    def box(self, q: np.ndarray, camera: Camera, margin: float) -> tuple[int, int, int, int] | None:
+    def box(
+        self,
+        q: np.ndarray | None,
+        camera: Camera,
+        margin: float,
+        placements: list[pin.SE3] | None = None,
+    ) -> tuple[int, int, int, int] | None:
         """``(x0, y0, x1, y1)`` of the body in ``camera``, with ``margin``; None if unseen."""
-        placements = self.body.part_placements(q)
+        placements = placements or self.body.part_placements(q)
         world = np.concatenate(
             [
                 v @ M.rotation.T + M.translation
@@ -167,15 +177,17 @@ def region_flow(
     a = full_a = np.ascontiguousarray(first[y0:y1, x0:x1])
     b = full_b = np.ascontiguousarray(second[y0:y1, x0:x1])
     scale = min(1.0, settings.max_side / max(a.shape))
+    shape = a.shape[:2]  # the scaled crop's, where the pixels are chosen
     if scale < 1.0:
-        size = (max(int(round(a.shape[1] * scale)), 8), max(int(round(a.shape[0] * scale)), 8))
-        a = cv2.resize(a, size, interpolation=cv2.INTER_AREA)
-        b = cv2.resize(b, size, interpolation=cv2.INTER_AREA)
-    sx, sy = a.shape[1] / (x1 - x0), a.shape[0] / (y1 - y0)
-    mask = _usable(labels, a.shape[:2], settings)
+        shape = (max(int(round(a.shape[0] * scale)), 8), max(int(round(a.shape[1] * scale)), 8))
+        if settings.method != "lk":  # Lucas-Kanade measures them at full size
+            a = cv2.resize(a, shape[::-1], interpolation=cv2.INTER_AREA)
+            b = cv2.resize(b, shape[::-1], interpolation=cv2.INTER_AREA)
+    sx, sy = shape[1] / (x1 - x0), shape[0] / (y1 - y0)
+    mask = _usable(labels, shape, settings)
     max_fb = settings.max_fb_error * min(sx, sy)
     if settings.method == "lk":  # the pixels chosen in the scaled crop, measured at full size
-        v, u = pixel_grid(a.shape, settings.stride)
+        v, u = pixel_grid(shape, settings.stride)
         inside = np.ones(v.shape, bool) if mask is None else mask[v, u]
         points = np.column_stack([(u[inside] + 0.5) / sx - 0.5, (v[inside] + 0.5) / sy - 0.5])
         uv, duv, weight = point_flow(full_a, full_b, points, settings.max_fb_error)

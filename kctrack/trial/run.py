@@ -19,8 +19,8 @@
 from __future__ import annotations
 
 import os
-import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,7 +28,6 @@ import cv2
 import numpy as np
 
 from kctrack.body.body import Body
-from kctrack.camera.rig import Rig
 from kctrack.data import body_urdf
 from kctrack.fitting.landmarks import fitted_map
 from kctrack.fitting.start_pose import fit_start_pose
@@ -42,7 +41,6 @@ from kctrack.io.segment_lengths import write_segment_lengths
 from kctrack.io.track_stream import TrackWriter
 from kctrack.io.viewer import write_viewer
 from kctrack.io_utils import check_outputs, outputs
-from kctrack.tracking.reacquire import PATIENCE
 from kctrack.tracking.sequence import (
     FusedSteps,
     keypoint_residual_series,
@@ -51,7 +49,8 @@ from kctrack.tracking.sequence import (
     sides_exchanged_message,
 )
 from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
-from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
+from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings
+from kctrack.trial.frame_loop import say, track_images
 from kctrack.trial.inputs import (
     Used,
     check_inputs,
@@ -86,80 +85,6 @@ class RunSettings:
     tracker: TrackerOptions = field(default_factory=TrackerOptions)
     smooth_seconds: float = 2.0
     overlays: bool = True
-
-
-def say(text: str) -> None:
-    """A line of progress on stderr."""
-    print(f"kctrack: {text}", file=sys.stderr, flush=True)
-
-
-def _track(
-    steps: FusedSteps,
-    readers: list[Iterator[np.ndarray]],
-    previous: list[np.ndarray],
-    folders: KeypointFolders,
-    regions: BodyRegions,
-    rig: Rig,
-    settings: RunSettings,
-    start: int,
-    last: int,
-    progress: Callable[[int, int, FrameResult], None] | None,
-    each: Callable[[list[np.ndarray], np.ndarray, list[np.ndarray], list], None],
-) -> tuple[int, list[str]]:
-    """Decode, measure flow in the body's box, fuse with the keypoints, image after image.
-
-    ``each(images, q, detections, ready)`` gets every tracked image, its pose,
-    its detections and the smoothed poses that became ready; images after
-    ``last`` are not tracked. Returns the last image tracked and the cameras
-    whose video ended before ``last``.
-    """
-    tracker = steps.tracker
-    total = max(last - start + 1, 1)
-    f = start
-    while f + 1 <= last:
-        current = [next(reader, None) for reader in readers]
-        if any(c is None for c in current):
-            return f, [rig.cameras[k].name for k, c in enumerate(current) if c is None]
-        grey = [cv2.cvtColor(c, cv2.COLOR_BGR2GRAY) for c in current]
-        uv, duv, cam, w = [], [], [], []
-        for k, camera in enumerate(rig):
-            box = regions.box(tracker.q, camera, settings.flow.margin)
-            if box is None:
-                continue
-            a, b, c = region_flow(
-                previous[k],
-                grey[k],
-                box,
-                settings.flow,
-                lambda shape, k=k, box=box: regions.part_labels(
-                    tracker.q, rig.cameras[k], box, shape
-                ),
-            )
-            uv += [a]
-            duv += [b]
-            w += [c]
-            cam += [np.full(len(a), k)]
-        detections = folders.detections(f + 1)
-        pixels = (
-            np.concatenate(uv) if uv else np.zeros((0, 2)),
-            np.concatenate(duv) if duv else np.zeros((0, 2)),
-            np.concatenate(cam).astype(int) if cam else np.zeros(0, int),
-            np.concatenate(w) if w else np.zeros(0),
-        )
-        result, ready = steps.step(f, pixels, detections)
-        if steps.restarts[-1:] == [f + 1]:
-            say(f"image {f + 1}: nobody agreed with the body for {PATIENCE} images: refitted")
-        if result.reacquired:
-            say(
-                f"image {f + 1}: {', '.join(result.reacquired)} lost (their detections agree "
-                "in 2+ cameras, far from the body): the chain refitted to them"
-            )
-        each(current, result.q, detections, ready)
-        if progress is not None:
-            progress(len(steps.results) + 1, total, result)
-        previous = grey
-        f += 1
-    return f, []
 
 
 def run_trial(
@@ -332,20 +257,25 @@ def _run_trial(
                 write_segment_lengths(out / "segment_lengths.csv", fit)
             if fit is not None and settings.landmarks:
                 write_keypoint_map(out / "keypoint_map.toml", kmap)
-            with TrackWriter(out, body, names, fps, expected) as rows:
+            workers = max(1, min(len(rig), os.cpu_count() or 1))
+            with (
+                TrackWriter(out, body, names, fps, expected) as rows,
+                ThreadPoolExecutor(workers, thread_name_prefix="camera") as pool,
+            ):
                 each(previous, tracker.q, detections, steps.begin(start, detections))
-                end, dry = _track(
+                end, dry = track_images(
                     steps,
                     readers,
                     grey,
                     folders,
                     regions,
                     rig,
-                    settings,
+                    settings.flow,
                     start,
                     last,
                     progress,
                     each,
+                    pool,
                 )
                 if dry:
                     say(
