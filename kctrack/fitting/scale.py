@@ -50,7 +50,8 @@ from kctrack.fitting.segments import BodyScaling, ScaleError
 from kctrack.fitting.start_pose import fit_start_pose, view_rows
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import projected_keypoints
-from kctrack.motion.fused_kernels import PackedRig
+from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
+from kctrack.motion.point_velocity import placements_arrays
 from kctrack.tracking.robust import robust_weights, scale_from_median
 from kctrack.tracking.terms.keypoints import MIN_SCALE
 from kctrack.tracking.terms.rest_pose import rest_prior, rest_weight
@@ -139,6 +140,27 @@ def _residuals(
     return np.concatenate(out)
 
 
+def _pose_jacobian(
+    body: Body, kps: BodyKeypoints, rig: PackedRig, q: np.ndarray, im: _Image
+) -> np.ndarray:
+    r"""``(2M, nv)``: an image's residuals per tangent step of its pose.
+
+    The residual is :math:`x - \pi(X)`, so its Jacobian is :math:`-B\, J`
+    with :math:`B = C^c W(X)` (eqs. 7-8, :func:`residuals_and_blocks`) and
+    :math:`J` the WORLD Jacobian of the keypoint's joint, the tracker's
+    chain; zero where the keypoint is behind its camera.
+    """
+    joints = np.unique(kps.joint)
+    body.forward(q)
+    R, t = placements_arrays(body.joint_placements(joints))
+    J = body.joint_jacobians(joints)
+    rows = np.searchsorted(joints, kps.joint[im.rows])
+    points = residuals_and_blocks(R, t, rows, kps.local[im.rows], im.camera, rig, im.target)
+    out = -np.einsum("nij,njv->niv", points.B, J[rows])
+    out[~points.valid] = 0.0
+    return out.reshape(-1, body.nv)
+
+
 def _cost(
     norms: np.ndarray,
     conf: np.ndarray,
@@ -206,7 +228,8 @@ def fit_scale(
 
             w = np.repeat(conf * robust_weights(norms, 4.0 * sigma, "cauchy"), 2) / sigma**2
             r = r2.ravel()
-            # Jacobian by central differences: the factors, offsets, then each image's pose
+            # the Jacobian: the factors by central differences, the offsets' and each image's
+            # pose's analytic
             J = np.zeros((len(r), n + m + nv * len(poses)))
             for g in range(n if fit_s else 0):
                 e = np.zeros(n)
@@ -224,13 +247,9 @@ def fit_scale(
                     for a in range(3):
                         J[u, n + 3 * im.rows + a] = dx[:, 0, a]
                         J[u + 1, n + 3 * im.rows + a] = dx[:, 1, a]
-                for v in range(nv):
-                    e = np.zeros(nv)
-                    e[v] = h
-                    args = (body, scaling, kp, packed, log_s)
-                    plus = _residuals(*args, [body.integrate(q, e)], [im], delta, kps)
-                    minus = _residuals(*args, [body.integrate(q, -e)], [im], delta, kps)
-                    J[rows, n + m + i * nv + v] = (plus - minus).ravel() / (2 * h)
+                J[rows, n + m + i * nv : n + m + (i + 1) * nv] = _pose_jacobian(
+                    body, kps, packed, q, im
+                )
                 start += len(im.rows)
             A = J.T @ (w[:, None] * J)
             b = -J.T @ (w * r)
