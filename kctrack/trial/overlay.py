@@ -30,6 +30,9 @@ from kctrack.trial.body_flow import BodyRegions
 BODY_COLOUR = (80, 200, 255)  # BGR
 #: images each overlay video may hold queued for its encoder
 QUEUE_IMAGES = 3
+#: the overlay videos' longer side [px]: an HD camera's at half size (a quarter of the
+#: encoding; enough to see where the body sits)
+MAX_SIDE = 960
 
 
 def person_used(people: np.ndarray, projected: np.ndarray, indices: np.ndarray) -> int | None:
@@ -58,6 +61,14 @@ class Shapes:
     hulls: list[np.ndarray]
     dots: list[tuple[np.ndarray, tuple[int, int, int], bool]]  # (uv (N, 2), BGR, small)
     rings: np.ndarray
+
+    def scaled(self, s: float) -> Shapes:
+        """The shapes on an image scaled by ``s``."""
+        return Shapes(
+            [np.round(h * s).astype(np.int32) for h in self.hulls],
+            [(uv * s, colour, small) for uv, colour, small in self.dots],
+            self.rings * s,
+        )
 
 
 def body_shapes(
@@ -121,11 +132,16 @@ class OverlayWriter:
     is ``<final>.<pid>.tmp`` until :meth:`close` renames it.
     """
 
-    def __init__(self, final: Path, fps: float, size: tuple[int, int]) -> None:
+    def __init__(
+        self, final: Path, fps: float, size: tuple[int, int], max_side: int = MAX_SIDE
+    ) -> None:
         self.final = final
         self.tmp = final.with_name(f".{final.stem}.{os.getpid()}.tmp{final.suffix}")
         final.parent.mkdir(parents=True, exist_ok=True)
-        self.writer = cv2.VideoWriter(str(self.tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, size)
+        self.scale = min(1.0, max_side / max(size))
+        self.size = (max(round(size[0] * self.scale), 2), max(round(size[1] * self.scale), 2))
+        fourcc = cv2.VideoWriter_fourcc(*"mp4v")
+        self.writer = cv2.VideoWriter(str(self.tmp), fourcc, fps, self.size)
         if not self.writer.isOpened():
             raise OSError(f"cannot write a video to {final}")
         self.written = 0
@@ -141,6 +157,9 @@ class OverlayWriter:
                 continue  # drain: the caller hears of it at its next call
             try:
                 image, shapes = item
+                if self.scale < 1.0:
+                    image = cv2.resize(image, self.size, interpolation=cv2.INTER_AREA)
+                    shapes = shapes.scaled(self.scale) if shapes is not None else None
                 self.writer.write(image if shapes is None else draw_shapes(image, shapes))
                 self.written += 1
             except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
