@@ -1,76 +1,36 @@
-"""``kctrack run`` on a trial of the Pose2Sim demo's size, against ``flow`` + ``track``.
+"""``kctrack run`` on the shared balancing trial: wall time, peak memory and where it goes.
 
-The shared static trial (4 cameras, portrait 1088 x 1920, 11 images) is
-played back and forth into a ``--frames``-image trial (videos and keypoint
-files), so that its size is the demo's (100 frames). Times, in the same
-run, as whole processes with their peak memory (the operating system's
-``ru_maxrss`` of the child):
+The trial as a user runs it (4 cameras, portrait 1080/1088 x 1920, 100
+images, scaled on itself), as whole processes in turn in the same run:
 
-* ``kctrack run`` (scale on the trial, init, flow in the body's box fused
-  with the keypoints, every output);
-* the chain a user had before: ``kctrack flow`` at its defaults on all
-  cameras, then ``kctrack track``. Flow at its defaults takes seconds per
-  image, so it runs on ``--flow-frames`` images per camera and its time is
-  scaled to the trial's length (said in the output).
+* the default: Lucas-Kanade at the body's kept pixels, overlays drawn and
+  encoded in worker threads at half size;
+* ``--flow dis``: DIS dense flow over the body's box, as before;
+* ``--no-overlays``.
 
-    python benchmarks/run_speed.py [--frames 100] [--flow-frames 3]
+Each line gives the wall time and the peak memory of the process
+(``ru_maxrss`` of the child). Then the default run once more under
+``cProfile``: the main thread's time by stage (the cameras' decoding and
+displacements run in worker threads, seen here as the frame loop's wait
+for them).
+
+    python benchmarks/run_speed.py [--trial DIR] [--repeat 1]
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import shutil
+import pstats
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-import cv2
 from fusion import cpu_name  # benchmarks/, the script's folder
 
-TRIAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "pose2sim_static_trial"
-
-
-def back_and_forth(n: int, length: int) -> list[int]:
-    """Image indices 0, 1, ..., n-1, n-2, ..., 0, 1, ... of the given length."""
-    cycle = list(range(n)) + list(range(n - 2, 0, -1))
-    return [cycle[k % len(cycle)] for k in range(length)]
-
-
-def make_trial(out: Path, frames: int) -> Path:
-    """A ``frames``-image copy of the shared trial, played back and forth."""
-    trial = out / "trial"
-    (trial / "videos").mkdir(parents=True)
-    shutil.copytree(TRIAL / "calibration", trial / "calibration")
-    shutil.copy(TRIAL / "Config.toml", trial / "Config.toml")
-    for video in sorted((TRIAL / "videos").glob("*.mp4")):
-        capture = cv2.VideoCapture(str(video))
-        images = []
-        while True:
-            ok, image = capture.read()
-            if not ok:
-                break
-            images.append(image)
-        h, w = images[0].shape[:2]
-        writer = cv2.VideoWriter(
-            str(trial / "videos" / video.name), cv2.VideoWriter_fourcc(*"mp4v"), 60, (w, h)
-        )
-        order = back_and_forth(len(images), frames)
-        for k in order:
-            writer.write(images[k])
-        writer.release()
-    for folder in sorted((TRIAL / "pose").iterdir()):
-        files = sorted(folder.glob("*.json"))
-        target = trial / "pose" / folder.name
-        target.mkdir(parents=True)
-        for f, k in enumerate(back_and_forth(len(files) - 1, frames)):  # 11 images, 12 files
-            doc = json.loads(files[k].read_text())
-            (target / f"{folder.name.split('_')[0]}.{f:05d}.json").write_text(json.dumps(doc))
-    return trial
-
+TRIAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "pose2sim_balancing_trial"
 
 #: runs a command and prints its peak memory (ru_maxrss of its own children, in kB)
 PEAK = (
@@ -79,54 +39,76 @@ PEAK = (
     "print('PEAK', resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss); sys.exit(r.returncode)"
 )
 
+#: stages of the main thread: (label, function name, file name)
+STAGES = [
+    ("imports (Python modules, wherever imported)", "_find_and_load", "_bootstrap>"),
+    ("the run after the command's start", "run_trial", "run.py"),
+    ("size fit", "fit_subject", "subject.py"),
+    ("start pose", "fit_start_pose", "start_pose.py"),
+    ("frame loop, in all", "track_images", "frame_loop.py"),
+    ("  waiting for the camera workers (decode, displacements)", "result", "_base.py"),
+    ("  tracker steps", "step", "sequence.py"),
+    ("  overlay geometry", "body_shapes", "overlay.py"),
+    ("report.png", "plot_track_report", "plots.py"),
+    ("viewer.html", "write_viewer", "viewer.py"),
+    ("body.bvh", "write_bvh", "bvh.py"),
+]
 
-def timed(command: list[str]) -> tuple[float, float, str]:
-    """Wall seconds, peak memory [GB] of the command alone, and what it printed."""
+
+def timed(command: list[str]) -> tuple[float, float]:
+    """Wall seconds and peak memory [GB] of the command alone."""
     t0 = time.perf_counter()
     out = subprocess.run(
         [sys.executable, "-c", PEAK, *command], check=True, capture_output=True, text=True
     )
     seconds = time.perf_counter() - t0
-    lines = out.stdout.strip().splitlines()
-    return seconds, int(lines[-1].split()[1]) / 1e6, "\n".join(lines[:-1])
+    return seconds, int(out.stdout.strip().splitlines()[-1].split()[1]) / 1e6
+
+
+def split(profile: Path) -> list[tuple[str, float]]:
+    """Cumulative seconds of :data:`STAGES` in a cProfile file."""
+    stats = pstats.Stats(str(profile)).stats  # type: ignore[attr-defined]
+    out = []
+    for label, name, file in STAGES:
+        seconds = sum(v[3] for (f, _, n), v in stats.items() if n == name and f.endswith(file))
+        out.append((label, seconds))
+    return out
 
 
 def main() -> None:
+    """Time the three runs in turn, then profile the default."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=100)
-    parser.add_argument("--flow-frames", type=int, default=3)
+    parser.add_argument("--trial", type=Path, default=TRIAL)
+    parser.add_argument("--repeat", type=int, default=1, help="rounds of the three runs")
     args = parser.parse_args()
-    kctrack = [sys.executable, "-m", "kctrack"]
+    if not (args.trial / "videos").is_dir():
+        sys.exit(f"run_speed: {args.trial} is not a trial folder (the shared balancing trial)")
+    kctrack = [sys.executable, "-m", "kctrack", "run", str(args.trial), "--quiet"]
+    variants = {
+        "default (Lucas-Kanade, overlays in threads)": [],
+        "--flow dis (DIS dense flow, as before)": ["--flow", "dis"],
+        "--no-overlays": ["--no-overlays"],
+    }
+    print(f"# {args.trial.name}; CPU: {cpu_name()}, {os.cpu_count()} cores")
     with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        trial = make_trial(tmp, args.frames)
-        print(f"trial: 4 cameras, 1088 x 1920 (two at 1080), {args.frames} images each")
-        seconds, peak, said = timed(
-            [*kctrack, "run", str(trial), "--out", str(tmp / "run"), "--quiet"]
-        )
-        print(f"kctrack run: {seconds:.1f} s wall, peak memory {peak:.2f} GB  ({said})")
-        # the old chain, on the first images of every camera
-        short = tmp / "short"
-        (short / "videos").mkdir(parents=True)
-        for video in sorted((trial / "videos").glob("*.mp4")):
-            capture = cv2.VideoCapture(str(video))
-            folder = short / "videos" / video.stem
-            folder.mkdir()
-            for k in range(args.flow_frames + 1):
-                ok, image = capture.read()
-                cv2.imwrite(str(folder / f"{k:03d}.png"), image)
-        calib = next((trial / "calibration").glob("*.toml"))
-        names = ["cam_01", "cam_02", "cam_03", "cam_04"]
-        inputs = [f"--input={n}={short / 'videos' / f'cam0{k + 1}'}" for k, n in enumerate(names)]
-        flow = [*kctrack, "flow", "--cameras", str(calib), *inputs, "--out", str(short / "o.npz")]
-        seconds, peak, _ = timed([*flow, "--quiet"])
-        per_image = seconds / args.flow_frames
-        print(
-            f"kctrack flow (defaults) on {args.flow_frames} image pairs of 4 cameras: "
-            f"{seconds:.1f} s, peak memory {peak:.2f} GB: {per_image:.1f} s per image, so about "
-            f"{per_image * (args.frames - 1) / 60:.0f} min for the trial before track runs"
-        )
-        print(f"CPU: {cpu_name()}, {os.cpu_count()} cores")
+        times: dict[str, list[tuple[float, float]]] = {v: [] for v in variants}
+        for r in range(args.repeat):
+            for label, extra in variants.items():
+                out = Path(tmp) / f"{len(times[label])}-{r}-{abs(hash(label))}"
+                times[label].append(timed([*kctrack, "--out", str(out), *extra]))
+        base = min(s for s, _ in times[next(iter(variants))])
+        for label, runs in times.items():
+            seconds, peak = min(s for s, _ in runs), max(p for _, p in runs)
+            print(f"{label:>45}: {seconds:5.1f} s wall, {peak:.2f} GB peak, {seconds / base:.2f}x")
+        profile = Path(tmp) / "run.prof"
+        subprocess.run(
+            [sys.executable, "-m", "cProfile", "-o", str(profile), *kctrack[1:],
+             "--out", str(Path(tmp) / "profiled")],
+            check=True, capture_output=True,
+        )  # fmt: skip
+        print("\nthe default run's main thread under cProfile, seconds by stage:")
+        for label, seconds in split(profile):
+            print(f"  {label:56s} {seconds:6.1f}")
 
 
 if __name__ == "__main__":
