@@ -22,6 +22,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -261,3 +262,23 @@ def test_frame_rate_auto_takes_the_videos(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(tmp_path / "session" / "trial"), "--no-scale", "--out", str(out)]) == 0
     assert "30 images/s (cam1.mp4's)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("overlays", [True, False])
+def test_overlays_are_written_whole_or_not_at_all(tmp_path, capsys, overlays):
+    """Every camera's overlay, as many images as poses and readable; none with --no-overlays."""
+    shutil.copytree(base_session(), tmp_path, dirs_exist_ok=True)
+    out = tmp_path / "out"
+    args = ["run", str(tmp_path / "session" / "trial"), "--no-scale", "--out", str(out), "--quiet"]
+    assert main(args + ([] if overlays else ["--no-overlays"])) == 0
+    assert (out / "poses.csv").is_file() and (out / "viewer.html").is_file()
+    if not overlays:
+        assert not (out / "overlay").exists()
+        return
+    for cam in CAMERAS:
+        capture = cv2.VideoCapture(str(out / "overlay" / f"{cam}.mp4"))
+        assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == IMAGES
+        count = 0
+        while capture.read()[0]:
+            count += 1
+        assert count == IMAGES
