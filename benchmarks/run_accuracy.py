@@ -136,6 +136,9 @@ def main() -> None:
         help="also run on the subject's own URDF, unscaled: what the size fit costs",
     )
     parser.add_argument(
+        "--dis", action="store_true", help="also run with --flow dis (DIS dense flow) beside"
+    )
+    parser.add_argument(
         "--model-size",
         action="store_true",
         help="the subject is erd_human at its own size (the keypoint issue's sequences)",
@@ -157,6 +160,8 @@ def main() -> None:
         print(f"truth's second difference {jitter:.2f} mm; CPU: {cpu_name()}")
         # (label, arguments, the model the poses are read on)
         runs = [("kctrack run", ["--urdf", "erd_human"], None)]
+        if args.dis:
+            runs += [("kctrack run --flow dis", ["--urdf", "erd_human", "--flow", "dis"], None)]
         if args.static:
             static = ["--urdf", "erd_human", "--static", str(root / "session" / "static")]
             runs += [("kctrack run --static", static, None)]

@@ -140,7 +140,7 @@ def _fb_weight(fb_error: np.ndarray, max_fb_error: float, fb_scale: float) -> tu
     return keep, weight
 
 
-#: pyramidal Lucas-Kanade: window [px], pyramid levels above the image, stopping rule
+#: pyramidal Lucas-Kanade: default window [px], pyramid levels above the image, stopping rule
 LK_WINDOW, LK_LEVELS = 15, 3
 LK_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01)
 #: smallest eigenvalue of a window's gradient matrix (per pixel, OpenCV's scaling) kept
@@ -153,6 +153,7 @@ def point_flow(
     points: np.ndarray,
     max_fb_error: float = 1.0,
     fb_scale: float = 0.5,
+    window: int = LK_WINDOW,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Displacements of ``first`` -> ``second`` at ``points`` only: pyramidal Lucas-Kanade.
 
@@ -160,14 +161,15 @@ def point_flow(
     then backward from where they went; a point is kept when both converge,
     its window has texture (smallest gradient eigenvalue over
     :data:`LK_MIN_EIGEN`) and it comes back within ``max_fb_error`` px,
-    weighted as :func:`grid_flow` weights. Returns ``uv``, ``duv`` and weights.
+    weighted as :func:`grid_flow` weights. ``window`` [px, odd]: the side of
+    the square each point is matched by. Returns ``uv``, ``duv`` and weights.
     """
     if first.shape != second.shape:
         raise InputError(f"images differ in size: {first.shape} and {second.shape}")
     if not len(points):
         return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0)
     p0 = np.ascontiguousarray(points, np.float32).reshape(-1, 1, 2)
-    window = (LK_WINDOW, LK_WINDOW)
+    window = (int(window), int(window))
     lk = dict(
         winSize=window,
         maxLevel=LK_LEVELS,

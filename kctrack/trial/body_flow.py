@@ -190,7 +190,11 @@ def region_flow(
         v, u = pixel_grid(shape, settings.stride)
         inside = np.ones(v.shape, bool) if mask is None else mask[v, u]
         points = np.column_stack([(u[inside] + 0.5) / sx - 0.5, (v[inside] + 0.5) / sy - 0.5])
-        uv, duv, weight = point_flow(full_a, full_b, points, settings.max_fb_error)
+        # each window reaches no further than the pixels' margin from the outline and the
+        # part boundaries (``edge`` px of the scaled crop), in full-size pixels
+        half = max(2, round(max(settings.edge, 2) / min(sx, sy)))
+        window = 2 * half + 1
+        uv, duv, weight = point_flow(full_a, full_b, points, settings.max_fb_error, window=window)
         return uv + np.array([x0, y0]), duv, weight
     else:
         uv, duv, weight = grid_flow(a, b, settings.stride, max_fb)
