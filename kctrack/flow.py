@@ -140,7 +140,7 @@ def _fb_weight(fb_error: np.ndarray, max_fb_error: float, fb_scale: float) -> tu
     return keep, weight
 
 
-#: pyramidal Lucas-Kanade: default window [px], pyramid levels above the image, stopping rule
+#: pyramidal Lucas-Kanade: widest window [px], pyramid levels above the image, stopping rule
 LK_WINDOW, LK_LEVELS = 15, 3
 LK_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01)
 #: smallest eigenvalue of a window's gradient matrix (per pixel, OpenCV's scaling) kept

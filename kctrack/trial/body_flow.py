@@ -34,7 +34,7 @@ import pinocchio as pin
 
 from kctrack.body.body import Body
 from kctrack.camera.camera import Camera
-from kctrack.flow import grid_flow, pixel_grid, point_flow
+from kctrack.flow import LK_WINDOW, grid_flow, pixel_grid, point_flow
 
 
 @dataclass(frozen=True)
@@ -191,9 +191,10 @@ def region_flow(
         inside = np.ones(v.shape, bool) if mask is None else mask[v, u]
         points = np.column_stack([(u[inside] + 0.5) / sx - 0.5, (v[inside] + 0.5) / sy - 0.5])
         # each window reaches no further than the pixels' margin from the outline and the
-        # part boundaries (``edge`` px of the scaled crop), in full-size pixels
-        half = max(2, round(max(settings.edge, 2) / min(sx, sy)))
-        window = 2 * half + 1
+        # part boundaries (``edge`` px of the scaled crop, in full-size pixels), and at most
+        # LK_WINDOW: wider costs time for no better fit on real video (docs/benchmarks.md)
+        margin = round(max(settings.edge, 2) / min(sx, sy))
+        window = 2 * max(2, min(margin, LK_WINDOW // 2)) + 1
         uv, duv, weight = point_flow(full_a, full_b, points, settings.max_fb_error, window=window)
         return uv + np.array([x0, y0]), duv, weight
     else:
