@@ -206,7 +206,7 @@ def test_demo_runs_a_rendered_trial_through_run(tmp_path, capsys):
     assert len((run / "poses.csv").read_text().splitlines()) == 1 + 7
     text = capsys.readouterr().out
     mm = float(re.search(r"keypoints ([\d.]+) mm from the truth", text).group(1))
-    assert mm < 8.0  # measured 4.2 mm over these 7 images (3.4 over the default 31)
+    assert mm < 8.0  # measured 3.7 mm over these 7 images
 
 
 def test_start_frame_is_honoured(tmp_path, sequence):

@@ -38,7 +38,7 @@ def test_run_on_the_shared_static_trial_writes_every_output(tmp_path, capsys):
         video = cv2.VideoCapture(str(out / "overlay" / f"{camera}.mp4"))
         assert int(video.get(cv2.CAP_PROP_FRAME_COUNT)) == 11
         ok, image = video.read()
-        assert ok and image.shape[0] == 1920
+        assert ok and image.shape[0] == 960  # half size: at most 960 px
     assert not list(out.rglob(".*tmp*"))
     import csv
 

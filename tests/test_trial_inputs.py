@@ -104,7 +104,7 @@ def _config(key: str, value: object) -> Callable[[Path, Path], None]:
 
 
 def _overlay_file(s: Path, out: Path) -> None:
-    out.mkdir(parents=True)
+    out.mkdir(parents=True, exist_ok=True)  # out may be the trial, another defect's
     (out / "overlay").write_text("a file where the overlay folder goes")
 
 

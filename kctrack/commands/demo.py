@@ -107,9 +107,9 @@ def run_rendered_trial(body: Body, name: str, out: Path, frames: int, seed: int)
     except KctrackError:
         print(f"{name} has no bundled {skeleton} keypoint map: no trial to run")
         return
-    # 4.5 m away, the whole body (1.7 m) fits a 480 px high image with a margin
+    # portrait images, as people are filmed: the whole body (1.7 m, 3 m away) in view
     settings = SimulationSettings(
-        frames=frames, fps=30.0, seed=seed + 1, amplitude=0.2, distance=4.5
+        frames=frames, fps=30.0, seed=seed + 1, amplitude=0.2, size=(480.0, 640.0)
     )
     sim = simulate(body, settings)
     write_calibration(out / "session" / "calibration" / "calibration.toml", sim.rig)
