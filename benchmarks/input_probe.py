@@ -38,6 +38,7 @@ TRIAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "pose2sim_bala
 IMAGES = 8
 OUTPUTS = ("poses.csv", "keypoints.trc", "angles.mot", "body.bvh", "viewer.html", "report.png")
 CAMS = ("cam01", "cam02", "cam03", "cam04")
+KCTRACK = [sys.executable, "-m", "kctrack"]  # this Python's kctrack, whatever the PATH
 
 
 def write_video(path: Path, images: list, fourcc: str = "mp4v") -> None:
@@ -243,14 +244,14 @@ Result = tuple[str, bool, str]  # case, handled well, what happened
 
 def run(args: list[str]) -> tuple[int, str]:
     """``kctrack ARGS`` in a subprocess: exit status and stderr."""
-    done = subprocess.run(["kctrack", *args], capture_output=True, text=True)
+    done = subprocess.run([*KCTRACK, *args], capture_output=True, text=True)
     return done.returncode, done.stderr
 
 
 def start(args: list[str]) -> subprocess.Popen:
     """``kctrack ARGS`` started in the background, its stderr piped."""
     return subprocess.Popen(
-        ["kctrack", *args],
+        [*KCTRACK, *args],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
