@@ -65,18 +65,24 @@ function draw() {
     });
   });
   tris.sort((p, q) => q[3] - p[3]);
+  // cameras behind the body are drawn before it, those before it after: no label over the body
+  const depth = tris.length ? tris.reduce((d, t) => d + t[3], 0) / tris.length : 0;
+  const cameras = behind => {
+    g.strokeStyle = '#7fd4ff'; g.fillStyle = '#7fd4ff';
+    for (const cam of D.cameras) {
+      const o = view(cam.centre), z = view(cam.axis);
+      if (o[2] <= 0 || z[2] <= 0 || (o[2] > depth) !== behind) continue;
+      g.beginPath(); g.moveTo(o[0], o[1]); g.lineTo(z[0], z[1]); g.stroke();
+      g.fillRect(o[0]-3, o[1]-3, 6, 6); g.fillText(cam.name, o[0]+6, o[1]-6);
+    }
+  };
+  cameras(true);
   for (const [a, b, c, , shade] of tris) {
     g.fillStyle = `rgb(${Math.round(255*shade)},${Math.round(200*shade)},${Math.round(80*shade)})`;
     g.beginPath(); g.moveTo(a[0], a[1]); g.lineTo(b[0], b[1]); g.lineTo(c[0], c[1]);
     g.closePath(); g.fill();
   }
-  g.strokeStyle = '#7fd4ff'; g.fillStyle = '#7fd4ff';
-  for (const cam of D.cameras) {
-    const o = view(cam.centre), z = view(cam.axis);
-    if (o[2] <= 0 || z[2] <= 0) continue;
-    g.beginPath(); g.moveTo(o[0], o[1]); g.lineTo(z[0], z[1]); g.stroke();
-    g.fillRect(o[0]-3, o[1]-3, 6, 6); g.fillText(cam.name, o[0]+6, o[1]-6);
-  }
+  cameras(false);
   lab.textContent = `frame ${D.frames_index[frame]} / ${D.frames_index[D.frames.length-1]}`;
   slider.value = frame;
 }
