@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from session_tree import make_session  # noqa: E402
+from session_tree import TRIAL, make_session  # noqa: E402
 
 
 def main() -> None:
@@ -30,6 +30,8 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=1)
     parser.add_argument("--runs", type=int, default=2)
     args = parser.parse_args()
+    if not (TRIAL / "calibration").is_dir():
+        sys.exit(f"batch_speed: {TRIAL} is not there (the shared Pose2Sim static trial)")
     with tempfile.TemporaryDirectory() as tmp:
         root = make_session(Path(tmp) / "session", 2, args.trials, args.frames)
         n = 2 * (1 + args.trials)
