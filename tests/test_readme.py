@@ -1,4 +1,4 @@
-"""The README's Python example runs as written (on a generated sequence)."""
+"""The Python API example (docs/api.md) and the README's Commands run as written."""
 
 from __future__ import annotations
 
@@ -10,10 +10,11 @@ from pathlib import Path
 from kctrack.cli import main
 
 README = Path(__file__).resolve().parent.parent / "README.md"
+API = Path(__file__).resolve().parent.parent / "docs" / "api.md"
 
 
 def test_readme_python_example_runs(tmp_path, monkeypatch):
-    code = re.search(r"```python\n(.*?)```", README.read_text(), re.S).group(1)
+    code = re.search(r"```python\n(.*?)```", API.read_text(), re.S).group(1)
     assert "Tracker(" in code
     demo = tmp_path / "kctrack_demo"  # what the Quickstart's demo writes, smaller
     args = ["simulate", "--urdf", "human", "--out", str(demo), "--frames", "2", "--stride", "6"]
@@ -22,7 +23,7 @@ def test_readme_python_example_runs(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        exec(compile(code, "README.md", "exec"), {})
+        exec(compile(code, "docs/api.md", "exec"), {})
     assert len(out.getvalue().strip().splitlines()) >= 2
 
 
