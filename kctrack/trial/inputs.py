@@ -20,7 +20,7 @@ calibration TOML. :class:`Used` says at the end what the run used.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from kctrack.camera.rig import Rig
@@ -193,8 +193,8 @@ class Used:
     skeleton_source: str
     fps: float
     fps_source: str
-    detected: list[int] = field(default_factory=list)  # per camera, images with a person
-    images: tuple[int, int] = (0, -1)
+    detected: list[int]  # per camera, images with a person
+    images: tuple[int, int]  # the first and the last tracked
 
     def line(self) -> str:
         """``used: ...`` (cameras, images, detections per camera, skeleton, rate, calibration)."""

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pinocchio as pin
 
 from kctrack.camera.camera import Camera
 from kctrack.trial.body_flow import BodyRegions
@@ -73,21 +74,22 @@ class Shapes:
 
 def body_shapes(
     regions: BodyRegions,
-    q: np.ndarray,
+    placements: list[pin.SE3],
     camera: Camera,
     model_points: np.ndarray | None = None,
     people: np.ndarray | None = None,
     indices: np.ndarray | None = None,
 ) -> Shapes:
-    """The body at ``q`` as ``camera`` sees it, and the detections (module docstring).
+    """The body with its parts at ``placements`` as ``camera`` sees it, and the detections.
 
-    ``model_points`` (M, 3) the map's keypoints on the body [m, world];
-    ``people`` (P, K, 3) the camera's detections and ``indices`` (M,) the
-    map's detector indices. Geometry only: the body's kinematics run here, in
-    the caller's thread; the drawing can go to another.
+    ``placements``: every part's ``oMi`` (:meth:`Body.part_placements`, once
+    per image for all cameras); ``model_points`` (M, 3) the map's keypoints
+    on the body [m, world]; ``people`` (P, K, 3) the camera's detections and
+    ``indices`` (M,) the map's detector indices. Geometry only, in the
+    caller's thread; the drawing can go to another (module docstring).
     """
     hulls = []
-    for vertices, M in zip(regions.vertices, regions.body.part_placements(q), strict=True):
+    for vertices, M in zip(regions.vertices, placements, strict=True):
         world = vertices @ M.rotation.T + M.translation
         front = camera.in_front(world)
         if front.sum() < 3:

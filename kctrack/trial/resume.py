@@ -46,13 +46,13 @@ def fingerprint(trial: Path, options: dict[str, object], subject: Path | None) -
     return digest.hexdigest()
 
 
-def write_stamp(out: Path, print_: str, row: dict[str, object]) -> None:
+def write_stamp(out: Path, key: str, row: dict[str, object]) -> None:
     """Record a successful run's fingerprint and summary row in ``out``."""
     with atomic_write(out / STAMP) as handle:
-        json.dump({"fingerprint": print_, "row": row}, handle)
+        json.dump({"fingerprint": key, "row": row}, handle)
 
 
-def stored_row(out: Path, print_: str, outputs: tuple[str, ...]) -> dict[str, object] | None:
+def stored_row(out: Path, key: str, outputs: tuple[str, ...]) -> dict[str, object] | None:
     """The earlier run's row in ``out`` if its outputs are all there and had these inputs."""
     if not all((out / name).is_file() for name in outputs):
         return None
@@ -60,7 +60,7 @@ def stored_row(out: Path, print_: str, outputs: tuple[str, ...]) -> dict[str, ob
         stamp = json.loads((out / STAMP).read_text())
     except (OSError, ValueError):
         return None
-    if not isinstance(stamp, dict) or stamp.get("fingerprint") != print_:
+    if not isinstance(stamp, dict) or stamp.get("fingerprint") != key:
         return None
     row = stamp.get("row")
     return row if isinstance(row, dict) else None

@@ -247,8 +247,11 @@ def _run_trial(
     ) -> None:
         """One tracked image: its overlays drawn, the rows that left the smoother written."""
         points, indices = kp.world_points(body, q), kp.map.indices
+        placements = body.part_placements(q) if overlays else []
         for k, (writer, camera) in enumerate(zip(overlays, rig, strict=False)):
-            writer.write(frames[k], body_shapes(regions, q, camera, points, people[k], indices))
+            writer.write(
+                frames[k], body_shapes(regions, placements, camera, points, people[k], indices)
+            )
         keep(ready)
 
     try:
@@ -320,8 +323,16 @@ def _run_trial(
     if sides is not None:
         say(sides)
     detected = [sum(start <= f <= end for f in survey.frames[k]) for k in range(len(rig))]
-    used = Used(rig.names, trial.calibration, skeleton, skeleton_source, fps, fps_source)
-    used.detected, used.images = detected, (start, end)
+    used = Used(
+        rig.names,
+        trial.calibration,
+        skeleton,
+        skeleton_source,
+        fps,
+        fps_source,
+        detected,
+        (start, end),
+    )
     say(used.line())
     return {
         "frames": len(frames),
