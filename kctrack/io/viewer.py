@@ -1,147 +1,167 @@
 """A self-contained 3D player of a tracked body and its cameras: one HTML file, no network.
 
-Each part is drawn as the convex hull of a subset of its mesh's vertices,
-flat-shaded on a 2D canvas (painter's order); the part placements of every
-frame and the cameras' centres and axes are embedded as JSON. Drag to orbit,
-the wheel zooms, the slider and the space bar play. No library is loaded,
-so the file opens anywhere, offline.
+The page is meshcat's three.js viewer (the one Pinocchio's ``MeshcatVisualizer``
+drives), saved as a static scene the way meshcat's own ``static_html`` saves
+one: its ``main.min.js`` inlined, then the scene as msgpack commands
+(``set_object``, ``set_transform``, ``set_animation``) decoded in the page.
+Nothing else is loaded, so the file opens anywhere, offline.
+
+Scene (world frame W of the calibration, z up; meshcat's frame is z up too):
+
+- ``/kctrack`` is W shifted by minus the track's centre, so that the body is
+  at the viewer's orbit target; meshcat's grid lies at the lowest height the
+  body reaches (the floor), its axes at W's origin.
+- ``/kctrack/body/<part>``: each part's mesh, in its part frame, animated by
+  the part placements ``W_T_part(q_k)`` of every image k at the video's rate.
+- ``/kctrack/cameras/<name>``: each camera's frustum (0.4 m deep) and name,
+  at its placement ``W_T_C`` (C: x right, y down, z forward).
+
+The viewer's Animations panel plays, pauses and scrubs through the images.
 """
 
 from __future__ import annotations
 
-import json
+import base64
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
 from kctrack.body.body import Body
+from kctrack.camera.camera import Camera
 from kctrack.camera.rig import Rig
 from kctrack.io_utils import atomic_write
 
+BODY_COLOUR = 0xE8A33C
+CAMERA_COLOUR = 0x3FA7D6
+FRUSTUM_DEPTH = 0.4  # [m]
+
 _PAGE = """<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>kctrack: TITLE</title>
-<style>body{margin:0;background:#1d2126;color:#ddd;font:13px sans-serif}
-#bar{position:fixed;left:0;right:0;bottom:0;padding:8px;background:#0008;display:flex;gap:8px}
-#t{flex:1}canvas{display:block}</style></head><body>
-<canvas id="c"></canvas>
-<div id="bar"><button id="play">play</button><input id="t" type="range" min="0" value="0">
-<span id="lab"></span></div>
-<script id="data" type="application/json">DATA</script>
+<html lang="en"><head><meta charset="utf-8"><title>kctrack: {title}</title>
+<style>body{{margin:0;overflow:hidden}}#meshcat-pane{{width:100vw;height:100vh}}
+#caption{{position:fixed;left:8px;bottom:8px;color:#222;font:13px sans-serif;
+background:#fffc;padding:4px 8px;border-radius:3px}}</style></head><body>
+<div id="meshcat-pane"></div><div id="caption">{caption}</div>
+<script>{viewer}</script>
 <script>
-const D = JSON.parse(document.getElementById('data').textContent);
-const cv = document.getElementById('c'), g = cv.getContext('2d');
-const slider = document.getElementById('t'), lab = document.getElementById('lab');
-slider.max = D.frames.length - 1;
-let frame = 0, playing = false, yaw = 0.6, pitch = 0.35, dist = D.radius * 3.2;
-function resize() { cv.width = innerWidth; cv.height = innerHeight; }
-addEventListener('resize', () => { resize(); draw(); }); resize();
-function apply(M, v) {  // M: 12 numbers, R row-major then t
-  return [M[0]*v[0]+M[1]*v[1]+M[2]*v[2]+M[9], M[3]*v[0]+M[4]*v[1]+M[5]*v[2]+M[10],
-          M[6]*v[0]+M[7]*v[1]+M[8]*v[2]+M[11]];
-}
-function view(p) {  // orbit camera around the track's centre, z up
-  const x = p[0]-D.centre[0], y = p[1]-D.centre[1], z = p[2]-D.centre[2];
-  const cy = Math.cos(yaw), sy = Math.sin(yaw), cp = Math.cos(pitch), sp = Math.sin(pitch);
-  const xr = cy*x + sy*y, yr = -sy*x + cy*y;
-  const depth = cp*yr + sp*z + dist, up = -sp*yr + cp*z;
-  const f = Math.min(cv.width, cv.height) * 0.9;
-  return [cv.width/2 + f*xr/depth, cv.height/2 - f*up/depth, depth];
-}
-function draw() {
-  g.fillStyle = '#1d2126'; g.fillRect(0, 0, cv.width, cv.height);
-  const tris = [];
-  D.parts.forEach((part, k) => {
-    const M = D.frames[frame][k];
-    const w = part.v.map(v => apply(M, v)), s = w.map(view);
-    part.f.forEach(([a, b, c]) => {
-      if (s[a][2] <= 0 || s[b][2] <= 0 || s[c][2] <= 0) return;
-      const u = [w[b][0]-w[a][0], w[b][1]-w[a][1], w[b][2]-w[a][2]];
-      const v = [w[c][0]-w[a][0], w[c][1]-w[a][1], w[c][2]-w[a][2]];
-      const n = [u[1]*v[2]-u[2]*v[1], u[2]*v[0]-u[0]*v[2], u[0]*v[1]-u[1]*v[0]];
-      const len = Math.hypot(n[0], n[1], n[2]) || 1;
-      const shade = 0.35 + 0.65 * Math.abs((0.3*n[0] + 0.4*n[1] + 0.86*n[2]) / len);
-      tris.push([s[a], s[b], s[c], (s[a][2]+s[b][2]+s[c][2])/3, shade]);
-    });
-  });
-  tris.sort((p, q) => q[3] - p[3]);
-  // cameras behind the body are drawn before it, those before it after: no label over the body
-  const depth = tris.length ? tris.reduce((d, t) => d + t[3], 0) / tris.length : 0;
-  const cameras = behind => {
-    g.strokeStyle = '#7fd4ff'; g.fillStyle = '#7fd4ff';
-    for (const cam of D.cameras) {
-      const o = view(cam.centre), z = view(cam.axis);
-      if (o[2] <= 0 || z[2] <= 0 || (o[2] > depth) !== behind) continue;
-      g.beginPath(); g.moveTo(o[0], o[1]); g.lineTo(z[0], z[1]); g.stroke();
-      g.fillRect(o[0]-3, o[1]-3, 6, 6); g.fillText(cam.name, o[0]+6, o[1]-6);
-    }
-  };
-  cameras(true);
-  for (const [a, b, c, , shade] of tris) {
-    g.fillStyle = `rgb(${Math.round(255*shade)},${Math.round(200*shade)},${Math.round(80*shade)})`;
-    g.beginPath(); g.moveTo(a[0], a[1]); g.lineTo(b[0], b[1]); g.lineTo(c[0], c[1]);
-    g.closePath(); g.fill();
-  }
-  cameras(false);
-  lab.textContent = `frame ${D.frames_index[frame]} / ${D.frames_index[D.frames.length-1]}`;
-  slider.value = frame;
-}
-slider.oninput = () => { frame = +slider.value; draw(); };
-document.getElementById('play').onclick = () => { playing = !playing; };
-addEventListener('keydown', e => { if (e.code === 'Space') playing = !playing; });
-let drag = null;
-cv.onmousedown = e => { drag = [e.clientX, e.clientY]; };
-addEventListener('mouseup', () => { drag = null; });
-addEventListener('mousemove', e => {
-  if (!drag) return;
-  yaw += (e.clientX - drag[0]) * 0.01; pitch += (e.clientY - drag[1]) * 0.01;
-  pitch = Math.max(-1.5, Math.min(1.5, pitch)); drag = [e.clientX, e.clientY]; draw();
-});
-cv.onwheel = e => { dist *= Math.exp(e.deltaY * 0.001); draw(); e.preventDefault(); };
-setInterval(() => { if (playing) { frame = (frame + 1) % D.frames.length; draw(); } },
-            1000 / D.fps);
-draw();
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+const commands = {commands};
+for (const c of commands) {{
+  const bytes = Uint8Array.from(atob(c), ch => ch.charCodeAt(0));
+  viewer.handle_command_bytearray(bytes);
+}}
 </script></body></html>
 """
 
 
-def viewer_data(body: Body, rig: Rig, frames: list[int], qs: list[np.ndarray], fps: float) -> dict:
-    """The JSON the page plays: part hulls, per-frame placements, cameras, framing."""
-    parts = []
-    for part in body.parts:
-        v = np.asarray(part.mesh.vertices, float)
-        v = v[:: max(1, len(v) // 300)]
-        hull = trimesh.convex.convex_hull(v) if len(v) >= 4 else None
-        if hull is None:
-            parts.append({"v": v.round(4).tolist(), "f": []})
-        else:
-            parts.append({"v": hull.vertices.round(4).tolist(), "f": hull.faces.tolist()})
-    placements = []
-    centres = []
-    for q in qs:
-        row = []
-        for M in body.part_placements(q):
-            row.append(
-                [*np.asarray(M.rotation).ravel().round(5), *np.asarray(M.translation).round(5)]
-            )
-            centres.append(M.translation)
-        placements.append(row)
-    centres = np.array(centres)
-    centre = centres.mean(axis=0)
-    radius = float(np.linalg.norm(centres - centre, axis=1).max()) + 0.5
-    cameras = [
-        {"name": c.name, "centre": c.center.tolist(), "axis": (c.center + 0.4 * c.R[2]).tolist()}
-        for c in rig
+def _viewer_script() -> str:
+    """The three.js viewer meshcat bundles (``meshcat/viewer/dist/main.min.js``)."""
+    try:
+        dist = resources.files("meshcat") / "viewer" / "dist" / "main.min.js"
+        return dist.read_text(encoding="utf-8")
+    except (ModuleNotFoundError, FileNotFoundError) as err:
+        raise RuntimeError(
+            "viewer.html needs meshcat's viewer (pip install meshcat): " + str(err)
+        ) from err
+
+
+def _homogeneous(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = t
+    return T
+
+
+def _frustum(camera: Camera) -> np.ndarray:
+    """The frustum's edges in the camera frame C, (3, 16): apex to corners, then the rim."""
+    w, h = camera.size
+    corners = np.array([[0, 0], [w, 0], [w, h], [0, h]], float)
+    rays = np.linalg.solve(camera.matrix, np.c_[corners, np.ones(4)].T).T
+    rim = FRUSTUM_DEPTH * rays / rays[:, 2:3]
+    edges = []
+    for k in range(4):
+        edges += [np.zeros(3), rim[k], rim[k], rim[(k + 1) % 4]]
+    return np.array(edges).T
+
+
+def scene_commands(
+    body: Body, rig: Rig, qs: list[np.ndarray], fps: float
+) -> tuple[list[bytes], np.ndarray]:
+    """The scene as packed meshcat commands, and the track's centre in W [m]."""
+    import meshcat.geometry as g
+    import umsgpack
+    from meshcat.animation import Animation, AnimationFrameVisualizer
+    from meshcat.commands import SetAnimation, SetObject, SetProperty, SetTransform
+    from meshcat.path import Path as ScenePath
+
+    _Sprite, _SpriteMaterial = _sprite_classes()
+    # copied at once: part_placements returns views into the body's workspace
+    placements = [
+        [(np.array(M.rotation), np.array(M.translation)) for M in body.part_placements(q)]
+        for q in qs
     ]
-    return {
-        "parts": parts,
-        "frames": placements,
-        "frames_index": [int(f) for f in frames],
-        "cameras": cameras,
-        "centre": centre.tolist(),
-        "radius": radius,
-        "fps": float(fps),
-    }
+    centres = np.array([t for row in placements for _, t in row])
+    centre = centres.mean(axis=0)
+    root = ScenePath(("kctrack",))
+    # W moved by -centre, so the orbit target (the origin) is the body; meshcat's grid is
+    # laid at the lowest the body reaches over the track (the floor, wherever W's origin
+    # is), its axes at W's origin
+    floor = min(
+        float((part.mesh.vertices[::16] @ R.T + t)[:, 2].min())
+        for row in placements
+        for part, (R, t) in zip(body.parts, row, strict=True)
+    )
+    shift = _homogeneous(np.eye(3), -centre)
+    grid = _homogeneous(np.eye(3), [-centre[0], -centre[1], floor - centre[2]])
+    commands = [SetTransform(shift, root), SetTransform(grid, ScenePath(("Grid",))),
+                SetTransform(shift, ScenePath(("Axes",)))]  # fmt: skip
+    reach = max([3.0] + [1.1 * float(np.linalg.norm(c.center - centre)) for c in rig])
+    # the default view: from above and to the side, in meshcat's y-up camera frame
+    eye = ScenePath(("Cameras", "default", "rotated", "<object>"))
+    commands.append(SetProperty("position", [0.7 * reach, 0.5 * reach, 0.7 * reach], eye))
+    skin = g.MeshLambertMaterial(color=BODY_COLOUR)
+    animation = Animation(default_framerate=fps)
+    for k, part in enumerate(body.parts):
+        path = root.append(f"body/{k:02d}_{part.name}")
+        mesh = g.TriangularMeshGeometry(
+            np.asarray(part.mesh.vertices, np.float32), np.asarray(part.mesh.faces, np.uint32)
+        )
+        commands.append(SetObject(mesh, skin, path))
+        commands.append(SetTransform(_homogeneous(*placements[0][k]), path))
+        for i, row in enumerate(placements):
+            AnimationFrameVisualizer(animation, path, i).set_transform(_homogeneous(*row[k]))
+    line = g.LineBasicMaterial(color=CAMERA_COLOUR, linewidth=2)
+    for camera in rig:
+        path = root.append(f"cameras/{camera.name}")
+        W_T_C = _homogeneous(camera.R.T, camera.center)
+        commands.append(SetObject(g.LineSegments(g.PointsGeometry(_frustum(camera)), line),
+                                  path=path.append("frustum")))  # fmt: skip
+        commands.append(SetTransform(W_T_C, path))
+        text = g.GenericTexture({"type": "_text", "text": camera.name, "font_size": 64,
+                                 "font_face": "sans-serif"})  # fmt: skip
+        label = _Sprite(g.Box([1.0, 1.0, 1.0]), _SpriteMaterial(map=text, transparent=True))
+        # the label 0.15 m above the camera (C: y down), 0.4 m wide, always facing the viewer
+        C_T_label = _homogeneous(0.4 * np.eye(3), [0.0, -0.15, 0.0])
+        commands.append(SetObject(label, path=path.append("label")))
+        commands.append(SetTransform(C_T_label, path.append("label")))
+    if len(qs) > 1:
+        commands.append(SetAnimation(animation, play=True, repetitions=10_000))
+    packed = [umsgpack.packb(c.lower()) for c in commands]
+    return packed, centre
+
+
+def _sprite_classes() -> tuple[type, type]:
+    import meshcat.geometry as g
+
+    class Sprite(g.Object):
+        """three.js' ``Sprite``: a textured square that always faces the viewer."""
+
+        _type = "Sprite"
+
+    class SpriteMaterial(g.GenericMaterial):
+        _type = "SpriteMaterial"
+
+    return Sprite, SpriteMaterial
 
 
 def write_viewer(
@@ -153,10 +173,15 @@ def write_viewer(
     fps: float,
     title: str = "",
 ) -> None:
-    """Write the self-contained player (module docstring)."""
-    data = json.dumps(viewer_data(body, rig, frames, qs, fps), separators=(",", ":"))
-    page = _PAGE.replace("TITLE", title or "tracked body").replace(
-        "DATA", data.replace("</", "<\\/")
+    """Write the self-contained player (module docstring); ``frames`` index ``qs``."""
+    packed, _ = scene_commands(body, rig, qs, fps)
+    encoded = ",".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in packed)
+    caption = (
+        f"{title or 'tracked body'}: images {frames[0]}..{frames[-1]} at {fps:g}/s; "
+        "drag to orbit, scroll to zoom, Open Controls &gt; Animations to play or scrub"
     )
+    script = _viewer_script().replace("</script", "<\\/script")
+    page = _PAGE.format(title=title or "tracked body", caption=caption, viewer=script,
+                        commands=f"[{encoded}]")  # fmt: skip
     with atomic_write(path) as handle:
         handle.write(page)
