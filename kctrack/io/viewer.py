@@ -139,9 +139,13 @@ def scene_commands(
         commands.append(SetTransform(W_T_C, path))
         text = g.GenericTexture({"type": "_text", "text": camera.name, "font_size": 64,
                                  "font_face": "sans-serif"})  # fmt: skip
-        label = _Sprite(g.Box([1.0, 1.0, 1.0]), _SpriteMaterial(map=text, transparent=True))
-        # the label 0.15 m above the camera (C: y down), 0.4 m wide, always facing the viewer
-        C_T_label = _homogeneous(0.4 * np.eye(3), [0.0, -0.15, 0.0])
+        label = _Sprite(
+            g.Box([1.0, 1.0, 1.0]),
+            _SpriteMaterial(map=text, transparent=True, sizeAttenuation=False),
+        )
+        # the label 0.15 m above the camera (C: y down), facing the viewer at a fixed size on
+        # screen (a tenth of the view's height), however near or far the camera is
+        C_T_label = _homogeneous(0.1 * np.eye(3), [0.0, -0.15, 0.0])
         commands.append(SetObject(label, path=path.append("label")))
         commands.append(SetTransform(C_T_label, path.append("label")))
     if len(qs) > 1:
