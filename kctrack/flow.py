@@ -169,18 +169,29 @@ def point_flow(
     if not len(points):
         return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0)
     p0 = np.ascontiguousarray(points, np.float32).reshape(-1, 1, 2)
-    window = (int(window), int(window))
     lk = dict(
-        winSize=window,
+        winSize=(int(window), int(window)),
         maxLevel=LK_LEVELS,
         criteria=LK_CRITERIA,
         flags=cv2.OPTFLOW_LK_GET_MIN_EIGENVALS,
         minEigThreshold=LK_MIN_EIGEN,
     )
-    p1, ok1, _ = cv2.calcOpticalFlowPyrLK(first, second, p0, None, **lk)
-    back, ok2, _ = cv2.calcOpticalFlowPyrLK(second, first, p1, None, **lk)
-    fb_error = np.linalg.norm((back - p0).reshape(-1, 2), axis=1)
-    fb_error[(ok1.ravel() == 0) | (ok2.ravel() == 0)] = np.nan
+    fb_error = np.full(len(p0), np.nan)
+    # the texture test first, alone: OpenCV tests each window's smallest eigenvalue at the
+    # full-resolution level only after matching it through the coarser ones, and computes
+    # it around the starting point, whatever the guess; one level-0 pass with one iteration
+    # gives the same verdict, so the pyramid matching runs on textured windows only
+    screen = dict(lk, maxLevel=0, criteria=(cv2.TERM_CRITERIA_COUNT, 1, 0.0))
+    _, textured, _ = cv2.calcOpticalFlowPyrLK(first, second, p0, None, **screen)
+    rows = np.flatnonzero(textured.ravel())
+    p1 = p0.copy()
+    if len(rows):
+        p1[rows], ok1, _ = cv2.calcOpticalFlowPyrLK(first, second, p0[rows], None, **lk)
+        rows = rows[ok1.ravel() == 1]  # backward from the points that converged only
+    if len(rows):
+        back, ok2, _ = cv2.calcOpticalFlowPyrLK(second, first, p1[rows], None, **lk)
+        error = np.linalg.norm((back - p0[rows]).reshape(-1, 2), axis=1)
+        fb_error[rows] = np.where(ok2.ravel() == 1, error, np.nan)
     keep, weight = _fb_weight(fb_error, max_fb_error, fb_scale)
     uv = p0.reshape(-1, 2)[keep].astype(float)
     return uv, (p1 - p0).reshape(-1, 2)[keep].astype(float), weight
