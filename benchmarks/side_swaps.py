@@ -37,8 +37,8 @@ from kctrack.evaluation import pose_errors
 from kctrack.fitting.start_pose import fit_start_pose
 from kctrack.keypoints.keypoint_map import named_map
 from kctrack.simulate.keypoints import DetectorSettings
+from kctrack.tracking.options import TrackerOptions
 from kctrack.tracking.sequence import track_sequence
-from kctrack.tracking.tracker import TrackerOptions
 
 
 def main() -> None:

@@ -24,7 +24,8 @@ from kctrack import Body
 from kctrack.data import bundled_urdf
 from kctrack.plots import save_figure
 from kctrack.simulate.sequence import SimulationSettings, simulate
-from kctrack.tracking.tracker import Tracker, TrackerOptions
+from kctrack.tracking.options import TrackerOptions
+from kctrack.tracking.tracker import Tracker
 
 
 def main() -> None:

@@ -24,8 +24,8 @@ from kctrack.data import bundled_urdf
 from kctrack.evaluation import pose_errors
 from kctrack.plots import save_figure
 from kctrack.simulate.sequence import paper_settings, simulate
+from kctrack.tracking.options import TrackerOptions
 from kctrack.tracking.sequence import track_sequence
-from kctrack.tracking.tracker import TrackerOptions
 
 
 def rotation_vectors(table: PoseTable) -> np.ndarray:

@@ -18,7 +18,8 @@ import numpy as np
 from kctrack import Body
 from kctrack.data import bundled_urdf
 from kctrack.simulate.sequence import SimulationSettings, simulate
-from kctrack.tracking.tracker import Tracker, TrackerOptions
+from kctrack.tracking.options import TrackerOptions
+from kctrack.tracking.tracker import Tracker
 
 
 def run(body, sim, order):

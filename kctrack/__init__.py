@@ -78,8 +78,10 @@ if TYPE_CHECKING:
     from kctrack.io.observations import Observations, read_observations, write_observations
     from kctrack.io.openpose import KeypointFolders
     from kctrack.io.pose_table import PoseTable, read_pose_csv, write_pose_csv
+    from kctrack.tracking.frame_result import FrameResult
+    from kctrack.tracking.options import TrackerOptions
     from kctrack.tracking.sequence import TrackedSequence, track_sequence
-    from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
+    from kctrack.tracking.tracker import Tracker
 
 
 def __getattr__(name: str) -> object:

@@ -13,7 +13,8 @@ from kctrack.simulate.motion import smooth_motion
 from kctrack.simulate.observe import observe
 from kctrack.simulate.rig import body_center, ring_rig
 from kctrack.tracking.motion_prior import MotionPrior, StepFilter
-from kctrack.tracking.tracker import Tracker, TrackerOptions
+from kctrack.tracking.options import TrackerOptions
+from kctrack.tracking.tracker import Tracker
 
 H_FD = 1e-6
 

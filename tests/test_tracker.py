@@ -14,7 +14,8 @@ from kctrack.simulate.motion import smooth_motion
 from kctrack.simulate.observe import observe
 from kctrack.simulate.rig import body_center, ring_rig
 from kctrack.simulate.sequence import SimulationSettings, simulate
-from kctrack.tracking.tracker import Tracker, TrackerOptions
+from kctrack.tracking.options import TrackerOptions
+from kctrack.tracking.tracker import Tracker
 
 
 def run(body, sim, options=None, frames=None):

@@ -45,8 +45,8 @@ def run(args: argparse.Namespace) -> int:
     from kctrack.io.pose_table import read_pose_csv, write_pose_csv
     from kctrack.plots import plot_tracking
     from kctrack.simulate.sequence import SimulationSettings, simulate, write_simulation
+    from kctrack.tracking.options import TrackerOptions
     from kctrack.tracking.sequence import track_sequence
-    from kctrack.tracking.tracker import TrackerOptions
 
     out = Path(args.out)
     body = Body.from_urdf(body_urdf(args.body))

@@ -231,7 +231,7 @@ def _warn_after(seq, options, rig) -> None:  # noqa: ANN001
 
 
 def _options(args: argparse.Namespace):  # noqa: ANN202
-    from kctrack.tracking.tracker import TrackerOptions
+    from kctrack.tracking.options import TrackerOptions
 
     return TrackerOptions(
         method=args.method,

@@ -129,7 +129,7 @@ def minimize(
     iterations = 0
     costs: list[float] = []
     H = None
-    n = max(sum(len(getattr(t, "index", ())) for t in objective.terms), 1)
+    n = max(sum(len(t) for t in objective.terms), 1)
     for free in stages or [np.ones(body.nv, bool)]:
         stage_pinned = pinned | ~free
         for _ in range(settings.max_iterations):

@@ -26,7 +26,8 @@ from kctrack.camera.rig import Rig
 from kctrack.fitting.start_pose import StartPoseError, fit_start_pose
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import inlier_gate
-from kctrack.tracking.tracker import FrameResult, Tracker
+from kctrack.tracking.frame_result import FrameResult
+from kctrack.tracking.tracker import Tracker
 
 #: images in a row where nobody agrees with the body before it is fitted afresh
 PATIENCE = 10

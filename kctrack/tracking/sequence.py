@@ -16,9 +16,11 @@ from kctrack.io.openpose import KeypointFolders
 from kctrack.io.pose_table import PoseTable
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.tracking.evidence import held_to_evidence
+from kctrack.tracking.frame_result import FrameResult
+from kctrack.tracking.options import TrackerOptions
 from kctrack.tracking.reacquire import Reacquire
 from kctrack.tracking.smoother import FixedLagSmoother
-from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
+from kctrack.tracking.tracker import Tracker
 
 
 @dataclass

@@ -94,17 +94,23 @@ class BodyRegions:
             for hull, M in zip(self.hulls, placements or self.body.part_placements(q), strict=True)
         ]
         far = [-np.linalg.norm(world.mean(axis=0) - camera.center) for world in worlds]
+        # every hull projected in one call, then split back per part
+        ends = np.cumsum([len(world) for world in worlds])
+        world = np.concatenate(worlds)
+        front = camera.in_front(world)
+        uv = np.full((len(world), 2), np.nan)
+        if front.any():
+            uv[front] = camera.project(world[front])
+        # pixel centres: x_small + 0.5 = (x_full + 0.5 - x0) * s; 4 bits of subpixel
+        fixed = np.column_stack(
+            [(uv[:, 0] + 0.5 - x0) * sx - 0.5, (uv[:, 1] + 0.5 - y0) * sy - 0.5]
+        )
+        fixed = np.round(np.nan_to_num(fixed) * 16).astype(np.int32)
         for i in np.argsort(far, kind="stable"):
-            world = worlds[i]
-            front = camera.in_front(world)
-            if front.sum() < 3:
+            rows = slice(ends[i] - len(worlds[i]), ends[i])
+            if np.count_nonzero(front[rows]) < 3:
                 continue
-            uv = camera.project(world[front])
-            # pixel centres: x_small + 0.5 = (x_full + 0.5 - x0) * s; 4 bits of subpixel
-            px = np.column_stack(
-                [(uv[:, 0] + 0.5 - x0) * sx - 0.5, (uv[:, 1] + 0.5 - y0) * sy - 0.5]
-            )
-            hull2d = cv2.convexHull(np.round(px * 16).astype(np.int32))
+            hull2d = cv2.convexHull(fixed[rows][front[rows]])
             cv2.fillConvexPoly(mask, hull2d, int(i) + 1, lineType=cv2.LINE_8, shift=4)
         return mask
 

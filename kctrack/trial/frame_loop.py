@@ -18,9 +18,9 @@ import numpy as np
 
 from kctrack.camera.rig import Rig
 from kctrack.io.openpose import KeypointFolders
+from kctrack.tracking.frame_result import FrameResult
 from kctrack.tracking.reacquire import PATIENCE
 from kctrack.tracking.sequence import FusedSteps
-from kctrack.tracking.tracker import FrameResult
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
 
 

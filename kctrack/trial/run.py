@@ -41,6 +41,8 @@ from kctrack.io.segment_lengths import write_segment_lengths
 from kctrack.io.track_stream import TrackWriter
 from kctrack.io.viewer import write_viewer
 from kctrack.io_utils import check_outputs, outputs
+from kctrack.tracking.frame_result import FrameResult
+from kctrack.tracking.options import TrackerOptions
 from kctrack.tracking.sequence import (
     FusedSteps,
     keypoint_residual_series,
@@ -48,7 +50,7 @@ from kctrack.tracking.sequence import (
     pixel_residual_series,
     sides_exchanged_message,
 )
-from kctrack.tracking.tracker import FrameResult, Tracker, TrackerOptions
+from kctrack.tracking.tracker import Tracker
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings
 from kctrack.trial.frame_loop import say, track_images
 from kctrack.trial.inputs import (

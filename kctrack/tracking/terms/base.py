@@ -7,10 +7,11 @@ configuration a term returns its state, and from it its cost
 :math:`F_t` and Gauss-Newton block :math:`(H_t, g_t)` with
 :math:`F_t(q \oplus \delta) \approx F_t(q) - g_t^\top \delta + \tfrac12 \delta^\top H_t \delta`.
 
-``relative`` terms (pixel displacements, the motion prior) measure the
-motion from the previous frame's pose, whose own uncertainty the loop then
-marginalises (:mod:`kctrack.tracking.pose_filter`); absolute terms
-(keypoints) measure the pose itself.
+Pixel displacements and the motion prior measure the motion from the
+previous frame's pose, whose own uncertainty the tracker then marginalises
+(:mod:`kctrack.tracking.pose_filter`); keypoints measure the pose itself.
+A term's length is its number of residuals (0 for a Gaussian prior): the
+loop's cost test allows each a rounding error.
 """
 
 from __future__ import annotations
@@ -26,11 +27,14 @@ class Term(Protocol):
     """One piece of the objective (module docstring)."""
 
     name: str
-    relative: bool
     #: whether the term reads the parts' kinematics
     needs_parts: bool
     #: the Pinocchio joints whose kinematics it reads (None: none)
     joints: np.ndarray | None
+
+    def __len__(self) -> int:
+        """The number of residuals (points) the term holds."""
+        ...
 
     def evaluate(self, x: Configuration) -> object:
         """The term's state at ``x`` (residuals, blocks): what the other methods take."""

@@ -26,14 +26,17 @@ class GaussianTerm:
     needs_parts = False
     joints = None
 
-    def __init__(self, gaussian: MotionPrior, name: str = "motion prior", relative: bool = True):
-        self.gaussian, self.name, self.relative = gaussian, name, relative
+    def __init__(self, gaussian: MotionPrior, name: str = "motion prior") -> None:
+        self.gaussian, self.name = gaussian, name
+
+    def __len__(self) -> int:
+        return 0
 
     def scaled(self, weight: float) -> GaussianTerm:
         """The term with :math:`W` times ``weight`` (a new term)."""
         g = self.gaussian
         W = None if g.W is None else g.W * weight
-        return GaussianTerm(MotionPrior(g.model, g.q_pred, W), self.name, self.relative)
+        return GaussianTerm(MotionPrior(g.model, g.q_pred, W), self.name)
 
     def evaluate(self, x: Configuration) -> Configuration:
         """Nothing to evaluate beyond ``x``."""

@@ -27,7 +27,6 @@ class KeypointTerm(ReprojectionTerm):
     """Detected keypoints of one image as a term (module docstring)."""
 
     name = "keypoints"
-    relative = False
     on_joints = True
     #: each row's keypoint in the map (set by whoever chose the detections)
     keypoint: np.ndarray | None = None

@@ -16,5 +16,4 @@ class PixelTerm(ReprojectionTerm):
     """Pixel displacements of one frame as a term (module docstring)."""
 
     name = "pixels"
-    relative = True
     on_joints = False

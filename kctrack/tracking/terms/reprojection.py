@@ -73,7 +73,6 @@ class ReprojectionTerm:
     """
 
     name = "reprojection"
-    relative = False
     on_joints = False
 
     def __init__(

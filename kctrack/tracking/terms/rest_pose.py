@@ -47,4 +47,4 @@ def rest_prior(body: Body, weight: float = 1.0, std: float = REST_STD) -> Gaussi
     W = np.eye(body.nv) * weight / std**2
     if not body.fixed_base:
         W[:6, :6] = 0.0
-    return GaussianTerm(MotionPrior(body.model, body.neutral(), W), "rest pose", relative=False)
+    return GaussianTerm(MotionPrior(body.model, body.neutral(), W), "rest pose")
