@@ -36,7 +36,9 @@ def test_the_overlay_writer_keeps_every_frame_in_order(tmp_path):
     box = np.array([[10, 10], [60, 10], [60, 60], [10, 60]], np.int32)
     for k in range(40):
         image = np.full((120, 160, 3), 5 * k, np.uint8)
-        writer.write(image, Shapes([box], [], np.zeros((0, 2))) if k % 2 else None)
+        shapes = Shapes([box], [], np.zeros((0, 2)))
+        # odd frames get shapes, every other one as the function the worker calls to compute them
+        writer.write(image, (shapes if k % 4 == 1 else lambda s=shapes: s) if k % 2 else None)
     assert not final.exists()  # staged until closed
     writer.close()
     assert writer.written == 40 and not list(final.parent.glob(".*tmp*"))

@@ -180,6 +180,25 @@ def _cost(
     )
 
 
+def _normal_matrix(
+    J: np.ndarray, w: np.ndarray, shared: int, nv: int, image_rows: list[slice]
+) -> np.ndarray:
+    r""":math:`J^T \operatorname{diag}(w) J`, by blocks: image i's pose moves its rows only.
+
+    The first ``shared`` columns (factors, offsets) are dense; then each
+    image's ``nv`` pose columns, non-zero in ``image_rows[i]`` alone.
+    """
+    wJ = w[:, None] * J
+    A = np.zeros((J.shape[1], J.shape[1]))
+    A[:shared, :shared] = J[:, :shared].T @ wJ[:, :shared]
+    for i, rows in enumerate(image_rows):
+        cols = slice(shared + i * nv, shared + (i + 1) * nv)
+        cross = J[rows, :shared].T @ wJ[rows, cols]
+        A[:shared, cols], A[cols, :shared] = cross, cross.T
+        A[cols, cols] = J[rows, cols].T @ wJ[rows, cols]
+    return A
+
+
 def fit_scale(
     body: Body,
     rig: Rig,
@@ -239,8 +258,10 @@ def fit_scale(
                 J[:, g] = (plus - minus).ravel() / (2 * h)
             start = 0
             kps = with_offsets(_scaled(body, scaling, kp, log_s), delta)  # shared by the poses
+            image_rows = []
             for i, (q, im) in enumerate(zip(poses, images, strict=True)):
                 rows = slice(2 * start, 2 * (start + len(im.rows)))
+                image_rows.append(rows)
                 if fit_d:  # the residual is target - pixel
                     dx = np.nan_to_num(-offset_jacobian(body, kps, packed, q)[im.camera, im.rows])
                     u = 2 * start + 2 * np.arange(len(im.rows))
@@ -251,7 +272,7 @@ def fit_scale(
                     body, kps, packed, q, im
                 )
                 start += len(im.rows)
-            A = J.T @ (w[:, None] * J)
+            A = _normal_matrix(J, w, n + m, nv, image_rows)
             b = -J.T @ (w * r)
             A[:n, :n] += C.T @ C / PRIOR_STD**2
             b[:n] -= C.T @ (C @ log_s) / PRIOR_STD**2
@@ -291,7 +312,8 @@ def fit_scale(
             damping = max(damping / 10.0, 1e-9)
             if fit_d:  # the offsets' spread, as far as the images tell it
                 block = slice(n_s, n_s + m)
-                spread = offset_spread(delta, np.linalg.inv(A)[block, block], spread)
+                unit = np.eye(len(A))[:, block]
+                spread = offset_spread(delta, np.linalg.solve(A, unit)[block], spread)
             if np.abs(step).max() < 1e-7 or cost - trial_cost < 1e-10 * cost:
                 break
     s = np.exp(log_s)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import os
 import queue
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -85,8 +86,9 @@ def body_shapes(
     ``placements``: every part's ``oMi`` (:meth:`Body.part_placements`, once
     per image for all cameras); ``model_points`` (M, 3) the map's keypoints
     on the body [m, world]; ``people`` (P, K, 3) the camera's detections and
-    ``indices`` (M,) the map's detector indices. Geometry only, in the
-    caller's thread; the drawing can go to another (module docstring).
+    ``indices`` (M,) the map's detector indices. Geometry only; it reads
+    nothing that changes, so a worker thread may compute it from copies of
+    the placements.
     """
     hulls = []
     for vertices, M in zip(regions.vertices, placements, strict=True):
@@ -159,6 +161,7 @@ class OverlayWriter:
                 continue  # drain: the caller hears of it at its next call
             try:
                 image, shapes = item
+                shapes = shapes() if callable(shapes) else shapes
                 if self.scale < 1.0:
                     image = cv2.resize(image, self.size, interpolation=cv2.INTER_AREA)
                     shapes = shapes.scaled(self.scale) if shapes is not None else None
@@ -171,8 +174,12 @@ class OverlayWriter:
         if self._error is not None:
             raise self._error
 
-    def write(self, image: np.ndarray, shapes: Shapes | None = None) -> None:
-        """Queue one BGR frame, with ``shapes`` to draw on it first."""
+    def write(self, image: np.ndarray, shapes: Shapes | Callable[[], Shapes] | None = None) -> None:
+        """Queue one BGR frame, with ``shapes`` to draw on it first.
+
+        ``shapes`` may be a function that computes them, called in the worker
+        thread: the projection of the parts then leaves the tracker's thread too.
+        """
         self._raise()
         self._queue.put((image, shapes))
 

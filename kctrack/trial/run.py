@@ -22,6 +22,7 @@ import os
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import cv2
@@ -64,7 +65,7 @@ from kctrack.trial.inputs import (
 from kctrack.trial.layout import Trial, TrialError
 from kctrack.trial.overlay import OverlayWriter, body_shapes
 from kctrack.trial.subject import fit_subject
-from kctrack.trial.videos import frame_rate, open_videos
+from kctrack.trial.videos import Prefetched, frame_rate, open_videos
 
 
 @dataclass
@@ -249,10 +250,13 @@ def _run_trial(
     ) -> None:
         """One tracked image: its overlays drawn, the rows that left the smoother written."""
         points, indices = kp.world_points(body, q), kp.map.indices
-        placements = body.part_placements(q) if overlays else []
+        # copies: part_placements returns views into the body's workspace, and the geometry
+        # is computed in each overlay's worker thread
+        placements = [M.copy() for M in body.part_placements(q)] if overlays else []
         for k, (writer, camera) in enumerate(zip(overlays, rig, strict=False)):
             writer.write(
-                frames[k], body_shapes(regions, placements, camera, points, people[k], indices)
+                frames[k],
+                partial(body_shapes, regions, placements, camera, points, people[k], indices),
             )
         keep(ready)
 
@@ -268,20 +272,25 @@ def _run_trial(
                 ThreadPoolExecutor(workers, thread_name_prefix="camera") as pool,
             ):
                 each(previous, tracker.q, detections, steps.begin(start, detections))
-                end, dry = track_images(
-                    steps,
-                    readers,
-                    grey,
-                    folders,
-                    regions,
-                    rig,
-                    settings.flow,
-                    start,
-                    last,
-                    progress,
-                    each,
-                    pool,
-                )
+                ahead = [Prefetched(reader) for reader in readers]  # decoded while it tracks
+                try:
+                    end, dry = track_images(
+                        steps,
+                        ahead,
+                        grey,
+                        folders,
+                        regions,
+                        rig,
+                        settings.flow,
+                        start,
+                        last,
+                        progress,
+                        each,
+                        pool,
+                    )
+                finally:
+                    for reader in ahead:
+                        reader.close()
                 if dry:
                     say(
                         f"warning: the video of {', '.join(dry)} ends after image {end} although "

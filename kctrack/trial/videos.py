@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import queue
+import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -71,3 +73,55 @@ def frame_rate(trial: Trial) -> tuple[float, str]:
         if fps and 0 < fps < 1e4:
             return float(fps), f"{source.name}'s"
     return 30.0, "assumed: no Config.toml rate, image folders"
+
+
+class Prefetched:
+    """An image iterator read ahead by a thread of its own, ``depth`` images at most.
+
+    Decoding does not depend on the pose, so the next images are decoded
+    while the tracker works on this one. An error of the reader is raised
+    where the image would have come; :meth:`close` stops the thread.
+    """
+
+    _END = object()
+
+    def __init__(self, images: Iterator[np.ndarray], depth: int = 2) -> None:
+        self._queue: queue.Queue = queue.Queue(maxsize=depth)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._read, args=(images,), daemon=True)
+        self._thread.start()
+
+    def _read(self, images: Iterator[np.ndarray]) -> None:
+        try:
+            for image in images:
+                if not self._put(image):
+                    return
+            self._put(self._END)
+        except BaseException as exc:  # noqa: BLE001 - raised in the consumer's thread
+            self._put(exc)
+
+    def _put(self, item: object) -> bool:
+        while not self._stop.is_set():
+            try:
+                self._queue.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def __iter__(self) -> Prefetched:
+        return self
+
+    def __next__(self) -> np.ndarray:
+        item = self._queue.get()
+        if item is self._END:
+            self._queue.put(item)  # every later call ends too
+            raise StopIteration
+        if isinstance(item, BaseException):
+            raise item
+        return item
+
+    def close(self) -> None:
+        """Stop reading ahead (the thread ends within a tenth of a second)."""
+        self._stop.set()
+        self._thread.join()
