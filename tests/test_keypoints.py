@@ -24,8 +24,8 @@ from kctrack.keypoints.selection import select_people
 from kctrack.motion.fused_kernels import PackedRig
 from kctrack.simulate.keypoints import DetectorSettings, simulate_detections, write_detections
 from kctrack.simulate.rig import ring_rig
-from kctrack.tracking.configuration import Configuration
-from kctrack.tracking.terms import KeypointTerm
+from kctrack.solver.configuration import Configuration
+from kctrack.solver.terms import KeypointTerm
 
 H_FD = 1e-6
 

@@ -12,7 +12,8 @@ from kctrack import Body
 from kctrack.simulate.motion import smooth_motion
 from kctrack.simulate.observe import observe
 from kctrack.simulate.rig import body_center, ring_rig
-from kctrack.tracking.motion_prior import MotionPrior, StepFilter
+from kctrack.solver.manifold_gaussian import ManifoldGaussian
+from kctrack.tracking.motion_prior import StepFilter
 from kctrack.tracking.options import TrackerOptions
 from kctrack.tracking.tracker import Tracker
 
@@ -25,7 +26,7 @@ def test_prior_gradient_matches_finite_differences_on_the_manifold(body_cache):
     q_pred = body.random_configuration(rng)
     q = pin.integrate(body.model, q_pred, 0.2 * rng.normal(size=body.nv))
     A = rng.normal(size=(body.nv, body.nv))
-    prior = MotionPrior(body.model, q_pred, A @ A.T)
+    prior = ManifoldGaussian(body.model, q_pred, A @ A.T)
     H, g = prior.add_to(np.zeros((body.nv, body.nv)), np.zeros(body.nv), q)
     fd = np.empty(body.nv)
     for k in range(body.nv):

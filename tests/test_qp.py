@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
-from kctrack.tracking.qp import INFINITY, StepSolver, build_step_qp
+from kctrack.solver.qp import INFINITY, StepSolver, build_step_qp
 
 
 def random_problem(n: int, seed: int):
@@ -65,7 +65,7 @@ def test_unbounded_coordinates_reach_proxsuite_unbounded_whatever_the_scaling():
     With a diagonal below 1 the scaled bound would be a finite +-1e18 otherwise,
     which proxsuite treats as a real constraint (the demo ran 2x slower so).
     """
-    from kctrack.tracking.qp import BoxQP
+    from kctrack.solver.qp import BoxQP
 
     solver = StepSolver(3)
     P = np.diag([1e-4, 1e-4, 4.0])
@@ -84,7 +84,7 @@ def test_unusable_cost_is_refused_before_proxsuite_sees_it():
     import pytest
 
     from kctrack.exceptions import NoSolutionFound
-    from kctrack.tracking.qp import BoxQP
+    from kctrack.solver.qp import BoxQP
 
     box = (np.full(2, -1.0), np.full(2, 1.0))
     for P in (np.array([[1.0, np.nan], [np.nan, 1.0]]), np.diag([1.0, 0.0])):

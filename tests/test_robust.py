@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kctrack.tracking.robust import masked_median
+from kctrack.solver.robust import masked_median
 
 
 @pytest.mark.parametrize("n", [1, 2, 7, 7741])
@@ -24,7 +24,7 @@ def test_masked_median_of_nothing_is_nan():
 
 @pytest.mark.parametrize("loss", ["cauchy", "huber", "none"])
 def test_irls_weights_are_the_losss_derivative_over_the_residual(loss):
-    from kctrack.tracking.robust import robust_cost, robust_weights
+    from kctrack.solver.robust import robust_cost, robust_weights
 
     e = np.linspace(0.01, 30.0, 200)
     c = 2.0
@@ -45,7 +45,7 @@ def test_irls_weights_are_the_losss_derivative_over_the_residual(loss):
 
 
 def test_robust_cost_weighs_each_residual():
-    from kctrack.tracking.robust import robust_cost
+    from kctrack.solver.robust import robust_cost
 
     e = np.array([1.0, 2.0])
     assert robust_cost(e, 3.0, "none", np.array([1.0, 0.0])) == pytest.approx(0.5)

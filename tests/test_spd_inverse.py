@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kctrack.tracking.spd_inverse import spd_inverse, spd_inverse_diagonal
+from kctrack.solver.spd_inverse import spd_inverse, spd_inverse_diagonal
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

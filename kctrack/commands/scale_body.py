@@ -59,9 +59,7 @@ def run(args: argparse.Namespace) -> int:
         f"{fit.residual_median:.1f} px:",
         file=sys.stderr,
     )
-    for (name, before, after), link, std in zip(
-        fit.lengths(), fit.scaling.links, fit.factor_std, strict=True
-    ):
+    for name, link, before, after, _, std in fit.segments():
         print(
             f"  {f'{link} ({name})':<36} {before * 1e3:7.1f} -> {after * 1e3:7.1f} mm "
             f"(x{after / before:.3f} +- {std:.3f})",

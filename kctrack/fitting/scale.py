@@ -10,7 +10,7 @@ residuals, the Jacobian by central differences on the manifold, under a
 weak prior :math:`\log s_g \sim N(\overline{\log s}, 0.15^2)`
 that keeps segments no keypoint delimits (a lumbar split) with the rest.
 Each image's pose carries the start fit's rest-pose prior
-(:mod:`kctrack.tracking.terms.rest_pose`, scaled by the keypoints'
+(:mod:`kctrack.solver.terms.rest_pose`, scaled by the keypoints'
 noise against its floor so that it vanishes on exact data): without it a
 longer spine bent in a zig-zag fits hips and shoulders as well as the true
 one held straight.
@@ -52,9 +52,9 @@ from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import projected_keypoints
 from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 from kctrack.motion.point_velocity import placements_arrays
-from kctrack.tracking.robust import robust_weights, scale_from_median
-from kctrack.tracking.terms.keypoints import MIN_SCALE
-from kctrack.tracking.terms.rest_pose import rest_prior, rest_weight
+from kctrack.solver.robust import robust_weights, scale_from_median
+from kctrack.solver.terms.keypoints import MIN_SCALE
+from kctrack.solver.terms.rest_pose import rest_prior, rest_weight
 
 #: a fitted factor outside this range is refused
 PLAUSIBLE = (0.6, 1.6)
@@ -88,6 +88,15 @@ class ScaleFit:
             L = float(np.mean(np.linalg.norm(self.scaling.t0[self.scaling.group == g], axis=1)))
             out.append((name, L, L * float(self.factors[g])))
         return out
+
+    def segments(self) -> list[tuple[str, str, float, float, float, float]]:
+        """``(group, link, original [m], fitted [m], factor, factor_std)`` per segment group."""
+        return [
+            (name, link, before, after, float(factor), float(std))
+            for (name, before, after), link, factor, std in zip(
+                self.lengths(), self.scaling.links, self.factors, self.factor_std, strict=True
+            )
+        ]
 
 
 @dataclass

@@ -17,7 +17,7 @@ r"""The start pose from one image's keypoints in every camera, with no guess fro
    any place, any heading, lying down too.
    Each camera's confidences are weighed by the person's size in it
    (:mod:`kctrack.keypoints.selection`).
-3. **Refinement.** The keypoint term of :mod:`kctrack.tracking.terms`
+3. **Refinement.** The keypoint term of :mod:`kctrack.solver.terms`
    minimised with the joint limits by the tracker's own loop, from the
    neutral pose and from seeded random poses, each aligned as in 2; the fit
    with the lowest robust cost under a common scale wins.
@@ -26,7 +26,7 @@ Keypoints leave some joints unseen: an upper arm's twist when the forearm
 is straight, how a bend splits between lumbar and thoracic joints, and a
 twist of the upper arm by pi undone by the elbow. Among poses that fit the
 keypoints equally, a weak rest-pose prior
-(:mod:`kctrack.tracking.terms.rest_pose`) picks the one nearest rest. It
+(:mod:`kctrack.solver.terms.rest_pose`) picks the one nearest rest. It
 is not free where keypoints see a joint: on the erd human, 3 cameras, 3 px
 noise, the keypoints' marginal information is a median 23 times the
 prior's (so a joint 0.5 rad from rest starts about 0.02 rad short of it)
@@ -58,14 +58,13 @@ from kctrack.keypoints.selection import (
 )
 from kctrack.keypoints.triangulation import reprojection_errors, triangulate
 from kctrack.motion.fused_kernels import PackedRig
-from kctrack.tracking.gauss_newton import LoopSettings, Objective, minimize
-from kctrack.tracking.pose_filter import UNKNOWN
-from kctrack.tracking.qp import LimitedStep
-from kctrack.tracking.robust import robust_cost, scale_from_median
-from kctrack.tracking.spd_inverse import spd_inverse
-from kctrack.tracking.terms import KeypointTerm
-from kctrack.tracking.terms.keypoints import MIN_SCALE
-from kctrack.tracking.terms.rest_pose import rest_prior, rest_weight
+from kctrack.solver.gauss_newton import LoopSettings, Objective, minimize
+from kctrack.solver.qp import LimitedStep
+from kctrack.solver.robust import robust_cost, scale_from_median
+from kctrack.solver.spd_inverse import UNKNOWN, spd_inverse
+from kctrack.solver.terms import KeypointTerm
+from kctrack.solver.terms.keypoints import MIN_SCALE
+from kctrack.solver.terms.rest_pose import rest_prior, rest_weight
 
 #: names of the keypoints that fix the torso's placement, when the map has them
 TORSO = ("LHip", "RHip", "Hip", "LShoulder", "RShoulder", "Neck")

@@ -3,8 +3,8 @@
 After the displacement step (:mod:`kctrack.tracking.tracker`), the pose
 filter (:mod:`kctrack.tracking.pose_filter`) turns the displacements'
 information into a Gaussian on the pose, the people who agree with the body
-give the keypoint term (:mod:`kctrack.tracking.terms.keypoints`), the rest
-prior (:mod:`kctrack.tracking.terms.rest_pose`) holds what neither sees, and
+give the keypoint term (:mod:`kctrack.solver.terms.keypoints`), the rest
+prior (:mod:`kctrack.solver.terms.rest_pose`) holds what neither sees, and
 one Gauss-Newton loop with the joint limits minimises their sum. A chain the
 detections agree on far from the body is refitted to them
 (:mod:`kctrack.tracking.lost_chains`).
@@ -20,18 +20,18 @@ from kctrack.camera.rig import Rig
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import inlier_gate, select_people
 from kctrack.motion.fused_kernels import PackedRig
-from kctrack.tracking.configuration import Configuration
+from kctrack.solver.configuration import Configuration
+from kctrack.solver.gauss_newton import LoopSettings, Objective, Solution, minimize
+from kctrack.solver.manifold_gaussian import ManifoldGaussian
+from kctrack.solver.qp import LimitedStep
+from kctrack.solver.robust import scale_from_median
+from kctrack.solver.terms import GaussianTerm, KeypointTerm
+from kctrack.solver.terms.keypoints import MIN_SCALE as KEYPOINT_MIN_SCALE
+from kctrack.solver.terms.rest_pose import rest_prior, rest_weight
 from kctrack.tracking.frame_result import FrameResult
-from kctrack.tracking.gauss_newton import LoopSettings, Objective, Solution, minimize
 from kctrack.tracking.lost_chains import refit_lost
-from kctrack.tracking.motion_prior import MotionPrior
 from kctrack.tracking.options import TrackerOptions
 from kctrack.tracking.pose_filter import MAX_DRIFT, PoseFilter, marginalize
-from kctrack.tracking.qp import LimitedStep
-from kctrack.tracking.robust import scale_from_median
-from kctrack.tracking.terms import GaussianTerm, KeypointTerm
-from kctrack.tracking.terms.keypoints import MIN_SCALE as KEYPOINT_MIN_SCALE
-from kctrack.tracking.terms.rest_pose import rest_prior, rest_weight
 
 #: the smoother's inputs of a frame: the displacement-only estimate, the previous pose's
 #: covariance P and the marginalised information H' (:mod:`kctrack.tracking.smoother`)
@@ -99,7 +99,7 @@ class KeypointUpdate:
         H_rel = marginalize(H, P_pred)
         # the update replaces P with a new array, so the one kept here stays the pose's before it
         smoother_inputs = (q_r.copy(), filt.P, H_rel)
-        terms: list = [GaussianTerm(MotionPrior(body.model, q_r, H_rel), "displacements")]
+        terms: list = [GaussianTerm(ManifoldGaussian(body.model, q_r, H_rel), "displacements")]
         if kp_term is not None:
             terms.append(kp_term)
         with_rest = self.options.rest * self.rest_weight > 0.0

@@ -1,6 +1,6 @@
 r"""A limb that has left its keypoints, put back on them within the same image.
 
-The keypoint term's loss is robust (Cauchy, :mod:`kctrack.tracking.terms.keypoints`):
+The keypoint term's loss is robust (Cauchy, :mod:`kctrack.solver.terms.keypoints`):
 a keypoint many scales from the body barely pulls, which is right for a
 detector's mistake and wrong for a limb the track has lost (a bad stretch of
 flow on a fast arm). The two differ in what the cameras say: a mistake is
@@ -32,9 +32,9 @@ from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.triangulation import reprojection_errors, triangulate
-from kctrack.tracking.gauss_newton import LoopSettings, Objective, StepSolve, minimize
-from kctrack.tracking.terms.keypoints import KeypointTerm
-from kctrack.tracking.terms.reprojection import ReprojectionState
+from kctrack.solver.gauss_newton import LoopSettings, Objective, StepSolve, minimize
+from kctrack.solver.terms.keypoints import KeypointTerm
+from kctrack.solver.terms.reprojection import ReprojectionState
 
 #: a keypoint is lost beyond this many keypoint scales from its detections (or the gate)
 LOST_SCALES = 8.0

@@ -11,7 +11,7 @@ tangent motion from image f to f + 1) as a random walk,
 (``s`` [rad or m per frame] the departure from constant velocity one frame
 allows). Before frame f the prediction is the last step, with covariance
 :math:`P^- = P_{f-1} + s^2 I`; the frame's objective (in noise units, as
-every term of :mod:`kctrack.tracking.terms`) gets
+every term of :mod:`kctrack.solver.terms`) gets
 
 .. math::
 
@@ -34,45 +34,14 @@ themselves uncertain, :math:`P_{f-1}` makes the prediction count for less.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pinocchio as pin
 
-from kctrack.tracking.spd_inverse import spd_inverse
+from kctrack.solver.manifold_gaussian import ManifoldGaussian
+from kctrack.solver.spd_inverse import spd_inverse
 
 #: prior variance of a step nothing has measured yet [rad^2 or m^2 per frame^2]
 UNKNOWN = 1e4
-
-
-@dataclass(frozen=True)
-class MotionPrior:
-    """``1/2 d^T W d``, ``d = difference(q_pred, q)``; ``W`` (nv, nv) [1 / rad^2] or None."""
-
-    model: pin.Model
-    q_pred: np.ndarray
-    W: np.ndarray | None
-
-    def cost(self, q: np.ndarray) -> float:
-        """The prior's share of the objective at ``q`` (noise units)."""
-        if self.W is None:
-            return 0.0
-        d = pin.difference(self.model, self.q_pred, q)
-        return 0.5 * float(d @ self.W @ d)
-
-    def add_to(self, H: np.ndarray, g: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        r"""Gauss-Newton terms added: ``H + D^T W D`` and ``g - D^T W d`` at ``q``.
-
-        ``D = d d(q (+) delta) / d delta`` at 0 (``pin.dDifference``, the
-        identity on joints), so the step minimises the prior's linearisation
-        together with the pixels'.
-        """
-        if self.W is None:
-            return H, g
-        d = pin.difference(self.model, self.q_pred, q)
-        D = pin.dDifference(self.model, self.q_pred, q, pin.ARG1)
-        WD = self.W @ D
-        return H + D.T @ WD, g - WD.T @ d
 
 
 class StepFilter:
@@ -96,11 +65,11 @@ class StepFilter:
             self._predicted_inverse = spd_inverse(self.P + self._Q)  # P >= 0, Q > 0
         return self._predicted_inverse
 
-    def prior(self, model: pin.Model, q_pred: np.ndarray) -> MotionPrior:
+    def prior(self, model: pin.Model, q_pred: np.ndarray) -> ManifoldGaussian:
         """The next frame's prior around ``q_pred`` (none after exact data)."""
         if self.std <= 0.0 or not self.sigma > self.exact:
-            return MotionPrior(model, q_pred, None)
-        return MotionPrior(model, q_pred, self._inverse_predicted())
+            return ManifoldGaussian(model, q_pred, None)
+        return ManifoldGaussian(model, q_pred, self._inverse_predicted())
 
     def update(self, H: np.ndarray, sigma: float, free: np.ndarray) -> None:
         """Fold in a frame's pixel information ``H / sigma^2`` on the ``free`` coordinates.

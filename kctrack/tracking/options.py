@@ -7,8 +7,8 @@ from typing import Literal
 
 from kctrack.exceptions import SettingsError
 from kctrack.settings import MOTION_PRIOR
-from kctrack.tracking.gauss_newton import LoopSettings
-from kctrack.tracking.robust import DEFAULT_K, Loss
+from kctrack.solver.gauss_newton import LoopSettings
+from kctrack.solver.robust import DEFAULT_K, Loss
 
 #: the keypoint update relinearises only while its step exceeds this many standard
 #: deviations: it starts at the displacement estimate, next to its optimum, where one
@@ -26,7 +26,7 @@ class TrackerOptions(LoopSettings):
         order: ``"simultaneous"`` (all parameters at once) or ``"root-first"``
             (the paper's remark: base first, then each level of the tree).
         loss: robust loss, ``"cauchy"``, ``"huber"`` or ``"none"`` (see
-            :mod:`kctrack.tracking.robust`).
+            :mod:`kctrack.solver.robust`).
         loss_k: threshold in units of the residual scale (None: the loss's default).
         min_scale: floor of the residual scale [px].
         damping: Levenberg-Marquardt factor on diag(H).
@@ -55,7 +55,7 @@ class TrackerOptions(LoopSettings):
             rotation 0.6-0.7e-3 rad RMS, the joints' median 1.3e-3; from the
             tracked pose in a run, 0.9-1.5e-3 and 2e-3: ``docs/benchmarks.md``).
         adapt: rate of that covariance matching per frame (0: ``drift`` fixed).
-        rest: weight of the rest-pose prior (:mod:`kctrack.tracking.terms.rest_pose`)
+        rest: weight of the rest-pose prior (:mod:`kctrack.solver.terms.rest_pose`)
             in each keypoint update, times the weight the previous frame's keypoint
             noise gives it (0: none). What no keypoint sees (a pelvis tilt, a
             forearm's twist) is then the pose nearest rest averaged over the

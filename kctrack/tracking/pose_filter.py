@@ -54,7 +54,7 @@ On the shared real trial the walk grows to hold the track on the person;
 on exact or rendered flow it stays at its floor (``docs/benchmarks.md``).
 
 **What is reported.** A prior that every update adds (the rest pose,
-:mod:`kctrack.tracking.terms.rest_pose`) steers the estimate where no cue
+:mod:`kctrack.solver.terms.rest_pose`) steers the estimate where no cue
 sees, but its information is not a measurement: counted each frame, it would
 shrink :math:`P` of a joint nobody sees as if it were measured. Beside
 :math:`P`, which the estimate and the smoother use, the filter carries
@@ -68,10 +68,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import lapack
 
-from kctrack.tracking.spd_inverse import spd_inverse
+from kctrack.solver.spd_inverse import UNKNOWN, spd_inverse
 
-#: variance [rad^2 or m^2] given to directions that nothing measures
-UNKNOWN = 1e2
 #: largest random walk per frame the covariance matching may reach [rad or m]
 MAX_DRIFT = 0.05
 #: the smallest gain the covariance matching divides by (module docstring)

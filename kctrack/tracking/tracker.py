@@ -31,15 +31,15 @@ from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 from kctrack.motion.pixel_jacobian import normal_equations
 from kctrack.motion.point_velocity import placements_arrays
+from kctrack.solver.gauss_newton import LoopSettings, Objective, minimize
+from kctrack.solver.qp import LimitedStep
+from kctrack.solver.robust import median_and_scale, scale_from_median
+from kctrack.solver.terms import GaussianTerm, PixelTerm
 from kctrack.tracking.frame_result import CovarianceInputs, FrameResult, camera_medians
-from kctrack.tracking.gauss_newton import LoopSettings, Objective, minimize
 from kctrack.tracking.keypoint_update import KeypointUpdate, SmootherInputs
 from kctrack.tracking.motion_prior import StepFilter
 from kctrack.tracking.options import KEYPOINT_STEP_SIGMA, TrackerOptions
 from kctrack.tracking.pixel_coverage import PixelCoverage
-from kctrack.tracking.qp import LimitedStep
-from kctrack.tracking.robust import median_and_scale, scale_from_median
-from kctrack.tracking.terms import GaussianTerm, PixelTerm
 
 
 @dataclass

@@ -263,7 +263,7 @@ def _run_trial(
     try:
         with outputs():
             if fit is not None:
-                write_segment_lengths(out / "segment_lengths.csv", fit)
+                write_segment_lengths(out / "segment_lengths.csv", fit.segments())
             if fit is not None and settings.landmarks:
                 write_keypoint_map(out / "keypoint_map.toml", kmap)
             workers = max(1, min(len(rig), os.cpu_count() or 1))

@@ -1,7 +1,7 @@
 r"""The common loop: Gauss-Newton on the configuration manifold over a sum of terms.
 
 Each step minimises the terms' quadratic model as a box QP with the joint
-limits (:mod:`kctrack.tracking.qp`), then a backtracking line search accepts
+limits (:mod:`kctrack.solver.qp`), then a backtracking line search accepts
 the largest fraction of it that does not raise the objective. The robust
 scales are re-estimated over the first ``scale_iterations`` steps, then
 frozen, so the frame minimises one fixed objective. The loop stops when the
@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kctrack.body.body import Body
-from kctrack.tracking.configuration import Configuration
-from kctrack.tracking.spd_inverse import spd_inverse_diagonal
-from kctrack.tracking.terms.base import Term
+from kctrack.solver.configuration import Configuration
+from kctrack.solver.spd_inverse import spd_inverse_diagonal
+from kctrack.solver.terms.base import Term
 
 #: ``solve(H, g, q, pinned) -> delta``: the step QP with the limits
 StepSolve = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]

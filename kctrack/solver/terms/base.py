@@ -20,7 +20,7 @@ from typing import Protocol
 
 import numpy as np
 
-from kctrack.tracking.configuration import Configuration
+from kctrack.solver.configuration import Configuration
 
 
 class Term(Protocol):

@@ -2,7 +2,7 @@ r"""The rest-pose prior: among poses that fit the cues equally, the one nearest 
 
 :math:`F = \tfrac{w}{2} \sum_j (q_j - \bar q_j)^2 / \sigma_r^2` over the
 joints (not the base), :math:`\bar q` the neutral pose and :math:`\sigma_r`
-= :data:`REST_STD`, a :class:`~kctrack.tracking.terms.gaussian.GaussianTerm`.
+= :data:`REST_STD`, a :class:`~kctrack.solver.terms.gaussian.GaussianTerm`.
 Keypoints leave some directions unseen: an upper arm's twist when the
 forearm is straight, how a bend splits between lumbar and thoracic joints, a
 pelvis tilt that the hips and the lumbar joint undo. The prior decides those
@@ -25,9 +25,9 @@ from __future__ import annotations
 import numpy as np
 
 from kctrack.body.body import Body
-from kctrack.tracking.motion_prior import MotionPrior
-from kctrack.tracking.terms.gaussian import GaussianTerm
-from kctrack.tracking.terms.keypoints import MIN_SCALE
+from kctrack.solver.manifold_gaussian import ManifoldGaussian
+from kctrack.solver.terms.gaussian import GaussianTerm
+from kctrack.solver.terms.keypoints import MIN_SCALE
 
 #: spread of each joint around the neutral pose [rad or m]
 REST_STD = 0.7
@@ -47,4 +47,4 @@ def rest_prior(body: Body, weight: float = 1.0, std: float = REST_STD) -> Gaussi
     W = np.eye(body.nv) * weight / std**2
     if not body.fixed_base:
         W[:6, :6] = 0.0
-    return GaussianTerm(MotionPrior(body.model, body.neutral(), W), "rest pose")
+    return GaussianTerm(ManifoldGaussian(body.model, body.neutral(), W), "rest pose")

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from kctrack.tracking.terms.reprojection import ReprojectionTerm
+from kctrack.solver.terms.reprojection import ReprojectionTerm
 
 #: floor of the keypoint scale [px]: no detector places a keypoint better than a pixel, and
 #: a smaller floor lets a redescending loss fit half the keypoints exactly and drop the rest

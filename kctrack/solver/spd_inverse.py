@@ -12,6 +12,10 @@ from collections.abc import Callable
 import numpy as np
 from scipy.linalg import lapack
 
+#: variance [rad^2 or m^2] given to directions that nothing measures, when an information
+#: matrix is inverted (a pose's covariance from its cues)
+UNKNOWN = 1e2
+
 
 def _cholesky(A: np.ndarray) -> np.ndarray | None:
     """Lower Cholesky factor of ``A`` (upper triangle zero), None if not positive definite.

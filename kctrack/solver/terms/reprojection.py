@@ -4,7 +4,7 @@ What the pixel and the keypoint terms share. Point ``n`` is ``p_n`` in the
 frame of body index ``k_n`` (a part or a joint), seen by camera ``c_n`` and
 meant to project to ``x_n`` (distorted pixels). With
 :math:`e_n = \|x_n - \pi_{c_n}({}^oM_{k_n}(q)\, p_n)\|` and the robust scale
-:math:`\sigma` (the Rayleigh median of the norms, :mod:`kctrack.tracking.robust`):
+:math:`\sigma` (the Rayleigh median of the norms, :mod:`kctrack.solver.robust`):
 
 .. math::
 
@@ -25,8 +25,8 @@ import numpy as np
 
 from kctrack.motion.fused_kernels import PackedRig, PointResiduals, residuals_and_blocks
 from kctrack.motion.pixel_jacobian import NormalEquations, normal_equations
-from kctrack.tracking.configuration import Configuration
-from kctrack.tracking.robust import (
+from kctrack.solver.configuration import Configuration
+from kctrack.solver.robust import (
     Loss,
     masked_median,
     robust_cost,

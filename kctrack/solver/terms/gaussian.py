@@ -16,17 +16,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from kctrack.tracking.configuration import Configuration
-from kctrack.tracking.motion_prior import MotionPrior
+from kctrack.solver.configuration import Configuration
+from kctrack.solver.manifold_gaussian import ManifoldGaussian
 
 
 class GaussianTerm:
-    """``MotionPrior`` (a Gaussian around ``q_pred``) as a term; its state is the configuration."""
+    """A ``ManifoldGaussian`` around ``q_pred`` as a term; its state is the configuration."""
 
     needs_parts = False
     joints = None
 
-    def __init__(self, gaussian: MotionPrior, name: str = "motion prior") -> None:
+    def __init__(self, gaussian: ManifoldGaussian, name: str = "motion prior") -> None:
         self.gaussian, self.name = gaussian, name
 
     def __len__(self) -> int:
@@ -36,7 +36,7 @@ class GaussianTerm:
         """The term with :math:`W` times ``weight`` (a new term)."""
         g = self.gaussian
         W = None if g.W is None else g.W * weight
-        return GaussianTerm(MotionPrior(g.model, g.q_pred, W), self.name)
+        return GaussianTerm(ManifoldGaussian(g.model, g.q_pred, W), self.name)
 
     def evaluate(self, x: Configuration) -> Configuration:
         """Nothing to evaluate beyond ``x``."""

@@ -2,14 +2,14 @@ r"""The paper's pixel-displacement term (eqs. 8-10, iterated to remove the bias)
 
 Each associated pixel ``x`` of image f is a surface point ``p`` of a part
 (cast at the frame's start pose); at image f + 1 it must project to
-:math:`x + dx`. The term is :class:`~kctrack.tracking.terms.reprojection.ReprojectionTerm`
+:math:`x + dx`. The term is :class:`~kctrack.solver.terms.reprojection.ReprojectionTerm`
 on the parts, floored at 0.05 px for exact data; it is *relative*: it
 measures the motion from image f, not where the body is.
 """
 
 from __future__ import annotations
 
-from kctrack.tracking.terms.reprojection import ReprojectionTerm
+from kctrack.solver.terms.reprojection import ReprojectionTerm
 
 
 class PixelTerm(ReprojectionTerm):
