@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 from conftest import load_body
 from scipy.spatial.transform import Rotation
 
@@ -50,8 +51,6 @@ def test_trc_matches_the_shared_pose2sim_file_layout():
     shared = Path(__file__).resolve().parents[2] / "shared" / "data" / "pose2sim_static_trial"
     theirs = next((shared / "pose-3d").glob("*_0-12.trc"), None)
     if theirs is None:
-        import pytest
-
         pytest.skip("the shared Pose2Sim trial is not beside the checkout")
     meta, names, frame, time, xyz = read_trc(theirs)
     assert "RHip" in names and frame[0] == 1 and abs(time[0] - 1 / 60) < 1e-9
@@ -77,12 +76,35 @@ def test_mot_holds_degrees_and_the_base_in_opensims_axes(tmp_path, body_cache):
         table.base[:, [1, 2, 0]],
         atol=1e-7,
     )
-    # the base rotation back from the Euler angles, in world axes
+    # the base rotation back from the Euler angles: ground (Y-up) axes, OpenSim's body axes
     e = np.radians(values[:, [columns.index(f"{root}_{n}") for n in ("tilt", "list", "rotation")]])
-    P = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])  # W -> ground
+    B = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # root -> OpenSim body
     for row, quat in zip(e, table.base[:, 3:7], strict=True):
-        R = P.T @ Rotation.from_euler("ZXY", row).as_matrix() @ P
+        R = A.T @ Rotation.from_euler("ZXY", row).as_matrix() @ B
         np.testing.assert_allclose(R, pin.Quaternion(quat).toRotationMatrix(), atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("turn", "expected"),
+    [
+        (np.eye(3), (0.0, 0.0, 0.0)),  # upright, facing W's +y: OpenSim's zero
+        (Rotation.from_euler("y", 20, degrees=True).as_matrix(), (-20.0, 0.0, 0.0)),  # nose down
+        (Rotation.from_euler("x", 15, degrees=True).as_matrix(), (0.0, 15.0, 0.0)),  # right hip low
+        (Rotation.from_euler("z", 30, degrees=True).as_matrix(), (0.0, 0.0, 30.0)),  # turned left
+    ],
+)
+def test_mot_pelvis_angles_mean_opensims(tmp_path, body_cache, turn, expected):
+    """An anterior tilt is negative, a list lowers the right hip, a rotation turns left."""
+    body = load_body(body_cache, "human")
+    q = body.neutral()
+    facing_y = Rotation.from_euler("z", 90, degrees=True).as_matrix()
+    q[3:7] = Rotation.from_matrix(facing_y @ turn).as_quat()  # pinocchio's x, y, z, w
+    table = PoseTable.from_configurations(body, [0], [q])
+    write_mot(tmp_path / "a.mot", body, table, 30.0)
+    _, columns, values = read_mot(tmp_path / "a.mot")
+    got = [values[0, columns.index(f"pelvis_{n}")] for n in ("tilt", "list", "rotation")]
+    np.testing.assert_allclose(got, expected, atol=1e-9)
 
 
 def test_streamed_rows_match_the_whole_table_writers(tmp_path, body_cache):

@@ -1,10 +1,21 @@
 """OpenSim storage (``.mot``) of joint angles: a header up to ``endheader``, then a table.
 
 Columns: ``time`` [s], the base as translations ``<root>_tx, _ty, _tz`` [m]
-and rotations ``<root>_tilt, _list, _rotation`` [deg] (body-fixed Z, X, Y
-Euler angles, as OpenSim's pelvis), both in Pose2Sim's Y-up axes (TRC
-(X, Y, Z) = calibration world (Y, Z, X)), then one column per pose-table
-joint: degrees for revolute and continuous joints, metres for prismatic ones.
+and rotations ``<root>_tilt, _list, _rotation`` [deg], then one column per
+pose-table joint: degrees for revolute and continuous joints, metres for
+prismatic ones.
+
+The base means what OpenSim's pelvis coordinates mean. Ground G is
+Pose2Sim's Y-up frame (TRC (X, Y, Z) = calibration world W's (Y, Z, X));
+the root frame is read as URDF's (REP 103: x forward, y left, z up) and
+turned to OpenSim's body axes O (x forward, y up, z right). The rotation
+:math:`{}^G R_O = A\, {}^W R_{root}\, B^\top` (A: W -> G, B: root -> O) is
+written as body-fixed Z, X, Y Euler angles (tilt about the right axis, list
+about the forward axis, rotation about the vertical), OpenSim's pelvis
+CustomJoint order: loaded into Pose2Sim's OpenSim model, the pelvis takes
+the tracked orientation (checked against OpenSim 4.6's
+``getTransformInGround``). A pelvis facing W's +y, upright, is all zeros;
+an anterior tilt is negative, as OpenSim's.
 """
 
 from __future__ import annotations
@@ -19,6 +30,9 @@ from kctrack.io.pose_table import PoseTable
 from kctrack.io.trc import WORLD_TO_TRC, world_to_trc
 from kctrack.io_utils import atomic_write
 
+#: B: URDF root axes (x forward, y left, z up) -> OpenSim body axes (x forward, y up, z right)
+ROOT_TO_OPENSIM = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+
 
 def mot_columns(body: Body, table: PoseTable, fps: float) -> tuple[list[str], np.ndarray]:
     """The storage's column names and values (F, C) of ``table``."""
@@ -29,7 +43,7 @@ def mot_columns(body: Body, table: PoseTable, fps: float) -> tuple[list[str], np
     names += [f"{root}_tx", f"{root}_ty", f"{root}_tz"]
     cols += list(world_to_trc(base[:, :3]).T)
     R = Rotation.from_quat(base[:, 3:7]).as_matrix()  # scalar last, as the table stores it
-    euler = Rotation.from_matrix(WORLD_TO_TRC @ R @ WORLD_TO_TRC.T).as_euler("ZXY")
+    euler = Rotation.from_matrix(WORLD_TO_TRC @ R @ ROOT_TO_OPENSIM.T).as_euler("ZXY")
     names += [f"{root}_tilt", f"{root}_list", f"{root}_rotation"]
     cols += list(np.degrees(euler).T)
     for k, c in enumerate(body.coordinates):
