@@ -18,7 +18,12 @@ side with the time each took:
   joint and per third of the trial, and the jitter (mean norm of the second
   difference, mm/image^2).
 
+* with ``--pose2sim-python``, the joint angles against Pose2Sim's OpenSim IK
+  on the same trial (:mod:`opensim_angles`), and the share of images each
+  coordinate sits on a joint limit.
+
     python benchmarks/real_trial.py [--trial DIR] [--no-left-out] [--keep DIR]
+        [--pose2sim-python P2S/bin/python]
 """
 
 from __future__ import annotations
@@ -38,11 +43,14 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 from fusion import cpu_name  # benchmarks/, the script's folder
+from opensim_angles import compared, print_angles, read_mot, run_pose2sim
 from scipy import interpolate, signal
 
+from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.io.calibration import read_calibration
 from kctrack.io.openpose import KeypointFolders
+from kctrack.io.pose_table import read_pose_csv
 from kctrack.keypoints.skeletons import SKELETONS
 
 TRIAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "pose2sim_balancing_trial"
@@ -215,6 +223,19 @@ def joints_of(names: list[str], points: np.ndarray) -> np.ndarray:
     return points[:, [names.index(j) for j in JOINTS]]
 
 
+def at_limits(run: Path) -> None:
+    """The coordinates on a joint limit (within 1 deg) in more than 2 % of the images."""
+    body = Body.from_urdf(run / "subject.urdf")
+    table = read_pose_csv(run / "poses.csv", body)
+    lo = body.model.lowerPositionLimit[body.model.nq - body.nv + 6 :]
+    hi = body.model.upperPositionLimit[body.model.nq - body.nv + 6 :]
+    near = np.radians(1.0)
+    share = ((table.joints < lo + near) | (table.joints > hi - near)).mean(axis=0)
+    names = [c.name for c in body.coordinates]
+    shown = [f"{n} {100 * s:.0f} %" for n, s in zip(names, share, strict=True) if s > 0.02]
+    print("on a joint limit in > 2 % of images: " + (", ".join(shown) or "none"))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trial", type=Path, default=TRIAL)
@@ -222,6 +243,9 @@ def main() -> None:
     parser.add_argument("--keep", type=Path, help="keep the runs' outputs in this folder")
     parser.add_argument("--extra", default="", help="more options for kctrack run")
     parser.add_argument("--reuse", action="store_true", help="reuse the runs found in --keep")
+    parser.add_argument(
+        "--pose2sim-python", type=Path, help="a venv's python with pose2sim and opensim"
+    )
     args = parser.parse_args()
     trial = args.trial
     calib = next((trial / "calibration").glob("*.toml"), None)
@@ -270,6 +294,11 @@ def main() -> None:
         return float(np.nanmean(np.linalg.norm(np.diff(p, 2, axis=0), axis=2)) * 1000)
 
     print(f"\njitter, mm/image^2: kctrack {jitter(kj):.2f}, Pose2Sim filtered {jitter(rj):.2f}")
+    at_limits(work / "all")
+    if args.pose2sim_python:
+        mot, seconds = run_pose2sim(args.pose2sim_python, trial, work, "BODY_25B", fps)
+        ours = read_mot(work / "all" / "angles.mot")
+        print_angles(compared(ours, read_mot(mot), fps), seconds)
     if args.no_left_out:
         return
     print("\none camera left out: median px from its detections, tracked with the other three")

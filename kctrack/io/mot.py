@@ -1,4 +1,4 @@
-"""OpenSim storage (``.mot``) of joint angles: a header up to ``endheader``, then a table.
+r"""OpenSim storage (``.mot``) of joint angles: a header up to ``endheader``, then a table.
 
 Columns: ``time`` [s], the base as translations ``<root>_tx, _ty, _tz`` [m]
 and rotations ``<root>_tilt, _list, _rotation`` [deg], then one column per

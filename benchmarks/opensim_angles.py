@@ -1,0 +1,115 @@
+"""kctrack's ``angles.mot`` against Pose2Sim's OpenSim IK on the same trial (for real_trial.py).
+
+Pose2Sim and OpenSim live in their own environment (``python3 -m venv P2S &&
+P2S/bin/pip install pose2sim opensim``); its interpreter is given with
+``--pose2sim-python P2S/bin/python``. Pose2Sim then runs on a copy of the
+trial: its demo's ``Config.toml`` (``Demo_SinglePerson``) with this trial's
+skeleton and frame rate, all frames, no marker augmentation, no figures;
+then person association, triangulation, filtering and kinematics (OpenSim
+scaling and IK). Same-named coordinates are compared over the images both
+have; kctrack's ``lumbar_*`` against the sum of the OpenSim model's spine
+joints (``L5_S1`` .. ``L1_T12``), which its one lumbar joint stands for.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+STAGES = "personAssociation triangulation filtering kinematics".split()
+SPINE = {
+    "lumbar_extension": "Flex_Ext",
+    "lumbar_bending": "Lat_Bending",
+    "lumbar_rotation": "axial_rotation",
+}
+
+
+def read_mot(path: Path) -> tuple[list[str], np.ndarray]:
+    """Column names and values of an OpenSim storage file."""
+    lines = path.read_text().splitlines()
+    end = next(i for i, line in enumerate(lines) if line.strip().lower() == "endheader")
+    names = lines[end + 1].split()
+    rows = [np.array(line.split(), float) for line in lines[end + 2 :] if line.strip()]
+    return names, np.array(rows)
+
+
+def run_pose2sim(
+    python: Path, trial: Path, work: Path, skeleton: str, fps: float
+) -> tuple[Path, float]:
+    """Pose2Sim's four stages on a copy of ``trial``: its IK ``.mot`` and the seconds taken."""
+    find = "import Pose2Sim, os; print(os.path.dirname(Pose2Sim.__file__))"
+    where = subprocess.run([str(python), "-c", find], capture_output=True, text=True, check=True)
+    demo = Path(where.stdout.strip()) / "Demo_SinglePerson" / "Config.toml"
+    project = work / "pose2sim"
+    if project.exists():
+        shutil.rmtree(project)
+    project.mkdir(parents=True)
+    shutil.copytree(trial / "calibration", project / "calibration")
+    (project / "pose").symlink_to((trial / "pose").resolve())
+    text = demo.read_text()
+    text = re.sub(r"^pose_model = '[^']*'", f"pose_model = '{skeleton}'", text, count=1, flags=re.M)
+    text = re.sub(r"^frame_rate = \S+", f"frame_rate = {fps:g}", text, count=1, flags=re.M)
+    text = re.sub(r"^frame_range = \S+", "frame_range = 'all'", text, count=1, flags=re.M)
+    text = re.sub(r"^use_augmentation = true", "use_augmentation = false", text, flags=re.M)
+    text = re.sub(r"^(\s*)(display_\w+|show_\w+) = true", r"\1\2 = false", text, flags=re.M)
+    text = re.sub(r"^(\s*)save_video = .*$", r"\1save_video = 'none'", text, flags=re.M)
+    (project / "Config.toml").write_text(text)
+    calls = "; ".join(f"Pose2Sim.{s}()" for s in STAGES)
+    env = dict(os.environ, QT_QPA_PLATFORM="offscreen", MPLBACKEND="Agg")
+    t0 = time.perf_counter()
+    proc = subprocess.run([str(python), "-c", f"from Pose2Sim import Pose2Sim; {calls}"],
+                          cwd=project, env=env, capture_output=True, text=True)  # fmt: skip
+    seconds = time.perf_counter() - t0
+    mot = next((project / "kinematics").glob("*.mot"), None) if proc.returncode == 0 else None
+    if mot is None:
+        raise RuntimeError(f"Pose2Sim failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    return mot, seconds
+
+
+def compared(ours: tuple[list[str], np.ndarray], theirs: tuple[list[str], np.ndarray],
+             fps: float) -> dict[str, np.ndarray]:  # fmt: skip
+    """kctrack - Pose2Sim [deg] per matched coordinate, over the images both hold."""
+    (names_a, a), (names_b, b) = ours, theirs
+    frames_a = np.rint(a[:, names_a.index("time")] * fps).astype(int)
+    frames_b = np.rint(b[:, names_b.index("time")] * fps).astype(int)
+    common = np.intersect1d(frames_a, frames_b)
+    rows_a = np.searchsorted(frames_a, common)
+    rows_b = np.searchsorted(frames_b, common)
+
+    def theirs_of(name: str) -> np.ndarray | None:
+        if name == "time" or name.endswith(("_tx", "_ty", "_tz")):
+            return None
+        if name in names_b:
+            return b[rows_b, names_b.index(name)]
+        if name in SPINE:
+            cols = [k for k, n in enumerate(names_b) if n.endswith(SPINE[name]) and n[0] == "L"]
+            return b[np.ix_(rows_b, cols)].sum(axis=1) if cols else None
+        return None
+
+    out = {}
+    for k, name in enumerate(names_a):
+        other = theirs_of(name)
+        if other is not None:
+            out[name] = a[rows_a, k] - other
+    return out
+
+
+def print_angles(difference: dict[str, np.ndarray], seconds: float) -> None:
+    """RMS and mean offset per coordinate, per third of the trial; the median RMS."""
+    print(f"\njoint angles against Pose2Sim's OpenSim IK ({seconds:.1f} s for its four stages), "
+          "kctrack - Pose2Sim [deg]")  # fmt: skip
+    print(f"{'coordinate':20s} {'RMS':>6s} {'offset':>7s} {'RMS 1/3':>8s} {'2/3':>6s} {'3/3':>6s}")
+    rms_all = []
+    for name, d in difference.items():
+        thirds = np.array_split(d, 3)
+        rms = float(np.sqrt(np.mean(d**2)))
+        rms_all.append(rms)
+        print(f"{name:20s} {rms:6.1f} {d.mean():7.1f} "
+              + " ".join(f"{np.sqrt(np.mean(t**2)):6.1f}" for t in thirds))  # fmt: skip
+    print(f"median RMS over {len(rms_all)} coordinates: {np.median(rms_all):.1f}")
