@@ -99,3 +99,17 @@ def test_part_jacobians_equal_pinocchios_joint_jacobians(any_body):
             expected[:, m.parent_idx_v] += m.multiplier * expected[:, m.idx_v]
             expected[:, m.idx_v] = 0.0
         np.testing.assert_array_equal(J[k], expected)
+
+
+def test_supports_leave_the_bodys_kinematics_where_forward_put_them(any_body):
+    """part_support / joint_support read a generic pose in a Data of their own."""
+    body = any_body
+    q = body.random_configuration(np.random.default_rng(7), 0.5)
+    body.forward(q)
+    before = [M.homogeneous.copy() for M in body.part_placements()]
+    J_before = body.part_jacobians().copy()
+    assert body.part_support().shape == (len(body.parts), body.nv)
+    assert body.joint_support().shape == (body.model.njoints, body.nv)
+    for M, H in zip(body.part_placements(), before, strict=True):
+        np.testing.assert_array_equal(M.homogeneous, H)
+    np.testing.assert_array_equal(body.part_jacobians(), J_before)

@@ -8,7 +8,7 @@ frame ``f`` in its parent joint ``j``.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -323,15 +323,22 @@ class Body:
         oMi = self.data.oMi.tolist()  # references into data, 4x faster than indexing
         return [oMi[p.joint_id] if p.joint_id else self.base_placement for p in self.parts]
 
-    def part_support(self) -> np.ndarray:
-        """Mask ``(n_parts, nv)``: which tangent coordinates move each part.
+    def _at_generic_pose(self, jacobians: Callable[[], np.ndarray]) -> np.ndarray:
+        """``jacobians()``'s nonzero pattern at a seeded random configuration.
 
-        Read off the part Jacobians' nonzero pattern at a seeded random
-        configuration (a generic pose, where no column vanishes by accident).
+        A generic pose, where no column vanishes by accident; computed in a
+        ``pin.Data`` of its own, so :attr:`data` keeps the last :meth:`forward`.
         """
-        q = self.random_configuration(np.random.default_rng(0))
-        self.forward(q)
-        return np.any(self.part_jacobians() != 0.0, axis=1)
+        workspace, self.data = self.data, self.model.createData()
+        try:
+            self.forward(self.random_configuration(np.random.default_rng(0)))
+            return np.any(jacobians() != 0.0, axis=1)
+        finally:
+            self.data = workspace
+
+    def part_support(self) -> np.ndarray:
+        """Mask ``(n_parts, nv)``: which tangent coordinates move each part."""
+        return self._at_generic_pose(self.part_jacobians)
 
     def coordinates_without_geometry(self) -> list[str]:
         """Pose-table joints that move no part with geometry: no pixel can ever show them."""
@@ -399,9 +406,7 @@ class Body:
 
     def joint_support(self) -> np.ndarray:
         """Mask ``(njoints, nv)``: which tangent coordinates move each joint's frame."""
-        q = self.random_configuration(np.random.default_rng(0))
-        self.forward(q)
-        return np.any(self.joint_jacobians() != 0.0, axis=1)
+        return self._at_generic_pose(self.joint_jacobians)
 
     def sample_surface(self, per_part: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
         """Seeded points on every part's mesh: part indices (N,), part-frame points (N, 3)."""
