@@ -113,3 +113,16 @@ def test_supports_leave_the_bodys_kinematics_where_forward_put_them(any_body):
     for M, H in zip(body.part_placements(), before, strict=True):
         np.testing.assert_array_equal(M.homogeneous, H)
     np.testing.assert_array_equal(body.part_jacobians(), J_before)
+
+
+def test_placements_are_copies_a_later_forward_leaves_alone(body_cache):
+    from conftest import load_body
+
+    body = load_body(body_cache, "human")
+    rng = np.random.default_rng(3)
+    q0, q1 = (body.random_configuration(rng, 0.5) for _ in range(2))
+    parts, joints = body.part_placements(q0), body.joint_placements()
+    held = [M.homogeneous.copy() for M in parts + joints]
+    body.forward(q1)
+    assert [M.homogeneous.tolist() for M in parts + joints] == [H.tolist() for H in held]
+    assert not np.allclose(body.part_placements()[1].homogeneous, held[1])

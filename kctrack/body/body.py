@@ -236,11 +236,16 @@ class Body:
         pin.computeJointJacobians(self.model, self.data, q)
 
     def part_placements(self, q: np.ndarray | None = None) -> list[pin.SE3]:
-        """``oMi`` of every part, in :attr:`parts` order (at :meth:`forward`'s q if None)."""
+        """``oMi`` of every part, in :attr:`parts` order (at :meth:`forward`'s q if None).
+
+        Copies, not views into :attr:`data`: a later :meth:`forward` leaves them
+        as they were (0.5 us a part).
+        """
         if q is not None:
             pin.forwardKinematics(self.model, self.data, q)
-        oMi = self.data.oMi.tolist()  # references into data, 4x faster than indexing
-        return [oMi[p.joint_id] if p.joint_id else self.base_placement for p in self.parts]
+        oMi = self.data.oMi.tolist()  # 4x faster than indexing data.oMi
+        base = self.base_placement
+        return [oMi[p.joint_id].copy() if p.joint_id else base.copy() for p in self.parts]
 
     def _at_generic_pose(self, jacobians: Callable[[], np.ndarray]) -> np.ndarray:
         """``jacobians()``'s nonzero pattern at a seeded random configuration.
@@ -315,13 +320,14 @@ class Body:
         return out
 
     def joint_placements(self, joint_ids: np.ndarray | None = None) -> list[pin.SE3]:
-        """``oMi`` of joints ``joint_ids`` (default all) at :meth:`forward`'s q.
+        """``oMi`` of joints ``joint_ids`` (default all) at :meth:`forward`'s q, as copies.
 
         Joint 0 stands for the fixed base's placement.
         """
         oMi = self.data.oMi.tolist()
         oMi[0] = self.base_placement
-        return oMi if joint_ids is None else [oMi[j] for j in np.asarray(joint_ids).tolist()]
+        ids = range(len(oMi)) if joint_ids is None else np.asarray(joint_ids).tolist()
+        return [oMi[j].copy() for j in ids]
 
     def joint_support(self) -> np.ndarray:
         """Mask ``(njoints, nv)``: which tangent coordinates move each joint's frame."""

@@ -95,7 +95,6 @@ def scene_commands(
     from meshcat.path import Path as ScenePath
 
     _Sprite, _SpriteMaterial = _sprite_classes()
-    # copied at once: part_placements returns views into the body's workspace
     placements = [
         [(np.array(M.rotation), np.array(M.translation)) for M in body.part_placements(q)]
         for q in qs

@@ -55,7 +55,7 @@ def track_images(
     f = start
     while f + 1 <= last:
         # the body's placements once, in this thread; each camera's decoding and flow in a worker
-        placements = [M.copy() for M in regions.body.part_placements(tracker.q)]
+        placements = regions.body.part_placements(tracker.q)
 
         def camera_step(
             k: int, placements: list = placements, previous: list = previous

@@ -250,9 +250,8 @@ def _run_trial(
     ) -> None:
         """One tracked image: its overlays drawn, the rows that left the smoother written."""
         points, indices = kp.world_points(body, q), kp.map.indices
-        # copies: part_placements returns views into the body's workspace, and the geometry
-        # is computed in each overlay's worker thread
-        placements = [M.copy() for M in body.part_placements(q)] if overlays else []
+        # the geometry is computed in each overlay's worker thread, from these copies
+        placements = body.part_placements(q) if overlays else []
         for k, (writer, camera) in enumerate(zip(overlays, rig, strict=False)):
             writer.write(
                 frames[k],
