@@ -52,7 +52,7 @@ from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import projected_keypoints
 from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 from kctrack.motion.point_velocity import placements_arrays
-from kctrack.solver.robust import robust_weights, scale_from_median
+from kctrack.solver.robust import robust_cost, robust_weights, scale_from_median
 from kctrack.solver.terms.keypoints import MIN_SCALE
 from kctrack.solver.terms.rest_pose import rest_prior, rest_weight
 
@@ -180,10 +180,9 @@ def _cost(
     spread: float,
 ) -> float:
     """The robust objective the factors minimise: Cauchy reprojection plus the priors."""
-    c = 4.0 * sigma
     d = C @ log_s
     return (
-        float(np.dot(conf, 0.5 * c**2 * np.log1p((norms / c) ** 2)) / sigma**2)
+        robust_cost(norms, 4.0 * sigma, "cauchy", conf) / sigma**2
         + float(0.5 * d @ d / PRIOR_STD**2)
         + float(0.5 * np.sum(delta**2) / spread**2)
     )
