@@ -361,7 +361,7 @@ def main() -> None:
     )
     args = parser.parse_args()
     if not (args.trial / "videos").is_dir():
-        sys.exit(f"input_probe: {args.trial} is not a trial folder (the shared balancing trial)")
+        parser.error(f"{args.trial} is not a trial folder (the shared balancing trial)")
     work = args.keep or Path(tempfile.mkdtemp(prefix="kctrack-probe-"))
     work.mkdir(parents=True, exist_ok=True)
     base = work / "base"

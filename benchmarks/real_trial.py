@@ -250,7 +250,7 @@ def main() -> None:
     trial = args.trial
     calib = next((trial / "calibration").glob("*.toml"), None)
     if calib is None:
-        sys.exit(f"no trial at {trial} (the shared balancing trial, or --trial)")
+        parser.error(f"no trial at {trial} (the shared balancing trial, or --trial)")
     rig = read_calibration(calib)
     folders = KeypointFolders.open(trial / "pose", rig)
     fps = 60.0

@@ -82,7 +82,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=1, help="rounds of the three runs")
     args = parser.parse_args()
     if not (args.trial / "videos").is_dir():
-        sys.exit(f"run_speed: {args.trial} is not a trial folder (the shared balancing trial)")
+        parser.error(f"{args.trial} is not a trial folder (the shared balancing trial)")
     kctrack = [sys.executable, "-m", "kctrack", "run", str(args.trial), "--quiet"]
     variants = {
         "default (Lucas-Kanade, overlays in threads)": [],

@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
-import sys
 from pathlib import Path
 
 import cv2
@@ -49,7 +48,7 @@ def main() -> None:
     trial, out = args.trial, args.out
     calib = next((trial / "calibration").glob("*.toml"), None)
     if calib is None:
-        sys.exit(
+        parser.error(
             f"no trial at {trial}: give --trial a Pose2Sim trial folder (calibration/, pose/), "
             "for example the static trial of Pose2Sim's demo (S00_Demo_Session)"
         )

@@ -27,7 +27,7 @@ def test_an_example_without_its_data_says_where_to_get_it(tmp_path):
          "--out", str(tmp_path / "out")],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
-    assert proc.returncode == 1 and "Pose2Sim" in proc.stderr and "Traceback" not in proc.stderr
+    assert proc.returncode == 2 and "Pose2Sim" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "out").exists()
 
 
