@@ -227,12 +227,15 @@ def at_limits(run: Path) -> None:
     """The coordinates on a joint limit (within 1 deg) in more than 2 % of the images."""
     body = Body.from_urdf(run / "subject.urdf")
     table = read_pose_csv(run / "poses.csv", body)
-    lo = body.model.lowerPositionLimit[body.model.nq - body.nv + 6 :]
-    hi = body.model.upperPositionLimit[body.model.nq - body.nv + 6 :]
-    near = np.radians(1.0)
-    share = ((table.joints < lo + near) | (table.joints > hi - near)).mean(axis=0)
-    names = [c.name for c in body.coordinates]
-    shown = [f"{n} {100 * s:.0f} %" for n, s in zip(names, share, strict=True) if s > 0.02]
+    near = np.radians(1.0)  # [rad or m]
+    shown = []
+    for k, c in enumerate(body.coordinates):  # Body.limited_range: None for unbounded joints
+        limits = body.limited_range(c)
+        if limits is not None:
+            values = table.joints[:, k]
+            share = np.mean((values < limits[0] + near) | (values > limits[1] - near))
+            if share > 0.02:
+                shown.append(f"{c.name} {100 * share:.0f} %")
     print("on a joint limit in > 2 % of images: " + (", ".join(shown) or "none"))
 
 

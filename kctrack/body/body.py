@@ -7,7 +7,7 @@ frame ``f`` in its parent joint ``j``.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -247,22 +247,20 @@ class Body:
         base = self.base_placement
         return [oMi[p.joint_id].copy() if p.joint_id else base.copy() for p in self.parts]
 
-    def _at_generic_pose(self, jacobians: Callable[[], np.ndarray]) -> np.ndarray:
-        """``jacobians()``'s nonzero pattern at a seeded random configuration.
+    def _support_of(self, joint_ids: Sequence[int], columns: np.ndarray | None) -> np.ndarray:
+        """The WORLD Jacobians' nonzero pattern of ``joint_ids`` at a seeded random pose.
 
         A generic pose, where no column vanishes by accident; computed in a
         ``pin.Data`` of its own, so :attr:`data` keeps the last :meth:`forward`.
         """
-        workspace, self.data = self.data, self.model.createData()
-        try:
-            self.forward(self.random_configuration(np.random.default_rng(0)))
-            return np.any(jacobians() != 0.0, axis=1)
-        finally:
-            self.data = workspace
+        data = self.model.createData()
+        q = self.random_configuration(np.random.default_rng(0))
+        pin.computeJointJacobians(self.model, data, q)
+        return np.any(self._world_jacobians(joint_ids, columns, data) != 0.0, axis=1)
 
     def part_support(self) -> np.ndarray:
         """Mask ``(n_parts, nv)``: which tangent coordinates move each part."""
-        return self._at_generic_pose(self.part_jacobians)
+        return self._support_of([p.joint_id for p in self.parts], self._jacobian_columns)
 
     def coordinates_without_geometry(self) -> list[str]:
         """Pose-table joints that move no part with geometry: no pixel can ever show them."""
@@ -305,15 +303,18 @@ class Body:
         columns = None if self._joint_columns is None else self._joint_columns[ids]
         return self._world_jacobians(ids.tolist(), columns)
 
-    def _world_jacobians(self, joint_ids: Sequence[int], columns: np.ndarray | None) -> np.ndarray:
+    def _world_jacobians(
+        self, joint_ids: Sequence[int], columns: np.ndarray | None, data: pin.Data | None = None
+    ) -> np.ndarray:
+        data = self.data if data is None else data
         if columns is not None:
             # getJointJacobian(WORLD) of joint i is data.J on the columns that support i
-            out = self.data.J[None] * columns[:, None, :]
+            out = data.J[None] * columns[:, None, :]
         else:  # Pinocchio's own mimic joints: data.J spans the extended tangent
             out = np.zeros((len(joint_ids), 6, self.nv))
             for k, joint_id in enumerate(joint_ids):
                 if joint_id != 0:
-                    out[k] = pin.getJointJacobian(self.model, self.data, joint_id, pin.WORLD)
+                    out[k] = pin.getJointJacobian(self.model, data, joint_id, pin.WORLD)
         for m in self.mimics:  # chain rule through q_m = multiplier q_p + offset
             out[:, :, m.parent_idx_v] += m.multiplier * out[:, :, m.idx_v]
             out[:, :, m.idx_v] = 0.0
@@ -331,7 +332,7 @@ class Body:
 
     def joint_support(self) -> np.ndarray:
         """Mask ``(njoints, nv)``: which tangent coordinates move each joint's frame."""
-        return self._at_generic_pose(self.joint_jacobians)
+        return self._support_of(list(range(self.model.njoints)), self._joint_columns)
 
     def sample_surface(self, per_part: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
         """Seeded points on every part's mesh: part indices (N,), part-frame points (N, 3)."""

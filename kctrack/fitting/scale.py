@@ -81,22 +81,17 @@ class ScaleFit:
     #: the offsets' spread the images gave (:func:`~kctrack.fitting.landmarks.offset_spread`)
     spread: float = 0.0
 
-    def lengths(self) -> list[tuple[str, float, float]]:
-        """``(group, original, fitted)`` segment lengths [m] (the mean over the group's joints)."""
-        out = []
-        for g, name in enumerate(self.scaling.names):
-            L = float(np.mean(np.linalg.norm(self.scaling.t0[self.scaling.group == g], axis=1)))
-            out.append((name, L, L * float(self.factors[g])))
-        return out
-
     def segments(self) -> list[tuple[str, str, float, float, float, float]]:
-        """``(group, link, original [m], fitted [m], factor, factor_std)`` per segment group."""
-        return [
-            (name, link, before, after, float(factor), float(std))
-            for (name, before, after), link, factor, std in zip(
-                self.lengths(), self.scaling.links, self.factors, self.factor_std, strict=True
-            )
-        ]
+        """``(group, link, original [m], fitted [m], factor, factor_std)`` per segment group.
+
+        A group's length is the mean over its joints' offsets.
+        """
+        sc, out = self.scaling, []
+        for g, (name, link) in enumerate(zip(sc.names, sc.links, strict=True)):
+            L = float(np.mean(np.linalg.norm(sc.t0[sc.group == g], axis=1)))
+            factor = float(self.factors[g])
+            out.append((name, link, L, L * factor, factor, float(self.factor_std[g])))
+        return out
 
 
 @dataclass

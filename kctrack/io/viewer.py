@@ -84,10 +84,8 @@ def _frustum(camera: Camera) -> np.ndarray:
     return np.array(edges).T
 
 
-def scene_commands(
-    body: Body, rig: Rig, qs: list[np.ndarray], fps: float
-) -> tuple[list[bytes], np.ndarray]:
-    """The scene as packed meshcat commands, and the track's centre in W [m]."""
+def scene_commands(body: Body, rig: Rig, qs: list[np.ndarray], fps: float) -> list[bytes]:
+    """The scene as packed meshcat commands (module docstring)."""
     import meshcat.geometry as g
     import umsgpack
     from meshcat.animation import Animation, AnimationFrameVisualizer
@@ -149,8 +147,7 @@ def scene_commands(
         commands.append(SetTransform(C_T_label, path.append("label")))
     if len(qs) > 1:
         commands.append(SetAnimation(animation, play=True, repetitions=10_000))
-    packed = [umsgpack.packb(c.lower()) for c in commands]
-    return packed, centre
+    return [umsgpack.packb(c.lower()) for c in commands]
 
 
 def _sprite_classes() -> tuple[type, type]:
@@ -177,7 +174,7 @@ def write_viewer(
     title: str = "",
 ) -> None:
     """Write the self-contained player (module docstring); ``frames`` index ``qs``."""
-    packed, _ = scene_commands(body, rig, qs, fps)
+    packed = scene_commands(body, rig, qs, fps)
     encoded = ",".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in packed)
     caption = (
         f"{title or 'tracked body'}: images {frames[0]}..{frames[-1]} at {fps:g}/s; "

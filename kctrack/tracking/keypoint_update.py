@@ -12,6 +12,8 @@ detections agree on far from the body is refitted to them
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 
@@ -30,7 +32,7 @@ from kctrack.solver.terms.keypoints import MIN_SCALE as KEYPOINT_MIN_SCALE
 from kctrack.solver.terms.rest_pose import rest_prior, rest_weight
 from kctrack.tracking.frame_result import FrameResult
 from kctrack.tracking.lost_chains import refit_lost
-from kctrack.tracking.options import TrackerOptions
+from kctrack.tracking.options import KEYPOINT_STEP_SIGMA, TrackerOptions
 from kctrack.tracking.pose_filter import MAX_DRIFT, PoseFilter, marginalize
 
 #: the smoother's inputs of a frame: the displacement-only estimate, the previous pose's
@@ -49,12 +51,17 @@ class KeypointUpdate:
         keypoints: BodyKeypoints,
         options: TrackerOptions,
         solve: LimitedStep,
-        loops: tuple[LoopSettings, LoopSettings],
+        loop: LoopSettings,
     ) -> None:
         self.body, self.rig, self.packed_rig = body, rig, packed_rig
         self.keypoints, self.options, self.solve = keypoints, options, solve
-        #: the loop of a fit from afar, and of an update next to its optimum
-        self.fit_loop, self.update_loop = loops
+        # the update starts next to its optimum: one scale estimate is enough, and it
+        # relinearises only while its step exceeds KEYPOINT_STEP_SIGMA; a fit from afar
+        # (no displacements this frame) runs to convergence
+        self.fit_loop = dataclasses.replace(loop, scale_iterations=1)
+        self.update_loop = dataclasses.replace(
+            self.fit_loop, step_sigma_tolerance=KEYPOINT_STEP_SIGMA
+        )
         self.joint_support = body.joint_support()
         self.joints = np.unique(keypoints.joint)
         self.rest = rest_prior(body)  # at weight 1, scaled each frame

@@ -18,7 +18,6 @@ Frame f -> f + 1. Pixels ``x`` of image f are associated with surface points
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -38,7 +37,7 @@ from kctrack.solver.terms import GaussianTerm, PixelTerm
 from kctrack.tracking.frame_result import CovarianceInputs, FrameResult, camera_medians
 from kctrack.tracking.keypoint_update import KeypointUpdate, SmootherInputs
 from kctrack.tracking.motion_prior import StepFilter
-from kctrack.tracking.options import KEYPOINT_STEP_SIGMA, TrackerOptions
+from kctrack.tracking.options import TrackerOptions
 from kctrack.tracking.pixel_coverage import PixelCoverage
 
 
@@ -85,18 +84,12 @@ class Tracker:
         self._stages = self._root_first_stages()
         self._names = body.tangent_names()
         self._loop = LoopSettings(**{f.name: getattr(o, f.name) for f in fields(LoopSettings)})
-        # the keypoint stage starts next to its optimum: one scale estimate is enough
-        self._keypoint_loop = dataclasses.replace(self._loop, scale_iterations=1)
-        self._update_loop = dataclasses.replace(
-            self._keypoint_loop, step_sigma_tolerance=KEYPOINT_STEP_SIGMA
-        )
         #: the keypoint map on this body (None: displacements only)
         self.keypoints = keypoints
         self._update: KeypointUpdate | None = None
         if keypoints is not None:
-            loops = (self._keypoint_loop, self._update_loop)
             self._update = KeypointUpdate(
-                body, rig, self._packed_rig, keypoints, self.options, self._solve, loops
+                body, rig, self._packed_rig, keypoints, self.options, self._solve, self._loop
             )
         self.restart(q0, start_covariance)
 
