@@ -96,6 +96,20 @@ class Camera:
         rvec = cv2.Rodrigues(R)[0].ravel()
         return cls(name, size, K, np.zeros(5) if distortion is None else distortion, rvec, -R @ eye)
 
+    def moved(self, epsilon: np.ndarray) -> Camera:
+        r"""The camera moved by ``epsilon`` (6,) = (rotation [rad], translation [m]) in its frame.
+
+        :math:`X_c' = \exp([\epsilon_\theta]_\times) X_c + \epsilon_t`, i.e.
+        :math:`R' = \exp([\epsilon_\theta]_\times) R` and
+        :math:`t' = \exp([\epsilon_\theta]_\times) t + \epsilon_t`; the
+        intrinsics and distortion are kept.
+        """
+        turn = cv2.Rodrigues(np.asarray(epsilon[:3], float).reshape(3, 1))[0]
+        R = turn @ self.R
+        t = turn @ self.tvec + np.asarray(epsilon[3:], float)
+        return Camera(self.name, self.size, self.matrix.copy(), self.distortion.copy(),
+                      cv2.Rodrigues(R)[0].ravel(), t)  # fmt: skip
+
     # ------------------------------------------------------------- geometry
     @property
     def center(self) -> np.ndarray:

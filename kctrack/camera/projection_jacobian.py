@@ -62,17 +62,39 @@ def dx_distort(xn: np.ndarray, dist: np.ndarray) -> np.ndarray:
     return out
 
 
+def _pixel_jacobian_wrt_camera_point(camera: Camera, points_c: np.ndarray) -> np.ndarray:
+    """d(distorted pixel)/d(camera-frame point), ``(N, 3) -> (N, 2, 3)`` [px/m]."""
+    P = dx_project_z1(points_c)
+    K2 = camera.matrix[:2, :2]
+    if np.any(camera.distortion):
+        xn = points_c[:, :2] / points_c[:, 2:3]
+        return K2 @ dx_distort(xn, camera.distortion) @ P
+    return K2 @ P
+
+
+def pixel_jacobian_wrt_camera(camera: Camera, points_o: np.ndarray) -> np.ndarray:
+    r"""d(distorted pixel)/d(camera motion), ``(N, 3) -> (N, 2, 6)`` [px/rad, px/m].
+
+    The camera moves by :math:`\epsilon = (\epsilon_\theta, \epsilon_t)` in its
+    own frame, :math:`X_c' = \exp([\epsilon_\theta]_\times) X_c + \epsilon_t`
+    (:meth:`Camera.moved`), so :math:`\partial X_c' / \partial \epsilon =
+    [-[X_c]_\times \; I]` and the pixel's Jacobian is the point's one (eq. 7
+    with distortion) times it. Precondition: every point in front of the camera.
+    """
+    points_c = camera.to_camera(points_o)
+    A = np.zeros((len(points_c), 3, 6))
+    x, y, z = points_c[:, 0], points_c[:, 1], points_c[:, 2]
+    A[:, 0, 1], A[:, 0, 2] = z, -y  # -[X_c]x
+    A[:, 1, 0], A[:, 1, 2] = -z, x
+    A[:, 2, 0], A[:, 2, 1] = y, -x
+    A[:, :, 3:] = np.eye(3)
+    return _pixel_jacobian_wrt_camera_point(camera, points_c) @ A
+
+
 def pixel_jacobian_wrt_point(camera: Camera, points_o: np.ndarray) -> np.ndarray:
     r"""C^c of eq. (7) extended by distortion: d(distorted pixel)/d(world point).
 
     ``(N, 3) -> (N, 2, 3)`` in [px/m]. Precondition: every point in front of
     the camera (see :meth:`Camera.in_front`).
     """
-    points_c = camera.to_camera(points_o)
-    P = dx_project_z1(points_c)
-    K2 = camera.matrix[:2, :2]
-    if np.any(camera.distortion):
-        xn = points_c[:, :2] / points_c[:, 2:3]
-        KD = K2 @ dx_distort(xn, camera.distortion)
-        return KD @ P @ camera.R
-    return K2 @ P @ camera.R
+    return _pixel_jacobian_wrt_camera_point(camera, camera.to_camera(points_o)) @ camera.R

@@ -26,6 +26,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default="lk",
         help="displacements: Lucas-Kanade at the body's pixels (default) or DIS dense flow",
     )
+    p.add_argument(
+        "--refine-cameras",
+        action="store_true",
+        help="refine each camera's rotation and translation from the person first; writes "
+        "calibration.toml and cameras.csv",
+    )
     p.add_argument("--no-overlays", action="store_true", help="no overlay videos (faster)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--quiet", action="store_true", help="no progress")
@@ -51,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
         "subject.urdf",
         "viewer.html",
         "keypoint_map.toml",
+        *(("calibration.toml", "cameras.csv") if args.refine_cameras else ()),
     )
     for source in (args.trial, args.static):
         inside = source is not None and Path(source).resolve() in [
@@ -67,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
         keypoint_map=args.keypoint_map,
         flow=RegionFlowSettings(method=args.flow),
         overlays=not args.no_overlays,
+        refine_cameras=args.refine_cameras,
     )
     t0 = time.perf_counter()
     with locked(out):
@@ -76,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
         f"{figures['pixels']} pixels per image (median), keypoint residual "
         f"{figures['keypoint_residual']:.1f} px (median); wrote {out}/"
         + "{poses.csv, keypoints.trc, angles.mot, body.bvh, viewer.html, report.png"
+        + (", calibration.toml, cameras.csv" if settings.refine_cameras else "")
         + (", overlay/}" if settings.overlays else "}")
     )
     if figures["restarts"]:

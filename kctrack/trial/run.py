@@ -9,6 +9,8 @@
    inside the body's box only (:mod:`kctrack.trial.body_flow`), and the
    tracker fuses those displacements with the next image's keypoints. Two
    images per camera are in memory at a time.
+   With ``--refine-cameras``, the cameras are first refined from the person
+   (:mod:`kctrack.trial.cameras`) and the trial is tracked with them.
 5. The outputs of contract section 7 (and ``segment_lengths.csv`` when
    scaled, :mod:`kctrack.io.segment_lengths`): overlay videos, pose CSV, TRC and MOT
    written frame by frame as the track goes (:mod:`kctrack.io.track_stream`),
@@ -33,7 +35,8 @@ from kctrack.data import body_urdf
 from kctrack.fitting.landmarks import fitted_map
 from kctrack.fitting.start_pose import fit_start_pose
 from kctrack.io.bvh import write_bvh
-from kctrack.io.calibration import read_calibration
+from kctrack.io.calibration import read_calibration, write_calibration
+from kctrack.io.camera_changes import write_camera_changes
 from kctrack.io.keypoint_map import load_keypoint_map, write_keypoint_map
 from kctrack.io.openpose import KeypointFolders
 from kctrack.io.pose_table import PoseTable
@@ -53,6 +56,7 @@ from kctrack.tracking.sequence import (
 )
 from kctrack.tracking.tracker import Tracker
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings
+from kctrack.trial.cameras import refine_trial_cameras
 from kctrack.trial.frame_loop import say, track_images
 from kctrack.trial.inputs import (
     Used,
@@ -88,6 +92,7 @@ class RunSettings:
     tracker: TrackerOptions = field(default_factory=TrackerOptions)
     smooth_seconds: float = 2.0
     overlays: bool = True
+    refine_cameras: bool = False
 
 
 def run_trial(
@@ -212,6 +217,11 @@ def _run_trial(
     else:
         kmap = load_keypoint_map(skeleton, body)  # on the scaled body
     kp = kmap.on_body(body)
+    refined = None
+    if settings.refine_cameras:  # then tracked with the refined cameras
+        tracked = [f for f in folders.frames if start <= f <= last and trial.in_range(f)]
+        refined = refine_trial_cameras(body, rig, kp, folders, tracked, say)
+        before, rig = rig, refined.rig
     fit0 = fit_start_pose(body, rig, kp, folders.detections(start))
     tracker = Tracker(body, rig, fit0.q, settings.tracker, kp, fit0.covariance)
     regions = BodyRegions(body)
@@ -265,6 +275,16 @@ def _run_trial(
                 write_segment_lengths(out / "segment_lengths.csv", fit.segments())
             if fit is not None and settings.landmarks:
                 write_keypoint_map(out / "keypoint_map.toml", kmap)
+            if refined is not None:
+                write_calibration(out / "calibration.toml", rig)
+                write_camera_changes(
+                    out / "cameras.csv",
+                    before.names,
+                    refined.rotation_deg,
+                    refined.translation_mm,
+                    refined.before_px,
+                    refined.after_px,
+                )
             workers = max(1, min(len(rig), os.cpu_count() or 1))
             with (
                 TrackWriter(out, body, names, fps, expected) as rows,

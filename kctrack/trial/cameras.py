@@ -1,0 +1,80 @@
+"""``kctrack run --refine-cameras``: the trial's images that refine the cameras, and the report.
+
+Up to :data:`IMAGES` images spread evenly over the tracked range (those with
+keypoints in two cameras) are fitted one by one (the start fit,
+:mod:`kctrack.fitting.start_pose`), then the cameras and those poses are
+refined together (:mod:`kctrack.fitting.cameras`). The trial is then tracked
+with the refined cameras.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from kctrack.body.body import Body
+from kctrack.camera.rig import Rig
+from kctrack.fitting.cameras import (
+    MIN_IMAGES,
+    CameraRefinement,
+    CameraRefinementError,
+    refine_cameras,
+)
+from kctrack.fitting.start_pose import StartPoseError, fit_start_pose
+from kctrack.io.openpose import KeypointFolders
+from kctrack.keypoints.keypoint_map import BodyKeypoints
+
+#: images the refinement uses at most, spread over the trial
+IMAGES = 30
+
+
+def refinement_images(folders: KeypointFolders, candidates: list[int]) -> list[int]:
+    """Up to :data:`IMAGES` of ``candidates`` with keypoints in two cameras, evenly spread."""
+    usable = [f for f in candidates if folders.cameras_with_detections(f) >= 2]
+    if len(usable) <= IMAGES:
+        return usable
+    picks = np.linspace(0, len(usable) - 1, IMAGES).round().astype(int)
+    return [usable[k] for k in picks]
+
+
+def refine_trial_cameras(
+    body: Body,
+    rig: Rig,
+    kp: BodyKeypoints,
+    folders: KeypointFolders,
+    candidates: list[int],
+    say: Callable[[str], None],
+) -> CameraRefinement:
+    """The refined cameras of the trial (module doc); says what changed."""
+    frames, starts, mapped = [], [], []
+    for f in refinement_images(folders, candidates):
+        detections = folders.detections(f)
+        try:
+            starts.append(fit_start_pose(body, rig, kp, detections, starts=2).q)
+        except StartPoseError:
+            continue
+        frames.append(f)
+        mapped.append([kp.select(p) if p.size else np.zeros((0, len(kp), 3)) for p in detections])
+    if len(frames) < MIN_IMAGES:
+        raise CameraRefinementError(
+            f"cannot refine the cameras: {len(frames)} image(s) with a person fitted in two "
+            f"cameras; refining needs {MIN_IMAGES}"
+        )
+    result = refine_cameras(body, rig, kp, mapped, starts)
+    changes = ", ".join(
+        f"{name} {a:.2f} deg {t:.0f} mm ({b:.1f} -> {c:.1f} px)"
+        for name, a, t, b, c in zip(
+            rig.names,
+            result.rotation_deg,
+            result.translation_mm,
+            result.before_px,
+            result.after_px,
+            strict=True,
+        )  # fmt: skip
+    )
+    say(
+        f"cameras refined on {len(frames)} images in {result.rounds} rounds (calibration.toml, "
+        f"cameras.csv): {changes}"
+    )
+    return result
