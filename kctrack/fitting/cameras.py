@@ -25,9 +25,10 @@ common motion of all cameras (below) taken out.
 **The gauge.** The keypoints see the cameras only relative to the body: a
 rigid motion of every camera together with the body changes no residual.
 The body's segment lengths fix the scale; the rest is fixed after the last
-round by moving the refined rig rigidly onto the given one (Kabsch on each
-camera's optical centre and the tips of its unit axes), so that the world
-frame is the given calibration's and no change common to all cameras is made.
+round by moving the refined rig rigidly onto the given one (a robust Kabsch
+on each camera's optical centre and the tips of its unit axes, :func:`_align_to`),
+so that the world frame is the given calibration's, no change common to all
+cameras is made, and the cameras that did not move define the world.
 """
 
 from __future__ import annotations
@@ -153,22 +154,35 @@ def _camera_step(
 
 
 def _align_to(rig: list[Camera], given: Rig) -> tuple[list[Camera], pin.SE3]:
-    """``rig`` moved rigidly onto ``given`` (the gauge, module doc), and that world motion."""
+    """``rig`` moved rigidly onto ``given`` (the gauge, module doc), and that world motion.
+
+    Each camera's marks (its optical centre and the tips of its unit axes) are
+    weighed by a Cauchy weight of how far they stay from the given ones, so
+    that the cameras that did not move define the world and one camera that
+    did shows its whole change (reweighted 10 times, scale floored at 1 mm).
+    """
 
     def marks(cameras: list[Camera]) -> np.ndarray:
-        return np.concatenate([c.center + np.r_[np.zeros((1, 3)), c.R] for c in cameras])
+        return np.stack([c.center + np.r_[np.zeros((1, 3)), c.R] for c in cameras])
 
-    moved, target = marks(rig), marks(list(given))
-    mc, tc = moved.mean(axis=0), target.mean(axis=0)
-    turn, _ = Rotation.align_vectors(target - tc, moved - mc)
-    Rg = turn.as_matrix()
-    tg = tc - Rg @ mc  # world motion X -> Rg X + tg
+    moved, target = marks(rig), marks(list(given))  # (C, 4, 3)
+    weights = np.ones(len(rig))
+    for _ in range(10):
+        w = np.repeat(weights, 4)
+        a, b = moved.reshape(-1, 3), target.reshape(-1, 3)
+        mc, tc = np.average(a, axis=0, weights=w), np.average(b, axis=0, weights=w)
+        turn, _ = Rotation.align_vectors(b - tc, a - mc, weights=w)
+        Rg = turn.as_matrix()
+        tg = tc - Rg @ mc  # world motion X -> Rg X + tg
+        misfit = np.linalg.norm(moved @ Rg.T + tg - target, axis=2).mean(axis=1)
+        scale = max(float(np.median(misfit)), 1e-3)
+        weights = 1.0 / (1.0 + (misfit / scale) ** 2)
     out = []
     for c in rig:
         R = c.R @ Rg.T
         center = Rg @ c.center + tg
-        out.append(Camera(c.name, c.size, c.matrix, c.distortion, cv2.Rodrigues(R)[0].ravel(),
-                          -R @ center))  # fmt: skip
+        rvec = cv2.Rodrigues(R)[0].ravel()
+        out.append(Camera(c.name, c.size, c.matrix, c.distortion, rvec, -R @ center))
     return out, pin.SE3(Rg, tg)
 
 

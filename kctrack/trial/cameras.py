@@ -38,6 +38,25 @@ def refinement_images(folders: KeypointFolders, candidates: list[int]) -> list[i
     return [usable[k] for k in picks]
 
 
+def check_refinement_inputs(rig: Rig, folders: KeypointFolders, candidates: list[int]) -> None:
+    """Refuse, before anything is fitted, images or a camera too few to refine from."""
+    frames = refinement_images(folders, candidates)
+    if len(frames) < MIN_IMAGES:
+        raise CameraRefinementError(
+            f"cannot refine the cameras: {len(frames)} image(s) with keypoints in two cameras; "
+            f"refining needs {MIN_IMAGES}"
+        )
+    seen = np.zeros(len(rig), int)
+    for f in frames:
+        for c, people in enumerate(folders.detections(f)):
+            seen[c] += bool(people.size) and bool(((people[:, :, 2] > 0).sum(axis=1) >= 3).any())
+    for c in np.flatnonzero(seen < MIN_IMAGES):
+        raise CameraRefinementError(
+            f"cannot refine camera {rig.names[c]}: it sees a person in {seen[c]} of the "
+            f"{len(frames)} images used; refining needs {MIN_IMAGES}"
+        )
+
+
 def refine_trial_cameras(
     body: Body,
     rig: Rig,

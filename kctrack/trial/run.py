@@ -56,7 +56,7 @@ from kctrack.tracking.sequence import (
 )
 from kctrack.tracking.tracker import Tracker
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings
-from kctrack.trial.cameras import refine_trial_cameras
+from kctrack.trial.cameras import check_refinement_inputs, refine_trial_cameras
 from kctrack.trial.frame_loop import say, track_images
 from kctrack.trial.inputs import (
     Used,
@@ -172,6 +172,9 @@ def _run_trial(
         a, b = trial.frame_range
         notes.append(f"images {a} to {b - 1} only, as Config.toml's frame_range = [{a}, {b}] says")
     warnings += image_warnings(start, last, images, folders, trial)
+    tracked = [f for f in folders.frames if start <= f <= last and trial.in_range(f)]
+    if settings.refine_cameras:
+        check_refinement_inputs(rig, folders, tracked)
     for line in [*notes, *(f"warning: {w}" for w in warnings)]:
         say(line)
     subject = out / "subject.urdf"
@@ -219,7 +222,6 @@ def _run_trial(
     kp = kmap.on_body(body)
     refined = None
     if settings.refine_cameras:  # then tracked with the refined cameras
-        tracked = [f for f in folders.frames if start <= f <= last and trial.in_range(f)]
         refined = refine_trial_cameras(body, rig, kp, folders, tracked, say)
         before, rig = rig, refined.rig
     fit0 = fit_start_pose(body, rig, kp, folders.detections(start))
