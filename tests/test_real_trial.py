@@ -69,3 +69,17 @@ def test_run_fits_each_cameras_detections_of_the_real_trial(tmp_path, capsys):
     # the whole trial); the bounds are those with a quarter more
     for median, bound in zip(medians, (22.0, 12.0, 24.5, 15.5), strict=True):
         assert median < bound
+
+
+def test_refined_cameras_fit_each_cameras_detections_of_the_real_trial_closer(tmp_path, capsys):
+    """``--refine-cameras`` on the same stretch: the body, seen through the refined cameras
+    (``OUT/calibration.toml``), lies nearer every camera's detections."""
+    trial = stretch(tmp_path / "trial")
+    out = tmp_path / "out"
+    assert kctrack(["run", str(trial), "--refine-cameras", "--no-overlays", "--out", str(out)]) == 0
+    shutil.copy(out / "calibration.toml", trial / "calibration" / "Calib_qualisys.toml")
+    medians = camera_medians(trial, out)
+    # measured: 8.7, 7.2, 10.2, 9.5 px (17.9, 9.4, 19.6, 12.4 with the given calibration,
+    # above); the bounds are those with a quarter more
+    for median, bound in zip(medians, (11.0, 9.0, 12.5, 12.0), strict=True):
+        assert median < bound
