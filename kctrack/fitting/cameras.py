@@ -83,7 +83,7 @@ def _change(given: Camera, refined: Camera) -> tuple[float, float]:
     return angle, float(np.linalg.norm(refined.center - given.center) * 1000)
 
 
-def _chosen_views(
+def chosen_views(
     kp: BodyKeypoints, rig: Rig, q: np.ndarray, body: Body, mapped: list[np.ndarray]
 ) -> list[np.ndarray | None]:
     """Per camera the person nearest the body's projection at ``q``, sides as predicted."""
@@ -229,7 +229,7 @@ def refine_cameras(
     given = rig
     cameras = list(rig)
     qs = [q.copy() for q in starts]
-    views = [_chosen_views(kp, rig, q, body, m) for q, m in zip(qs, detections, strict=True)]
+    views = [chosen_views(kp, rig, q, body, m) for q, m in zip(qs, detections, strict=True)]
     check_coverage(rig, views)
     before = _median_residuals(body, kp, rig, qs, views)
     done, previous = 0, cameras
@@ -237,7 +237,7 @@ def refine_cameras(
         done += 1
         current = Rig(cameras)
         for i, m in enumerate(detections):  # the poses, cameras held
-            views[i] = _chosen_views(kp, current, qs[i], body, m)
+            views[i] = chosen_views(kp, current, qs[i], body, m)
             qs[i] = fit_keypoints(body, keypoint_term(kp, current, views[i]), qs[i], rounds=2)[0]
         world = [kp.world_points(body, q) for q in qs]
         for c in range(len(cameras)):  # each camera, poses held

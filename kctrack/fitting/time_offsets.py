@@ -1,0 +1,330 @@
+r"""Each camera's time offset against the first camera, from the tracked person.
+
+Camera ``c``'s image ``j`` shows the moment of the first camera's image
+:math:`j + \delta_c` (contract section 8; :math:`\delta_0 = 0`). The body's
+keypoints :math:`X(\tau)` are known on the first camera's clock at its
+images (a pose fitted per image) and taken piecewise linear in between. Each
+offset minimises its camera's robust keypoint cost
+
+.. math::
+
+    E_c(\delta) = \sum_{j, k} w_{jk}\, \rho\big(\| \pi_c(X_k(j + \delta)) - u_{jk} \|\big),
+
+by Gauss-Newton on the scalar :math:`\delta`, whose derivative is the
+pixel velocity of the paper's eq. (7)-(8),
+:math:`\partial \pi_c / \partial \delta = C^c(X)\, \dot X` with
+:math:`\dot X = X_{a+1} - X_a` on :math:`[a, a + 1]`
+(:func:`offset_residuals`). A camera late by more than an image is first
+placed by the whole-image shift of least cost (within :data:`SEARCH` images).
+
+The poses and the offsets are then refined by blocks: the poses refitted with
+every camera's keypoints taken at its offset (:class:`ShiftedKeypoints`), the
+offsets re-estimated one camera after the other (each against poses fitted
+without its keypoints when there are three cameras or more), until no
+offset moves by :data:`TOLERANCE` in a round. The standard
+deviation is the jackknife's over 5 blocks of consecutive images, which,
+unlike the Gauss-Newton curvature, does not take the errors of neighbouring
+images for independent.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+from kctrack.body.body import Body
+from kctrack.camera.camera import Camera
+from kctrack.camera.projection_jacobian import pixel_jacobian_wrt_point
+from kctrack.camera.rig import Rig
+from kctrack.exceptions import KctrackError
+from kctrack.fitting.cameras import chosen_views
+from kctrack.fitting.start_pose import fit_keypoints, fit_start_pose, keypoint_term
+from kctrack.keypoints.keypoint_map import BodyKeypoints
+from kctrack.solver.robust import DEFAULT_K, robust_weights, scale_from_median
+
+#: whole-image shifts tried first, either way [images]
+SEARCH = 10
+#: at least this many images must overlap; an offset less certain than this is refused
+MIN_IMAGES = 20
+MAX_STD = 0.25
+BLOCKS = 5
+#: images the track is smoothed over before offsets are measured against it
+WINDOW = 9
+#: rounds stop when no offset moves more than this in one [images]
+TOLERANCE = 0.005
+
+
+class SyncError(KctrackError):
+    """The trial cannot determine a camera's time offset."""
+
+
+@dataclass(frozen=True)
+class TimeOffsets:
+    """Per camera the offset [images] (first camera 0) and its standard deviation."""
+
+    offsets: np.ndarray
+    std: np.ndarray
+    rounds: int
+
+
+class ShiftedKeypoints:
+    """Detections on the first camera's clock: camera ``c`` read at its image ``t - offset[c]``.
+
+    A fractional image is interpolated linearly between the camera's two
+    nearest images, person by person (each person of the nearer image with
+    the other image's person nearest to it; a keypoint detected in only one
+    of the two is the nearer image's). ``source(c, j)`` gives camera ``c``'s
+    people ``(P, K, 3)`` in its image ``j``; ``counts`` its number of images.
+    """
+
+    def __init__(self, source, counts: list[int], offsets: np.ndarray) -> None:
+        self.source, self.counts, self.offsets = source, list(counts), np.asarray(offsets, float)
+
+    def camera(self, c: int, t: int) -> np.ndarray:
+        """Camera ``c``'s people at the first camera's image ``t`` (module doc)."""
+        tau = t - self.offsets[c]
+        a = int(np.floor(tau + 1e-9))
+        w = tau - a
+        near, far = (a, a + 1) if w <= 0.5 else (a + 1, a)
+        if not 0 <= near < self.counts[c]:
+            return np.zeros((0, 0, 3))
+        people = self.source(c, near)
+        if w < 1e-9 or w > 1 - 1e-9 or not people.size or not 0 <= far < self.counts[c]:
+            return people
+        other = self.source(c, far)
+        if not other.size:
+            return people
+        share = min(w, 1 - w)  # of the far image
+        out = people.copy()
+        for p, person in enumerate(people):
+            both = (person[None, :, 2] > 0) & (other[:, :, 2] > 0)
+            d = np.linalg.norm(person[None, :, :2] - other[:, :, :2], axis=2)
+            score = [
+                np.median(d[i][both[i]]) if both[i].any() else np.inf for i in range(len(other))
+            ]
+            i = int(np.argmin(score))
+            if np.isfinite(score[i]):
+                ok = both[i]
+                out[p, ok, :2] = (1 - share) * person[ok, :2] + share * other[i, ok, :2]
+        return out
+
+    def detections(self, t: int) -> list[np.ndarray]:
+        """Per camera the people at the first camera's image ``t``."""
+        return [self.camera(c, t) for c in range(len(self.counts))]
+
+    def cameras_with_detections(self, t: int) -> int:
+        """How many cameras see a person with a keypoint at image ``t``."""
+        return sum(1 for p in self.detections(t) if p.size and (p[:, :, 2] > 0).any())
+
+
+def smoothed(points: list[np.ndarray]) -> np.ndarray:
+    """Keypoint positions ``(T, K, 3)`` smoothed over :data:`WINDOW` images (Savitzky-Golay).
+
+    Each image's pose carries its own noise, and the pixel velocity is the
+    difference of two neighbours: unsmoothed, the noise of the position a
+    residual is taken at is also in its derivative, with the opposite sign,
+    and biases every offset the same way (measured: +0.04 to +0.14 image at
+    1 px keypoint noise on rendered data).
+    """
+    points = np.asarray(points)
+    if len(points) < WINDOW:
+        return points
+    return savgol_filter(points, WINDOW, 2, axis=0)
+
+
+def overlap(counts: list[int], offsets: np.ndarray) -> range:
+    """The first camera's images at which every camera has an image (whole-image shifts)."""
+    shifts = np.round(offsets).astype(int)
+    first = max(int(s) for s in shifts)
+    last = min(n - 1 + int(s) for n, s in zip(counts, shifts, strict=True))
+    return range(max(first, 0), last + 1)
+
+
+def offset_residuals(
+    camera: Camera, track: np.ndarray, image: np.ndarray, index: np.ndarray, uv: np.ndarray,
+    delta: float,
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Residuals ``(N, 2)`` [px] of camera image ``image`` (N,) at offset ``delta``, and d/d delta.
+
+    ``track`` ``(T, K, 3)`` holds the keypoints at the first camera's images
+    ``0 .. T-1``; rows outside it or behind the camera are NaN.
+    """
+    tau = image + delta
+    a = np.floor(tau).astype(int)
+    inside = (a >= 0) & (a + 1 < len(track))
+    r = np.full(uv.shape, np.nan)
+    dr = np.full(uv.shape, np.nan)
+    if not inside.any():
+        return r, dr
+    a_in, k_in = a[inside], index[inside]
+    w = (tau[inside] - a_in)[:, None]
+    X0, X1 = track[a_in, k_in], track[a_in + 1, k_in]
+    X = (1 - w) * X0 + w * X1
+    front = camera.in_front(X)
+    rows = np.flatnonzero(inside)[front]
+    X, velocity = X[front], (X1 - X0)[front]
+    r[rows] = camera.project(X) - uv[rows]
+    dr[rows] = np.einsum("nij,nj->ni", pixel_jacobian_wrt_point(camera, X), velocity)
+    return r, dr
+
+
+def _estimate(
+    camera: Camera, track: np.ndarray, obs: tuple, delta: float, iterations: int = 8
+) -> float:
+    r"""Robust Gauss-Newton on one camera's offset from ``delta``, with a constant image shift.
+
+    The shift :math:`b` (2,) [px] is a nuisance unknown beside :math:`\delta`:
+    a small error of the camera's calibration moves every keypoint alike, and
+    where the person keeps moving one way in the image it would otherwise be
+    taken for a time offset.
+    """
+    image, index, uv, conf = obs
+    bias = np.zeros(2)
+    for _ in range(iterations):
+        r, dr = offset_residuals(camera, track, image, index, uv, delta)
+        ok = np.isfinite(r).all(axis=1) & np.isfinite(dr).all(axis=1)
+        if ok.sum() < 10:
+            break
+        r = r[ok] + bias
+        norms = np.linalg.norm(r, axis=1)
+        sigma = scale_from_median(float(np.median(norms)), 0.05)
+        w = conf[ok] * robust_weights(norms, DEFAULT_K["cauchy"] * sigma, "cauchy")
+        J = np.concatenate([dr[ok][:, :, None], np.broadcast_to(np.eye(2), (ok.sum(), 2, 2))], 2)
+        H = np.einsum("n,nai,naj->ij", w, J, J)
+        g = np.einsum("n,nai,na->i", w, J, r)
+        if np.linalg.cond(H) > 1e12:
+            break
+        step = -np.linalg.solve(H, g)
+        delta += float(np.clip(step[0], -0.5, 0.5))
+        bias += step[1:]
+        if abs(step[0]) < 1e-4:
+            break
+    return delta
+
+
+def _cost(camera: Camera, track: np.ndarray, obs: tuple, delta: float) -> float:
+    """The median residual [px] of one camera at ``delta`` (the whole-image search's cost)."""
+    r, _ = offset_residuals(camera, track, obs[0], obs[1], obs[2], delta)
+    norms = np.linalg.norm(r, axis=1)
+    norms = norms[np.isfinite(norms)]
+    return float(np.median(norms)) if len(norms) >= 10 else np.inf
+
+
+def _observations(views: list[list[np.ndarray | None]], c: int, frames: range, offset: float):
+    """Camera ``c``'s chosen detections as (camera image, keypoint, uv, confidence) rows."""
+    image, index, uv, conf = [], [], [], []
+    for t, per_camera in zip(frames, views, strict=True):
+        view = per_camera[c]
+        if view is None:
+            continue
+        rows = np.flatnonzero(view[:, 2] > 0)
+        image.append(np.full(len(rows), t - offset))  # the camera's own (fractional) image
+        index.append(rows)
+        uv.append(view[rows, :2])
+        conf.append(view[rows, 2])
+    if not image:
+        return np.zeros(0), np.zeros(0, int), np.zeros((0, 2)), np.zeros(0)
+    return np.concatenate(image), np.concatenate(index), np.concatenate(uv), np.concatenate(conf)
+
+
+def _track(
+    body: Body,
+    rig: Rig,
+    kp: BodyKeypoints,
+    source: ShiftedKeypoints,
+    frames: range,
+    qs: list[np.ndarray],
+    without: int | None,
+) -> tuple[list[np.ndarray], list[list[np.ndarray | None]]]:
+    """Poses at ``frames`` fitted without camera ``without``'s keypoints, and every camera's views.
+
+    Each pose starts from ``qs`` (when it has one per image) or the last one.
+    """
+    out, views = [], []
+    q = None
+    for n, t in enumerate(frames):
+        detections = source.detections(t)
+        mapped = [kp.select(p) if p.size else np.zeros((0, len(kp), 3)) for p in detections]
+        used = [np.zeros((0, len(kp), 3)) if c == without else m for c, m in enumerate(mapped)]
+        start = qs[n] if len(qs) == len(frames) else q
+        if start is None:
+            others = [np.zeros((0, 0, 3)) if c == without else d for c, d in enumerate(detections)]
+            start = fit_start_pose(body, rig, kp, others, starts=2).q
+        view = chosen_views(kp, rig, start, body, used)
+        q = fit_keypoints(body, keypoint_term(kp, rig, view), start, rounds=1)[0]
+        out.append(q)
+        views.append(chosen_views(kp, rig, q, body, mapped))
+    return out, views
+
+
+def estimate_offsets(
+    body: Body, rig: Rig, kp: BodyKeypoints, source, counts: list[int], rounds: int = 12
+) -> TimeOffsets:
+    """Each camera's offset against the first and its standard deviation (module doc).
+
+    ``source(c, j)``: camera ``c``'s people ``(P, K, 3)`` in its image ``j``
+    (:meth:`BodyKeypoints.select` maps them); ``counts`` per camera its number
+    of images. With three cameras or more, a camera's offset is measured
+    against the poses the others give (so it does not pull them its way);
+    with two, against poses fitted to both.
+    """
+    offsets = np.zeros(len(rig))
+    starts: dict[int, list[np.ndarray]] = {}
+    tracks: dict[int, tuple[np.ndarray, list, range]] = {}
+    done = 0
+    for done in range(1, rounds + 1):
+        frames = overlap(counts, offsets)
+        if len(frames) < MIN_IMAGES:
+            raise SyncError(
+                f"cannot synchronise the cameras: {len(frames)} images overlap in time; "
+                f"synchronising needs {MIN_IMAGES}"
+            )
+        moved = 0.0
+        for c in range(1, len(rig)):  # Gauss-Seidel: each camera with the others' newest
+            frames = overlap(counts, offsets)
+            shifted = ShiftedKeypoints(source, counts, offsets)
+            without = c if len(rig) >= 3 else None
+            qs, views = _track(body, rig, kp, shifted, frames, starts.get(c, []), without)
+            starts[c] = qs
+            track = np.full((frames.stop, len(kp), 3), np.nan)
+            track[frames.start :] = smoothed([kp.world_points(body, q) for q in qs])
+            tracks[c] = (track, views, frames)
+            obs = _observations(views, c, frames, offsets[c])
+            guess = offsets[c]
+            if done == 1:  # the whole-image shift of least cost first
+                shifts = range(-SEARCH, SEARCH + 1)
+                costs = [_cost(rig.cameras[c], track, obs, float(s)) for s in shifts]
+                guess = float(shifts[int(np.argmin(costs))])
+            new = _estimate(rig.cameras[c], track, obs, guess)
+            moved = max(moved, abs(new - offsets[c]))
+            offsets = offsets.copy()
+            offsets[c] = new
+        if moved < TOLERANCE and done > 1:
+            break
+    std = np.zeros(len(rig))
+    for c in range(1, len(rig)):
+        std[c] = _jackknife(rig, c, *tracks[c], offsets[c])
+        if not std[c] <= MAX_STD:
+            raise SyncError(
+                f"cannot synchronise camera {rig.names[c]}: its offset is known to +- "
+                f"{std[c]:.2f} images only (the person barely moves in its view?); "
+                f"synchronising needs +- {MAX_STD}"
+            )
+    return TimeOffsets(offsets, std, done)
+
+
+def _jackknife(
+    rig: Rig, c: int, track: np.ndarray, views: list, frames: range, offset: float
+) -> float:
+    """Camera ``c``'s jackknife standard deviation [images] over :data:`BLOCKS` image blocks."""
+    edges = np.linspace(frames.start, frames.stop, BLOCKS + 1)
+    obs = _observations(views, c, frames, offset)
+    reference = obs[0] + offset
+    estimates = []
+    for b in range(BLOCKS):
+        keep = (reference < edges[b]) | (reference >= edges[b + 1])
+        estimates.append(_estimate(rig.cameras[c], track, tuple(x[keep] for x in obs), offset))
+    e = np.array(estimates)
+    return float(np.sqrt((BLOCKS - 1) / BLOCKS * np.sum((e - e.mean()) ** 2)))
