@@ -27,6 +27,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="displacements: Lucas-Kanade at the body's pixels (default) or DIS dense flow",
     )
     p.add_argument(
+        "--sync",
+        action="store_true",
+        help="each camera's time offset against the first, from the person; writes sync.csv "
+        "(cameras may then have different image counts)",
+    )
+    p.add_argument(
         "--refine-cameras",
         action="store_true",
         help="refine each camera's rotation and translation from the person first; writes "
@@ -58,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
         "viewer.html",
         "keypoint_map.toml",
         *(("calibration.toml", "cameras.csv") if args.refine_cameras else ()),
+        *(("sync.csv",) if args.sync else ()),
     )
     for source in (args.trial, args.static):
         inside = source is not None and Path(source).resolve() in [
@@ -75,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
         flow=RegionFlowSettings(method=args.flow),
         overlays=not args.no_overlays,
         refine_cameras=args.refine_cameras,
+        sync=args.sync,
     )
     t0 = time.perf_counter()
     with locked(out):
@@ -85,6 +93,7 @@ def run(args: argparse.Namespace) -> int:
         f"{figures['keypoint_residual']:.1f} px (median); wrote {out}/"
         + "{poses.csv, keypoints.trc, angles.mot, body.bvh, viewer.html, report.png"
         + (", calibration.toml, cameras.csv" if settings.refine_cameras else "")
+        + (", sync.csv" if settings.sync else "")
         + (", overlay/}" if settings.overlays else "}")
     )
     if figures["restarts"]:

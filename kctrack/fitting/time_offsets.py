@@ -48,12 +48,14 @@ from kctrack.solver.robust import DEFAULT_K, robust_weights, scale_from_median
 SEARCH = 10
 #: at least this many images must overlap; an offset less certain than this is refused
 MIN_IMAGES = 20
-MAX_STD = 0.25
+MAX_STD = 0.5
 BLOCKS = 5
 #: images the track is smoothed over before offsets are measured against it
 WINDOW = 9
 #: rounds stop when no offset moves more than this in one [images]
 TOLERANCE = 0.005
+#: an offset still moving this much after the last round is refused [images]
+UNSETTLED = 0.05
 
 
 class SyncError(KctrackError):
@@ -109,6 +111,17 @@ class ShiftedKeypoints:
                 ok = both[i]
                 out[p, ok, :2] = (1 - share) * person[ok, :2] + share * other[i, ok, :2]
         return out
+
+    @property
+    def frames(self) -> list[int]:
+        """The first camera's images at which every camera has an image."""
+        return list(overlap(self.counts, self.offsets))
+
+    @property
+    def last_frame(self) -> int:
+        """The last of :attr:`frames` (-1 if none)."""
+        frames = self.frames
+        return frames[-1] if frames else -1
 
     def detections(self, t: int) -> list[np.ndarray]:
         """Per camera the people at the first camera's image ``t``."""
@@ -172,8 +185,11 @@ def offset_residuals(
 
 def _estimate(
     camera: Camera, track: np.ndarray, obs: tuple, delta: float, iterations: int = 8
-) -> float:
+) -> tuple[float, float]:
     r"""Robust Gauss-Newton on one camera's offset from ``delta``, with a constant image shift.
+
+    Returns the offset and its standard deviation from the curvature
+    (infinite where the person does not move in the camera's view).
 
     The shift :math:`b` (2,) [px] is a nuisance unknown beside :math:`\delta`:
     a small error of the camera's calibration moves every keypoint alike, and
@@ -182,6 +198,7 @@ def _estimate(
     """
     image, index, uv, conf = obs
     bias = np.zeros(2)
+    std = np.inf
     for _ in range(iterations):
         r, dr = offset_residuals(camera, track, image, index, uv, delta)
         ok = np.isfinite(r).all(axis=1) & np.isfinite(dr).all(axis=1)
@@ -195,13 +212,15 @@ def _estimate(
         H = np.einsum("n,nai,naj->ij", w, J, J)
         g = np.einsum("n,nai,na->i", w, J, r)
         if np.linalg.cond(H) > 1e12:
+            std = np.inf
             break
+        std = float(np.sqrt(np.linalg.inv(H)[0, 0])) * sigma
         step = -np.linalg.solve(H, g)
         delta += float(np.clip(step[0], -0.5, 0.5))
         bias += step[1:]
         if abs(step[0]) < 1e-4:
             break
-    return delta
+    return delta, std
 
 
 def _cost(camera: Camera, track: np.ndarray, obs: tuple, delta: float) -> float:
@@ -260,13 +279,20 @@ def _track(
 
 
 def estimate_offsets(
-    body: Body, rig: Rig, kp: BodyKeypoints, source, counts: list[int], rounds: int = 12
+    body: Body,
+    rig: Rig,
+    kp: BodyKeypoints,
+    source,
+    counts: list[int],
+    images: int | None = None,
+    rounds: int = 12,
 ) -> TimeOffsets:
     """Each camera's offset against the first and its standard deviation (module doc).
 
     ``source(c, j)``: camera ``c``'s people ``(P, K, 3)`` in its image ``j``
     (:meth:`BodyKeypoints.select` maps them); ``counts`` per camera its number
-    of images. With three cameras or more, a camera's offset is measured
+    of images; ``images``: at most this many images, from the first that
+    every camera has (None: all). With three cameras or more, a camera's offset is measured
     against the poses the others give (so it does not pull them its way);
     with two, against poses fitted to both.
     """
@@ -274,16 +300,31 @@ def estimate_offsets(
     starts: dict[int, list[np.ndarray]] = {}
     tracks: dict[int, tuple[np.ndarray, list, range]] = {}
     done = 0
-    for done in range(1, rounds + 1):
+
+    def _shifts(c: int) -> list[int]:
+        """Whole-image shifts of camera ``c`` that leave :data:`MIN_IMAGES` images in common."""
+        out = []
+        for s in range(-SEARCH, SEARCH + 1):
+            trial = offsets.copy()
+            trial[c] = s
+            if len(overlap(counts, trial)) >= MIN_IMAGES:
+                out.append(s)
+        return out or [0]
+
+    def span() -> range:
         frames = overlap(counts, offsets)
+        return frames if images is None else frames[:images]
+
+    for done in range(1, rounds + 1):
+        frames = span()
         if len(frames) < MIN_IMAGES:
             raise SyncError(
                 f"cannot synchronise the cameras: {len(frames)} images overlap in time; "
                 f"synchronising needs {MIN_IMAGES}"
             )
-        moved = 0.0
+        moved = np.zeros(len(rig))
         for c in range(1, len(rig)):  # Gauss-Seidel: each camera with the others' newest
-            frames = overlap(counts, offsets)
+            frames = span()
             shifted = ShiftedKeypoints(source, counts, offsets)
             without = c if len(rig) >= 3 else None
             qs, views = _track(body, rig, kp, shifted, frames, starts.get(c, []), without)
@@ -293,32 +334,51 @@ def estimate_offsets(
             tracks[c] = (track, views, frames)
             obs = _observations(views, c, frames, offsets[c])
             guess = offsets[c]
-            if done == 1:  # the whole-image shift of least cost first
-                shifts = range(-SEARCH, SEARCH + 1)
-                costs = [_cost(rig.cameras[c], track, obs, float(s)) for s in shifts]
-                guess = float(shifts[int(np.argmin(costs))])
-            new = _estimate(rig.cameras[c], track, obs, guess)
-            moved = max(moved, abs(new - offsets[c]))
+            if done == 1:  # a whole-image shift first, where one fits clearly better than none
+                costs = {s: _cost(rig.cameras[c], track, obs, float(s)) for s in _shifts(c)}
+                best = min(costs, key=costs.__getitem__)
+                guess = float(best) if costs[best] < 0.9 * costs[0] else 0.0
+            new = _estimate(rig.cameras[c], track, obs, guess)[0]
+            sd = _jackknife(rig, c, track, views, frames, new)
+            if not sd <= MAX_STD:  # each round: a person who barely moves leads the rounds astray
+                _refuse(rig.names[c], sd)
+            moved[c] = abs(new - offsets[c])
             offsets = offsets.copy()
             offsets[c] = new
-        if moved < TOLERANCE and done > 1:
+        if moved.max() < TOLERANCE and done > 1:
             break
+    if moved.max() > UNSETTLED:  # still wandering: nothing in the images pins it
+        c = int(np.argmax(moved))
+        raise SyncError(
+            f"cannot synchronise camera {rig.names[c]}: its offset still moved by "
+            f"{moved[c]:.2f} images in the last of {rounds} rounds (the person barely moves "
+            "in its view?)"
+        )
     std = np.zeros(len(rig))
     for c in range(1, len(rig)):
         std[c] = _jackknife(rig, c, *tracks[c], offsets[c])
         if not std[c] <= MAX_STD:
-            raise SyncError(
-                f"cannot synchronise camera {rig.names[c]}: its offset is known to +- "
-                f"{std[c]:.2f} images only (the person barely moves in its view?); "
-                f"synchronising needs +- {MAX_STD}"
-            )
+            _refuse(rig.names[c], std[c])
     return TimeOffsets(offsets, std, done)
+
+
+def _refuse(camera: str, std: float) -> None:
+    """Refuse a camera whose offset the trial does not determine."""
+    known = "not at all" if not np.isfinite(std) else f"to +- {std:.2f} images only"
+    raise SyncError(
+        f"cannot synchronise camera {camera}: its offset is known {known} (the person barely "
+        f"moves in its view?); synchronising needs +- {MAX_STD}"
+    )
 
 
 def _jackknife(
     rig: Rig, c: int, track: np.ndarray, views: list, frames: range, offset: float
 ) -> float:
-    """Camera ``c``'s jackknife standard deviation [images] over :data:`BLOCKS` image blocks."""
+    """Camera ``c``'s offset's standard deviation [images].
+
+    The jackknife's over :data:`BLOCKS` image blocks, or the curvature's where
+    that is larger (a person who does not move).
+    """
     edges = np.linspace(frames.start, frames.stop, BLOCKS + 1)
     obs = _observations(views, c, frames, offset)
     reference = obs[0] + offset
@@ -326,5 +386,7 @@ def _jackknife(
     for b in range(BLOCKS):
         keep = (reference < edges[b]) | (reference >= edges[b + 1])
         estimates.append(_estimate(rig.cameras[c], track, tuple(x[keep] for x in obs), offset))
-    e = np.array(estimates)
-    return float(np.sqrt((BLOCKS - 1) / BLOCKS * np.sum((e - e.mean()) ** 2)))
+    e = np.array([x[0] for x in estimates])
+    jackknife = float(np.sqrt((BLOCKS - 1) / BLOCKS * np.sum((e - e.mean()) ** 2)))
+    curvature = _estimate(rig.cameras[c], track, obs, offset)[1]
+    return max(jackknife, curvature)

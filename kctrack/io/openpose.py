@@ -181,6 +181,12 @@ class KeypointFolders:
             out.append(read_openpose_json(path, size) if path is not None else np.zeros((0, 0, 3)))
         return out
 
+    def camera_detections(self, camera: int, frame: int) -> np.ndarray:
+        """Camera ``camera``'s people in its image ``frame``, ``(P, K, 3)`` (P may be 0)."""
+        path = self.files[camera].get(frame)
+        size = self.sizes[camera] if self.sizes else None
+        return read_openpose_json(path, size) if path is not None else np.zeros((0, 0, 3))
+
     def keypoint_count(self) -> int:
         """Keypoints per person in the first file with a person (contract section 7's guess)."""
         for frame in self.frames:

@@ -42,6 +42,7 @@ from kctrack.io.openpose import KeypointFolders
 from kctrack.io.pose_table import PoseTable
 from kctrack.io.scaled_urdf import write_scaled_urdf
 from kctrack.io.segment_lengths import write_segment_lengths
+from kctrack.io.sync_table import write_sync
 from kctrack.io.track_stream import TrackWriter
 from kctrack.io.viewer import write_viewer
 from kctrack.io_utils import check_outputs, outputs
@@ -69,6 +70,7 @@ from kctrack.trial.inputs import (
 from kctrack.trial.layout import Trial, TrialError
 from kctrack.trial.overlay import OverlayWriter, body_shapes
 from kctrack.trial.subject import fit_subject
+from kctrack.trial.sync import check_sync_inputs, synced_range, synchronise
 from kctrack.trial.videos import Prefetched, frame_rate, open_videos
 
 
@@ -93,6 +95,7 @@ class RunSettings:
     smooth_seconds: float = 2.0
     overlays: bool = True
     refine_cameras: bool = False
+    sync: bool = False
 
 
 def run_trial(
@@ -153,8 +156,10 @@ def _run_trial(
     fps, fps_source = frame_rate(trial)
     if fps_source.startswith("assumed"):
         warnings.append(f"{fps:g} images/s {fps_source}")
-    readers, images = open_videos(trial, rig, notes.append)
-    notes.append(f"calibration {trial.calibration} ({len(rig)} cameras), {images} images per video")
+    readers, counts = open_videos(trial, rig, notes.append, same_length=not settings.sync)
+    images = counts[0]  # the first camera's clock
+    shown = f"{images}" if len(set(counts)) == 1 else " / ".join(map(str, counts))
+    notes.append(f"calibration {trial.calibration} ({len(rig)} cameras), {shown} images per video")
     last = images - 1 if trial.frame_range is None else min(images, trial.frame_range[1]) - 1
     start = next(
         (
@@ -175,6 +180,8 @@ def _run_trial(
     tracked = [f for f in folders.frames if start <= f <= last and trial.in_range(f)]
     if settings.refine_cameras:
         check_refinement_inputs(rig, folders, tracked)
+    if settings.sync:
+        check_sync_inputs(rig, counts)
     for line in [*notes, *(f"warning: {w}" for w in warnings)]:
         say(line)
     subject = out / "subject.urdf"
@@ -220,6 +227,11 @@ def _run_trial(
     else:
         kmap = load_keypoint_map(skeleton, body)  # on the scaled body
     kp = kmap.on_body(body)
+    synced, shifts = None, np.zeros(len(rig), int)
+    if settings.sync:  # then tracked on the first camera's clock, where every camera has images
+        synced, folders = synchronise(body, rig, kp, folders, counts, say)
+        shifts = np.round(synced.offsets).astype(int)
+        start, last, tracked = synced_range(folders, trial, last)
     refined = None
     if settings.refine_cameras:  # then tracked with the refined cameras
         refined = refine_trial_cameras(body, rig, kp, folders, tracked, say)
@@ -229,9 +241,9 @@ def _run_trial(
     regions = BodyRegions(body)
     overlays: list[OverlayWriter] = []
     previous = []
-    for reader in readers:  # skip to the start image
+    for reader, shift in zip(readers, shifts, strict=True):  # skip to the start image
         image = None
-        for _ in range(start + 1):
+        for _ in range(start - shift + 1):
             image = next(reader, None)
         if image is None:
             raise TrialError(f"a video ends before the start image {start}", trial.root)
@@ -277,6 +289,8 @@ def _run_trial(
                 write_segment_lengths(out / "segment_lengths.csv", fit.segments())
             if fit is not None and settings.landmarks:
                 write_keypoint_map(out / "keypoint_map.toml", kmap)
+            if synced is not None:
+                write_sync(out / "sync.csv", rig.names, synced.offsets, synced.std)
             if refined is not None:
                 write_calibration(out / "calibration.toml", rig)
                 write_camera_changes(
@@ -354,7 +368,9 @@ def _run_trial(
     sides = sides_exchanged_message(results, rig.names)
     if sides is not None:
         say(sides)
-    detected = [sum(start <= f <= end for f in survey.frames[k]) for k in range(len(rig))]
+    detected = [
+        sum(start <= f + shifts[k] <= end for f in survey.frames[k]) for k in range(len(rig))
+    ]
     used = Used(
         rig.names,
         trial.calibration,

@@ -31,11 +31,14 @@ def _frame_count(source: Path) -> int:
 
 
 def open_videos(
-    trial: Trial, rig: Rig, say: Callable[[str], None]
-) -> tuple[list[Iterator[np.ndarray]], int]:
-    """One BGR-image iterator per camera and their image count; sizes and counts checked."""
+    trial: Trial, rig: Rig, say: Callable[[str], None], same_length: bool = True
+) -> tuple[list[Iterator[np.ndarray]], list[int]]:
+    """One BGR-image iterator per camera and each one's image count; sizes and counts checked.
+
+    The counts must be equal unless ``same_length`` is False (``run --sync``).
+    """
     counts = {rig.cameras[k].name: _frame_count(s) for k, s in trial.videos.items()}
-    if len(set(counts.values())) > 1:
+    if same_length and len(set(counts.values())) > 1:
         shown = ", ".join(f"{n} {c}" for n, c in counts.items())
         raise TrialError(f"the cameras' videos hold different numbers of images ({shown})")
     readers = []
@@ -58,7 +61,7 @@ def open_videos(
             yield from rest
 
         readers.append(chain())
-    return readers, next(iter(counts.values()))
+    return readers, [counts[cam.name] for cam in rig]
 
 
 def frame_rate(trial: Trial) -> tuple[float, str]:
