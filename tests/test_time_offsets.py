@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import functools
+import re
 
 import numpy as np
 import pytest
@@ -156,4 +157,5 @@ def test_run_sync_finds_a_camera_that_started_late_and_tracks_where_all_overlap(
     assert offsets[0] == 0.0 and abs(offsets[1]) < 0.1 and abs(offsets[2] - 2.0) < 0.1
     table = read_pose_csv(out / "poses.csv", body)
     assert list(table.frames) == list(range(2, 30))  # where every camera has images
-    assert "cam3 +2.0" in capsys.readouterr().err
+    said = capsys.readouterr().err
+    assert re.search(rf"cam3 \+{offsets[2]:.2f} \+- \d\.\d\d", said), said

@@ -54,8 +54,6 @@ BLOCKS = 5
 WINDOW = 9
 #: rounds stop when no offset moves more than this in one [images]
 TOLERANCE = 0.005
-#: an offset still moving this much after the last round is refused [images]
-UNSETTLED = 0.05
 
 
 class SyncError(KctrackError):
@@ -81,11 +79,24 @@ class ShiftedKeypoints:
     people ``(P, K, 3)`` in its image ``j``; ``counts`` its number of images.
     """
 
-    def __init__(self, source, counts: list[int], offsets: np.ndarray) -> None:
+    def __init__(
+        self, source, counts: list[int], offsets: np.ndarray, shifts: np.ndarray | None = None
+    ) -> None:
         self.source, self.counts, self.offsets = source, list(counts), np.asarray(offsets, float)
+        #: per camera an image shift (2,) [px] taken off its keypoints (None: none)
+        self.shifts = shifts
 
     def camera(self, c: int, t: int) -> np.ndarray:
         """Camera ``c``'s people at the first camera's image ``t`` (module doc)."""
+        people = self._interpolated(c, t)
+        if self.shifts is None or not people.size or not np.any(self.shifts[c]):
+            return people
+        out = people.copy()
+        seen = out[:, :, 2] > 0
+        out[seen, :2] -= self.shifts[c]
+        return out
+
+    def _interpolated(self, c: int, t: int) -> np.ndarray:
         tau = t - self.offsets[c]
         a = int(np.floor(tau + 1e-9))
         w = tau - a
@@ -185,11 +196,11 @@ def offset_residuals(
 
 def _estimate(
     camera: Camera, track: np.ndarray, obs: tuple, delta: float, iterations: int = 8
-) -> tuple[float, float]:
+) -> tuple[float, float, np.ndarray]:
     r"""Robust Gauss-Newton on one camera's offset from ``delta``, with a constant image shift.
 
-    Returns the offset and its standard deviation from the curvature
-    (infinite where the person does not move in the camera's view).
+    Returns the offset, its standard deviation from the curvature (infinite
+    where the person does not move in the camera's view) and the shift [px].
 
     The shift :math:`b` (2,) [px] is a nuisance unknown beside :math:`\delta`:
     a small error of the camera's calibration moves every keypoint alike, and
@@ -220,7 +231,7 @@ def _estimate(
         bias += step[1:]
         if abs(step[0]) < 1e-4:
             break
-    return delta, std
+    return delta, std, bias
 
 
 def _cost(camera: Camera, track: np.ndarray, obs: tuple, delta: float) -> float:
@@ -299,7 +310,8 @@ def estimate_offsets(
     offsets = np.zeros(len(rig))
     starts: dict[int, list[np.ndarray]] = {}
     tracks: dict[int, tuple[np.ndarray, list, range]] = {}
-    done = 0
+    done, history = 0, [offsets]
+    shifts = np.zeros((len(rig), 2))  # each camera's image shift, taken off its keypoints
 
     def _shifts(c: int) -> list[int]:
         """Whole-image shifts of camera ``c`` that leave :data:`MIN_IMAGES` images in common."""
@@ -325,7 +337,7 @@ def estimate_offsets(
         moved = np.zeros(len(rig))
         for c in range(1, len(rig)):  # Gauss-Seidel: each camera with the others' newest
             frames = span()
-            shifted = ShiftedKeypoints(source, counts, offsets)
+            shifted = ShiftedKeypoints(source, counts, offsets, shifts)
             without = c if len(rig) >= 3 else None
             qs, views = _track(body, rig, kp, shifted, frames, starts.get(c, []), without)
             starts[c] = qs
@@ -338,27 +350,30 @@ def estimate_offsets(
                 costs = {s: _cost(rig.cameras[c], track, obs, float(s)) for s in _shifts(c)}
                 best = min(costs, key=costs.__getitem__)
                 guess = float(best) if costs[best] < 0.9 * costs[0] else 0.0
-            new = _estimate(rig.cameras[c], track, obs, guess)[0]
+            new, _, shift = _estimate(rig.cameras[c], track, obs, guess)
+            shifts[c] = shifts[c] + shift  # on top of the shift already taken off
             sd = _jackknife(rig, c, track, views, frames, new)
             if not sd <= MAX_STD:  # each round: a person who barely moves leads the rounds astray
                 _refuse(rig.names[c], sd)
             moved[c] = abs(new - offsets[c])
             offsets = offsets.copy()
             offsets[c] = new
+        history.append(offsets)
         if moved.max() < TOLERANCE and done > 1:
             break
-    if moved.max() > UNSETTLED:  # still wandering: nothing in the images pins it
-        c = int(np.argmax(moved))
-        raise SyncError(
-            f"cannot synchronise camera {rig.names[c]}: its offset still moved by "
-            f"{moved[c]:.2f} images in the last of {rounds} rounds (the person barely moves "
-            "in its view?)"
-        )
+    else:  # rounds that settle into a small cycle: its middle
+        offsets = 0.5 * (history[-1] + history[-2])
     std = np.zeros(len(rig))
     for c in range(1, len(rig)):
         std[c] = _jackknife(rig, c, *tracks[c], offsets[c])
         if not std[c] <= MAX_STD:
             _refuse(rig.names[c], std[c])
+        if moved[c] > max(std[c], TOLERANCE):  # still wandering: nothing in the images pins it
+            raise SyncError(
+                f"cannot synchronise camera {rig.names[c]}: its offset still moved by "
+                f"{moved[c]:.2f} images in the last of {rounds} rounds, more than its "
+                f"+- {std[c]:.2f} (the person barely moves in its view?)"
+            )
     return TimeOffsets(offsets, std, done)
 
 
