@@ -39,7 +39,7 @@ from real_trial import TRIAL  # noqa: E402
 from kctrack import Body, read_calibration  # noqa: E402
 from kctrack.camera.rig import Rig  # noqa: E402
 from kctrack.data import bundled_urdf  # noqa: E402
-from kctrack.fitting.cameras import refine_cameras  # noqa: E402
+from kctrack.fitting.cameras import _align_to, refine_cameras  # noqa: E402
 from kctrack.fitting.start_pose import fit_start_pose  # noqa: E402
 from kctrack.fitting.time_offsets import estimate_offsets  # noqa: E402
 from kctrack.io.calibration import write_calibration  # noqa: E402
@@ -68,8 +68,7 @@ def cross_correlation_offsets(
             y[people[p, :, 2] <= 0.3] = np.nan
             v.append(y)
         y = np.array(v)
-        dy = np.nanmean(np.abs(np.diff(y, axis=0)), axis=1)
-        dy = np.nan_to_num(dy - np.nanmean(dy))
+        dy = np.nan_to_num(np.nanmean(np.diff(y, axis=0), axis=1))  # mean vertical speed
         b, a = butter(4, min(6.0 / (fps / 2), 0.99))
         return filtfilt(b, a, dy)
 
@@ -125,7 +124,7 @@ def rendered(seed: int = 0) -> None:
               np.r_[np.radians([0.0, 0.7, -0.7]), 0.0, 0.02, -0.01]]  # fmt: skip
     for c, e in zip((1, 3), errors, strict=True):
         given[c] = rig.cameras[c].moved(e)
-    frames = range(0, 60, 3)
+    frames = range(0, 60, 2)  # 30, as run uses
     detections = [
         simulate_detections(body, rig, qs[(f + 6) * SUB][None], kmap, np.random.default_rng(f),
                             settings)[0]
@@ -137,9 +136,11 @@ def rendered(seed: int = 0) -> None:
     t0 = time.perf_counter()
     result = refine_cameras(body, Rig(given), kp, mapped, starts)
     took = time.perf_counter() - t0
-    for name, true, g, r in zip(rig.names, rig, given, result.rig, strict=True):
+    aligned, _ = _align_to(list(result.rig), rig)  # what the keypoints determine: up to a motion
+    for name, true, g, r, a in zip(rig.names, rig, given, result.rig, aligned, strict=True):
         print(f"   {name}: given {angle(true, g):.2f} deg {shift(true, g):.0f} mm off; refined "
-              f"{angle(true, r):.3f} deg {shift(true, r):.1f} mm off")  # fmt: skip
+              f"{angle(true, r):.3f} deg {shift(true, r):.1f} mm off; up to a rigid motion of the "
+              f"whole rig {angle(true, a):.3f} deg {shift(true, a):.1f} mm")  # fmt: skip
     print(f"   (refined on {len(frames)} images in {took:.1f} s)")
 
 

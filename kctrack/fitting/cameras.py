@@ -159,7 +159,9 @@ def _align_to(rig: list[Camera], given: Rig) -> tuple[list[Camera], pin.SE3]:
     Each camera's marks (its optical centre and the tips of its unit axes) are
     weighed by a Cauchy weight of how far they stay from the given ones, so
     that the cameras that did not move define the world and one camera that
-    did shows its whole change (reweighted 10 times, scale floored at 1 mm).
+    did shows its whole change (reweighted 10 times; the scale is the median
+    misfit of the better half of the cameras, at least 1 mm, so that two
+    moved cameras of four do not set it).
     """
 
     def marks(cameras: list[Camera]) -> np.ndarray:
@@ -175,7 +177,7 @@ def _align_to(rig: list[Camera], given: Rig) -> tuple[list[Camera], pin.SE3]:
         Rg = turn.as_matrix()
         tg = tc - Rg @ mc  # world motion X -> Rg X + tg
         misfit = np.linalg.norm(moved @ Rg.T + tg - target, axis=2).mean(axis=1)
-        scale = max(float(np.median(misfit)), 1e-3)
+        scale = max(float(np.median(np.sort(misfit)[: max(2, (len(misfit) + 1) // 2)])), 1e-3)
         weights = 1.0 / (1.0 + (misfit / scale) ** 2)
     out = []
     for c in rig:
