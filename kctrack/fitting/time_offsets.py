@@ -21,7 +21,10 @@ The poses and the offsets are then refined by blocks: the poses refitted with
 every camera's keypoints taken at its offset (:class:`ShiftedKeypoints`), the
 offsets re-estimated one camera after the other (each against poses fitted
 without its keypoints when there are three cameras or more), until no
-offset moves by :data:`TOLERANCE` in a round. The standard
+offset moves by more than :data:`TOLERANCE` or a tenth of its standard
+deviation in a round. Each camera's image shift found beside its offset is
+taken off its keypoints in the next rounds' poses, so that a turned camera
+does not drag the others. The standard
 deviation is the jackknife's over 5 blocks of consecutive images, which,
 unlike the Gauss-Newton curvature, does not take the errors of neighbouring
 images for independent.
@@ -52,8 +55,10 @@ MAX_STD = 0.5
 BLOCKS = 5
 #: images the track is smoothed over before offsets are measured against it
 WINDOW = 9
-#: rounds stop when no offset moves more than this in one [images]
+#: rounds stop when no offset moves more than this [images] or this share of its
+#: standard deviation in one
 TOLERANCE = 0.005
+SETTLED = 0.1
 
 
 class SyncError(KctrackError):
@@ -334,7 +339,7 @@ def estimate_offsets(
                 f"cannot synchronise the cameras: {len(frames)} images overlap in time; "
                 f"synchronising needs {MIN_IMAGES}"
             )
-        moved = np.zeros(len(rig))
+        moved, spread = np.zeros(len(rig)), np.zeros(len(rig))
         for c in range(1, len(rig)):  # Gauss-Seidel: each camera with the others' newest
             frames = span()
             shifted = ShiftedKeypoints(source, counts, offsets, shifts)
@@ -355,11 +360,11 @@ def estimate_offsets(
             sd = _jackknife(rig, c, track, views, frames, new)
             if not sd <= MAX_STD:  # each round: a person who barely moves leads the rounds astray
                 _refuse(rig.names[c], sd)
-            moved[c] = abs(new - offsets[c])
+            moved[c], spread[c] = abs(new - offsets[c]), sd
             offsets = offsets.copy()
             offsets[c] = new
         history.append(offsets)
-        if moved.max() < TOLERANCE and done > 1:
+        if done > 1 and (moved < np.maximum(TOLERANCE, SETTLED * spread)).all():
             break
     else:  # rounds that settle into a small cycle: its middle
         offsets = 0.5 * (history[-1] + history[-2])
