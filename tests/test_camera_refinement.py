@@ -145,8 +145,10 @@ def test_run_refine_cameras_turns_a_camera_back_and_writes_its_files(tmp_path, c
     with (out / "cameras.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     assert [r["camera"] for r in rows] == rig.names
-    assert list(rows[0]) == ["camera", "rotation_deg", "translation_mm",
-                             "reprojection_before_px", "reprojection_after_px"]  # fmt: skip
+    # the contract's columns, then kctrack's extension
+    assert list(rows[0]) == ["camera", "rotation_deg", "translation_mm", "reprojection_before_px",
+                             "reprojection_after_px", "focal_change_percent"]  # fmt: skip
+    assert all(float(r["focal_change_percent"]) == 0.0 for r in rows)
     assert 0.8 < float(rows[1]["rotation_deg"]) < 1.2
     assert float(rows[1]["reprojection_after_px"]) < float(rows[1]["reprojection_before_px"])
     assert "cameras refined on 10 images" in capsys.readouterr().err
@@ -165,3 +167,34 @@ def test_run_refine_cameras_on_too_few_images_exits_2_with_one_line(tmp_path, ca
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "cannot refine the cameras: 4 image(s) with keypoints" in err[0]
     assert not out.exists()
+
+
+def test_pixel_jacobian_wrt_the_focal_scale_matches_finite_differences():
+    from kctrack.camera.projection_jacobian import pixel_jacobian_wrt_focal_scale
+
+    camera = ring_rig(1, 3.0, np.zeros(3), height=0.4, distortion=DISTORTION).cameras[0]
+    points = np.random.default_rng(2).uniform(-0.6, 0.6, (20, 3))
+    h = 1e-6
+    numeric = (camera.with_focal_scale(np.exp(h)).project(points)
+               - camera.with_focal_scale(np.exp(-h)).project(points)) / (2 * h)  # fmt: skip
+    np.testing.assert_allclose(pixel_jacobian_wrt_focal_scale(camera, points), numeric, atol=1e-5)
+
+
+def test_a_wrong_focal_length_is_recovered_with_the_focal_option(body_cache):
+    """Camera 2's focal lengths 3 % long and it turned by 0.5 deg: both back from exact keypoints
+    (without the option the focal error stays, spread over the pose of the camera)."""
+    body, rig, kp, qs, detections = _rendered(body_cache, images=8, seed=6)
+    given = list(rig)
+    given[2] = (
+        rig.cameras[2].moved(np.r_[np.radians([0.0, 0.5, 0.0]), 0, 0, 0]).with_focal_scale(1.03)
+    )
+    starts = [fit_start_pose(body, Rig(given), kp, d, starts=2).q for d in detections]
+    empty = np.zeros((0, len(kp), 3))
+    mapped = [[kp.select(p) if p.size else empty for p in d] for d in detections]
+    result = refine_cameras(body, Rig(given), kp, mapped, starts, focal=True)
+    np.testing.assert_allclose(result.rig.cameras[2].matrix, rig.cameras[2].matrix, rtol=1e-4)
+    assert abs(result.focal_percent[2] + 100 * (1 - 1 / 1.03)) < 0.01
+    for true, refined in zip(rig, result.rig, strict=True):
+        angle, shift = _change(true, refined)
+        assert angle < 0.01 and shift < 1.0
+    assert result.after_px.max() < 0.05

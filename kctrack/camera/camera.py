@@ -110,6 +110,14 @@ class Camera:
         return Camera(self.name, self.size, self.matrix.copy(), self.distortion.copy(),
                       cv2.Rodrigues(R)[0].ravel(), t)  # fmt: skip
 
+    def with_focal_scale(self, scale: float) -> Camera:
+        """The camera with both focal lengths times ``scale``, all else kept."""
+        K = self.matrix.copy()
+        K[0, 0] *= scale
+        K[1, 1] *= scale
+        return Camera(self.name, self.size, K, self.distortion.copy(), self.rvec.copy(),
+                      self.tvec.copy())  # fmt: skip
+
     # ------------------------------------------------------------- geometry
     @property
     def center(self) -> np.ndarray:

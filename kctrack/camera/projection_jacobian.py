@@ -91,6 +91,16 @@ def pixel_jacobian_wrt_camera(camera: Camera, points_o: np.ndarray) -> np.ndarra
     return _pixel_jacobian_wrt_camera_point(camera, points_c) @ A
 
 
+def pixel_jacobian_wrt_focal_scale(camera: Camera, points_o: np.ndarray) -> np.ndarray:
+    r"""d(distorted pixel)/d(log focal scale), ``(N, 3) -> (N, 2)`` [px].
+
+    Both focal lengths scaled by :math:`e^{\phi}` (:meth:`Camera.with_focal_scale`),
+    the principal point kept: :math:`u = f_x x_d + c_x`, so
+    :math:`\partial u / \partial \phi = u - c_x` and likewise for v.
+    """
+    return camera.project(points_o) - camera.matrix[:2, 2]
+
+
 def pixel_jacobian_wrt_point(camera: Camera, points_o: np.ndarray) -> np.ndarray:
     r"""C^c of eq. (7) extended by distortion: d(distorted pixel)/d(world point).
 

@@ -38,6 +38,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="refine each camera's rotation and translation from the person first; writes "
         "calibration.toml and cameras.csv",
     )
+    p.add_argument(
+        "--refine-focal",
+        action="store_true",
+        help="with --refine-cameras, each camera's focal length too",
+    )
     p.add_argument("--no-overlays", action="store_true", help="no overlay videos (faster)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--quiet", action="store_true", help="no progress")
@@ -53,6 +58,7 @@ def run(args: argparse.Namespace) -> int:
     from kctrack.trial.run import RunSettings, run_trial
 
     out = Path(args.out)
+    refine = args.refine_cameras or args.refine_focal
     names = (
         "poses.csv",
         "keypoints.trc",
@@ -63,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
         "subject.urdf",
         "viewer.html",
         "keypoint_map.toml",
-        *(("calibration.toml", "cameras.csv") if args.refine_cameras else ()),
+        *(("calibration.toml", "cameras.csv") if refine else ()),
         *(("sync.csv",) if args.sync else ()),
     )
     for source in (args.trial, args.static):
@@ -81,7 +87,8 @@ def run(args: argparse.Namespace) -> int:
         keypoint_map=args.keypoint_map,
         flow=RegionFlowSettings(method=args.flow),
         overlays=not args.no_overlays,
-        refine_cameras=args.refine_cameras,
+        refine_cameras=refine,
+        refine_focal=args.refine_focal,
         sync=args.sync,
     )
     t0 = time.perf_counter()

@@ -42,7 +42,10 @@ from scipy.spatial.transform import Rotation
 
 from kctrack.body.body import Body
 from kctrack.camera.camera import Camera
-from kctrack.camera.projection_jacobian import pixel_jacobian_wrt_camera
+from kctrack.camera.projection_jacobian import (
+    pixel_jacobian_wrt_camera,
+    pixel_jacobian_wrt_focal_scale,
+)
 from kctrack.camera.rig import Rig
 from kctrack.exceptions import KctrackError
 from kctrack.fitting.start_pose import fit_keypoints, keypoint_term
@@ -53,6 +56,8 @@ from kctrack.solver.robust import DEFAULT_K, robust_weights, scale_from_median
 #: prior standard deviations of the given calibration: rotation [rad], optical centre [m]
 PRIOR_ROTATION = np.radians(2.0)
 PRIOR_CENTER = 0.05
+#: prior standard deviation of the focal lengths' log scale (with ``focal``)
+PRIOR_FOCAL = 0.05
 #: a camera needs this many images with the person, and this many keypoints in them
 MIN_IMAGES = 5
 MIN_OBSERVATIONS = 40
@@ -71,6 +76,7 @@ class CameraRefinement:
     rig: Rig
     rotation_deg: np.ndarray
     translation_mm: np.ndarray
+    focal_percent: np.ndarray
     before_px: np.ndarray
     after_px: np.ndarray
     rounds: int
@@ -129,15 +135,22 @@ def _residuals(camera: Camera, points: np.ndarray, uv: np.ndarray) -> np.ndarray
 
 
 def _camera_step(
-    camera: Camera, given: Camera, points: np.ndarray, uv: np.ndarray, conf: np.ndarray
+    camera: Camera,
+    given: Camera,
+    points: np.ndarray,
+    uv: np.ndarray,
+    conf: np.ndarray,
+    focal: bool = False,
 ) -> Camera:
-    """``camera`` after one robust Gauss-Newton step (module doc)."""
+    """``camera`` after one robust Gauss-Newton step (module doc); ``focal``: its focal too."""
     r = _residuals(camera, points, uv)
     ok = np.isfinite(r).all(axis=1)
     norms = np.linalg.norm(r[ok], axis=1)
     sigma = scale_from_median(float(np.median(norms)), 0.05)
     w = conf[ok] * robust_weights(norms, DEFAULT_K["cauchy"] * sigma, "cauchy") / sigma**2
     J = pixel_jacobian_wrt_camera(camera, points[ok])  # (N, 2, 6)
+    if focal:  # a 7th unknown: the log of the focal lengths' scale
+        J = np.concatenate([J, pixel_jacobian_wrt_focal_scale(camera, points[ok])[:, :, None]], 2)
     H = np.einsum("n,nai,naj->ij", w, J, J)
     g = np.einsum("n,nai,na->i", w, J, r[ok])
     # the prior on the change from the given camera: rotation and optical centre
@@ -147,10 +160,15 @@ def _camera_step(
     Jc = -camera.R.T
     H[:3, :3] += np.eye(3) / PRIOR_ROTATION**2
     g[:3] += rot / PRIOR_ROTATION**2
-    H[3:, 3:] += Jc.T @ Jc / PRIOR_CENTER**2
-    g[3:] += Jc.T @ dC / PRIOR_CENTER**2
+    H[3:6, 3:6] += Jc.T @ Jc / PRIOR_CENTER**2
+    g[3:6] += Jc.T @ dC / PRIOR_CENTER**2
+    if focal:
+        phi = np.log(camera.matrix[0, 0] / given.matrix[0, 0])
+        H[6, 6] += 1.0 / PRIOR_FOCAL**2
+        g[6] += phi / PRIOR_FOCAL**2
     step = -np.linalg.solve(H, g)
-    return camera.moved(step)
+    moved = camera.moved(step[:6])
+    return moved.with_focal_scale(float(np.exp(step[6]))) if focal else moved
 
 
 def _align_to(rig: list[Camera], given: Rig) -> tuple[list[Camera], pin.SE3]:
@@ -223,10 +241,13 @@ def refine_cameras(
     detections: list[list[np.ndarray]],
     starts: list[np.ndarray],
     rounds: int = 40,
+    focal: bool = False,
 ) -> CameraRefinement:
     """Refine ``rig``'s cameras and the poses ``starts`` of the images ``detections`` (module doc).
 
-    ``detections`` per image, per camera, the mapped people ``(P, K, 3)``.
+    ``detections`` per image, per camera, the mapped people ``(P, K, 3)``;
+    ``focal``: each camera's focal lengths too (one scale for fx and fy, a
+    5 % prior; the principal point and distortion kept).
     """
     given = rig
     cameras = list(rig)
@@ -246,7 +267,7 @@ def refine_cameras(
             image, index, uv, conf = _observations(views, c)
             points = np.array([world[i][k] for i, k in zip(image, index, strict=True)])
             for _ in range(3):
-                cameras[c] = _camera_step(cameras[c], given.cameras[c], points, uv, conf)
+                cameras[c] = _camera_step(cameras[c], given.cameras[c], points, uv, conf, focal)
         # converged when the cameras, the common motion the keypoints cannot see removed, stay
         aligned = _align_to(cameras, given)[0]
         moves = [_change(a, b) for a, b in zip(aligned, previous, strict=True)]
@@ -262,10 +283,13 @@ def refine_cameras(
         for q in qs:  # the body moves with the cameras: no residual changes
             q[:7] = pin.SE3ToXYZQUAT(motion * pin.XYZQUATToSE3(q[:7]))
     change = np.array([_change(g, r) for g, r in zip(given, refined, strict=True)])
+    pairs = zip(given, refined, strict=True)
+    focal_change = [100 * (r.matrix[0, 0] / g.matrix[0, 0] - 1) for g, r in pairs]
     return CameraRefinement(
         refined,
         change[:, 0],
         change[:, 1],
+        np.array(focal_change),
         before,
         after,
         done,

@@ -5,7 +5,9 @@ rotation from the given orientation to the refined one), ``translation_mm``
 (how far its optical centre moved), ``reprojection_before_px`` and
 ``reprojection_after_px`` (the median distance of its detected keypoints to
 the fitted body's, over the images the refinement used, with the given and
-the refined calibration; :mod:`kctrack.fitting.cameras`).
+the refined calibration; :mod:`kctrack.fitting.cameras`), and, an extension of
+the contract's columns, ``focal_change_percent`` (the change of the focal
+lengths, 0 unless ``--refine-focal``).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ COLUMNS = (
     "translation_mm",
     "reprojection_before_px",
     "reprojection_after_px",
+    "focal_change_percent",
 )
 
 
@@ -34,11 +37,14 @@ def write_camera_changes(
     translation_mm: np.ndarray,
     before_px: np.ndarray,
     after_px: np.ndarray,
+    focal_percent: np.ndarray,
 ) -> None:
     """Write the per-camera changes to ``path`` (module docstring)."""
     with atomic_write(path) as handle:
         writer = csv.writer(handle, lineterminator="\n")
         writer.writerow(COLUMNS)
-        for row in zip(names, rotation_deg, translation_mm, before_px, after_px, strict=True):
-            changes = [f"{v:.4f}" for v in row[1:3]]
-            writer.writerow([row[0], *changes, *(f"{v:.2f}" for v in row[3:])])
+        rows = zip(names, rotation_deg, translation_mm, before_px, after_px, focal_percent,
+                   strict=True)  # fmt: skip
+        for name, angle, shift, before, after, focal in rows:
+            writer.writerow([name, f"{angle:.4f}", f"{shift:.4f}", f"{before:.2f}",
+                             f"{after:.2f}", f"{focal:.4f}"])  # fmt: skip

@@ -64,6 +64,7 @@ def refine_trial_cameras(
     folders: KeypointFolders,
     candidates: list[int],
     say: Callable[[str], None],
+    focal: bool = False,
 ) -> CameraRefinement:
     """The refined cameras of the trial (module doc); says what changed."""
     frames, starts, mapped = [], [], []
@@ -80,7 +81,7 @@ def refine_trial_cameras(
             f"cannot refine the cameras: {len(frames)} image(s) with a person fitted in two "
             f"cameras; refining needs {MIN_IMAGES}"
         )
-    result = refine_cameras(body, rig, kp, mapped, starts)
+    result = refine_cameras(body, rig, kp, mapped, starts, focal=focal)
     changes = ", ".join(
         f"{name} {a:.2f} deg {t:.0f} mm ({b:.1f} -> {c:.1f} px)"
         for name, a, t, b, c in zip(

@@ -95,6 +95,7 @@ class RunSettings:
     smooth_seconds: float = 2.0
     overlays: bool = True
     refine_cameras: bool = False
+    refine_focal: bool = False
     sync: bool = False
 
 
@@ -234,7 +235,7 @@ def _run_trial(
         start, last, tracked = synced_range(folders, trial, last)
     refined = None
     if settings.refine_cameras:  # then tracked with the refined cameras
-        refined = refine_trial_cameras(body, rig, kp, folders, tracked, say)
+        refined = refine_trial_cameras(body, rig, kp, folders, tracked, say, settings.refine_focal)
         before, rig = rig, refined.rig
     fit0 = fit_start_pose(body, rig, kp, folders.detections(start))
     tracker = Tracker(body, rig, fit0.q, settings.tracker, kp, fit0.covariance)
@@ -300,6 +301,7 @@ def _run_trial(
                     refined.translation_mm,
                     refined.before_px,
                     refined.after_px,
+                    refined.focal_percent,
                 )
             workers = max(1, min(len(rig), os.cpu_count() or 1))
             with (
