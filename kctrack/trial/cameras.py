@@ -26,7 +26,7 @@ from kctrack.io.openpose import KeypointFolders
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 
 #: images the refinement uses at most, spread over the trial
-IMAGES = 30
+IMAGES = 50
 
 
 def refinement_images(folders: KeypointFolders, candidates: list[int]) -> list[int]:
