@@ -2,7 +2,8 @@
 
 Up to :data:`IMAGES` images spread evenly over the tracked range (those with
 keypoints in two cameras) are fitted one by one (the start fit,
-:mod:`kctrack.fitting.start_pose`), then the cameras and those poses are
+:mod:`kctrack.fitting.start_pose`, or its keypoint loop from the last
+image's pose while that fits as well), then the cameras and those poses are
 refined together (:mod:`kctrack.fitting.cameras`). The trial is then tracked
 with the refined cameras.
 """
@@ -19,14 +20,18 @@ from kctrack.fitting.cameras import (
     MIN_IMAGES,
     CameraRefinement,
     CameraRefinementError,
+    chosen_views,
     refine_cameras,
 )
-from kctrack.fitting.start_pose import StartPoseError, fit_start_pose
+from kctrack.fitting.start_pose import StartPoseError, fit_keypoints, fit_start_pose, keypoint_term
 from kctrack.io.openpose import KeypointFolders
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 
 #: images the refinement uses at most, spread over the trial
 IMAGES = 50
+#: an image's pose starts from the last one's when its keypoint scale stays within this
+#: factor of the last fresh start fit's (otherwise a fresh start fit)
+WARM = 1.5
 
 
 def refinement_images(folders: KeypointFolders, candidates: list[int]) -> list[int]:
@@ -68,14 +73,26 @@ def refine_trial_cameras(
 ) -> CameraRefinement:
     """The refined cameras of the trial (module doc); says what changed."""
     frames, starts, mapped = [], [], []
+    q, scale = None, np.inf
     for f in refinement_images(folders, candidates):
         detections = folders.detections(f)
-        try:
-            starts.append(fit_start_pose(body, rig, kp, detections, starts=2).q)
-        except StartPoseError:
-            continue
+        people = [kp.select(p) if p.size else np.zeros((0, len(kp), 3)) for p in detections]
+        if q is not None:  # from the last image's pose, kept when it fits as well as a fresh one
+            term = keypoint_term(kp, rig, chosen_views(kp, rig, q, body, people))
+            warm, objective, _ = fit_keypoints(body, term, q, rounds=2)
+            if objective.terms[0].sigma < WARM * scale:
+                q = warm
+            else:
+                q = None
+        if q is None:
+            try:
+                fit = fit_start_pose(body, rig, kp, detections, starts=2)
+            except StartPoseError:
+                continue
+            q, scale = fit.q, fit.scale
+        starts.append(q)
         frames.append(f)
-        mapped.append([kp.select(p) if p.size else np.zeros((0, len(kp), 3)) for p in detections])
+        mapped.append(people)
     if len(frames) < MIN_IMAGES:
         raise CameraRefinementError(
             f"cannot refine the cameras: {len(frames)} image(s) with a person fitted in two "
