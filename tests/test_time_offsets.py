@@ -10,13 +10,9 @@ import numpy as np
 import pytest
 from conftest import load_body
 
-from kctrack.fitting.time_offsets import (
-    ShiftedKeypoints,
-    SyncError,
-    estimate_offsets,
-    offset_residuals,
-)
+from kctrack.fitting.time_offsets import SyncError, estimate_offsets, offset_residuals
 from kctrack.keypoints.keypoint_map import named_map
+from kctrack.keypoints.shifted import ShiftedKeypoints
 from kctrack.simulate.keypoints import DetectorSettings, simulate_detections
 from kctrack.simulate.motion import smooth_motion
 from kctrack.simulate.rig import ring_rig

@@ -18,7 +18,7 @@ pixel velocity of the paper's eq. (7)-(8),
 placed by the whole-image shift of least cost (within :data:`SEARCH` images).
 
 The poses and the offsets are then refined by blocks: the poses refitted with
-every camera's keypoints taken at its offset (:class:`ShiftedKeypoints`), the
+every camera's keypoints taken at its offset (:class:`kctrack.keypoints.shifted.ShiftedKeypoints`), the
 offsets re-estimated one camera after the other (each against poses fitted
 without its keypoints when there are three cameras or more), until no
 offset moves by more than :data:`TOLERANCE` or a tenth of its standard
@@ -45,6 +45,7 @@ from kctrack.exceptions import KctrackError
 from kctrack.fitting.cameras import chosen_views
 from kctrack.fitting.start_pose import fit_keypoints, fit_start_pose, keypoint_term
 from kctrack.keypoints.keypoint_map import BodyKeypoints
+from kctrack.keypoints.shifted import ShiftedKeypoints, overlap
 from kctrack.solver.robust import DEFAULT_K, robust_weights, scale_from_median
 
 #: whole-image shifts tried first, either way [images]
@@ -74,80 +75,6 @@ class TimeOffsets:
     rounds: int
 
 
-class ShiftedKeypoints:
-    """Detections on the first camera's clock: camera ``c`` read at its image ``t - offset[c]``.
-
-    A fractional image is interpolated linearly between the camera's two
-    nearest images, person by person (each person of the nearer image with
-    the other image's person nearest to it; a keypoint detected in only one
-    of the two is the nearer image's). ``source(c, j)`` gives camera ``c``'s
-    people ``(P, K, 3)`` in its image ``j``; ``counts`` its number of images.
-    """
-
-    def __init__(
-        self, source, counts: list[int], offsets: np.ndarray, shifts: np.ndarray | None = None
-    ) -> None:
-        self.source, self.counts, self.offsets = source, list(counts), np.asarray(offsets, float)
-        #: per camera an image shift (2,) [px] taken off its keypoints (None: none)
-        self.shifts = shifts
-
-    def camera(self, c: int, t: int) -> np.ndarray:
-        """Camera ``c``'s people at the first camera's image ``t`` (module doc)."""
-        people = self._interpolated(c, t)
-        if self.shifts is None or not people.size or not np.any(self.shifts[c]):
-            return people
-        out = people.copy()
-        seen = out[:, :, 2] > 0
-        out[seen, :2] -= self.shifts[c]
-        return out
-
-    def _interpolated(self, c: int, t: int) -> np.ndarray:
-        tau = t - self.offsets[c]
-        a = int(np.floor(tau + 1e-9))
-        w = tau - a
-        near, far = (a, a + 1) if w <= 0.5 else (a + 1, a)
-        if not 0 <= near < self.counts[c]:
-            return np.zeros((0, 0, 3))
-        people = self.source(c, near)
-        if w < 1e-9 or w > 1 - 1e-9 or not people.size or not 0 <= far < self.counts[c]:
-            return people
-        other = self.source(c, far)
-        if not other.size:
-            return people
-        share = min(w, 1 - w)  # of the far image
-        out = people.copy()
-        for p, person in enumerate(people):
-            both = (person[None, :, 2] > 0) & (other[:, :, 2] > 0)
-            d = np.linalg.norm(person[None, :, :2] - other[:, :, :2], axis=2)
-            score = [
-                np.median(d[i][both[i]]) if both[i].any() else np.inf for i in range(len(other))
-            ]
-            i = int(np.argmin(score))
-            if np.isfinite(score[i]):
-                ok = both[i]
-                out[p, ok, :2] = (1 - share) * person[ok, :2] + share * other[i, ok, :2]
-        return out
-
-    @property
-    def frames(self) -> list[int]:
-        """The first camera's images at which every camera has an image."""
-        return list(overlap(self.counts, self.offsets))
-
-    @property
-    def last_frame(self) -> int:
-        """The last of :attr:`frames` (-1 if none)."""
-        frames = self.frames
-        return frames[-1] if frames else -1
-
-    def detections(self, t: int) -> list[np.ndarray]:
-        """Per camera the people at the first camera's image ``t``."""
-        return [self.camera(c, t) for c in range(len(self.counts))]
-
-    def cameras_with_detections(self, t: int) -> int:
-        """How many cameras see a person with a keypoint at image ``t``."""
-        return sum(1 for p in self.detections(t) if p.size and (p[:, :, 2] > 0).any())
-
-
 def smoothed(points: list[np.ndarray]) -> np.ndarray:
     """Keypoint positions ``(T, K, 3)`` smoothed over :data:`WINDOW` images (Savitzky-Golay).
 
@@ -161,14 +88,6 @@ def smoothed(points: list[np.ndarray]) -> np.ndarray:
     if len(points) < WINDOW:
         return points
     return savgol_filter(points, WINDOW, 2, axis=0)
-
-
-def overlap(counts: list[int], offsets: np.ndarray) -> range:
-    """The first camera's images at which every camera has an image (whole-image shifts)."""
-    shifts = np.round(offsets).astype(int)
-    first = max(int(s) for s in shifts)
-    last = min(n - 1 + int(s) for n, s in zip(counts, shifts, strict=True))
-    return range(max(first, 0), last + 1)
 
 
 def offset_residuals(

@@ -5,7 +5,7 @@ image every camera has (:mod:`kctrack.fitting.time_offsets`), their
 detections read once and kept for the rounds. The trial is then tracked
 where every camera has images: at the first camera's image t, camera c's
 image t - round(offset_c) is decoded and its keypoints are interpolated to
-t - offset_c (:class:`kctrack.fitting.time_offsets.ShiftedKeypoints`); the
+t - offset_c (:class:`kctrack.keypoints.shifted.ShiftedKeypoints`); the
 fraction of an image left, at most half, is not taken out of its
 displacements.
 """
@@ -18,15 +18,10 @@ import numpy as np
 
 from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
-from kctrack.fitting.time_offsets import (
-    MIN_IMAGES,
-    ShiftedKeypoints,
-    SyncError,
-    TimeOffsets,
-    estimate_offsets,
-)
+from kctrack.fitting.time_offsets import MIN_IMAGES, SyncError, TimeOffsets, estimate_offsets
 from kctrack.io.openpose import KeypointFolders
 from kctrack.keypoints.keypoint_map import BodyKeypoints
+from kctrack.keypoints.shifted import ShiftedKeypoints
 from kctrack.trial.layout import Trial, TrialError
 
 #: images the offsets are estimated on at most
