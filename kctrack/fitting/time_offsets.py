@@ -18,16 +18,16 @@ pixel velocity of the paper's eq. (7)-(8),
 placed by the whole-image shift of least cost (within :data:`SEARCH` images).
 
 The poses and the offsets are then refined by blocks: the poses refitted with
-every camera's keypoints taken at its offset (:class:`kctrack.keypoints.shifted.ShiftedKeypoints`), the
-offsets re-estimated one camera after the other (each against poses fitted
-without its keypoints when there are three cameras or more), until no
-offset moves by more than :data:`TOLERANCE` or a tenth of its standard
-deviation in a round. Each camera's image shift found beside its offset is
-taken off its keypoints in the next rounds' poses, so that a turned camera
-does not drag the others. The standard
-deviation is the jackknife's over 5 blocks of consecutive images, which,
-unlike the Gauss-Newton curvature, does not take the errors of neighbouring
-images for independent.
+every camera's keypoints taken at its offset
+(:class:`kctrack.keypoints.shifted.ShiftedKeypoints`), the offsets
+re-estimated one camera after the other (each against poses fitted without
+its keypoints when there are three cameras or more), until no offset moves
+by more than :data:`TOLERANCE` or a tenth of its standard deviation in a
+round. Each camera's image shift found beside its offset is taken off its
+keypoints in the next rounds' poses, so that a turned camera does not drag
+the others. The standard deviation is the jackknife's over 5 blocks of
+consecutive images, which, unlike the Gauss-Newton curvature, does not take
+the errors of neighbouring images for independent.
 """
 
 from __future__ import annotations
