@@ -14,8 +14,11 @@ Prints, each beside the alternative:
    keypoints) and cam_04 turned by 1 deg in its calibration, with both
    options: the offsets found, cam_04's rotation, the TRC against the
    unperturbed run's, and the times.
+3. **A rendered video trial** tracked by ``kctrack run`` with the true
+   cameras, with one camera off, and with it off and ``--refine-cameras``.
 
-Usage: ``python benchmarks/sync_cameras.py [--trial DIR] [--work DIR] [--rendered-only]``.
+Usage: ``python benchmarks/sync_cameras.py [--trial DIR] [--work DIR] [--rendered-only]
+[--tracking-only]``.
 """
 
 from __future__ import annotations
@@ -144,6 +147,42 @@ def rendered(seed: int = 0) -> None:
     print(f"   (refined on {len(frames)} images in {took:.1f} s)")
 
 
+def rendered_tracking() -> None:
+    """``kctrack run`` on a rendered video trial with a camera off, with and without refining."""
+    from kctrack import PoseTable, read_pose_csv
+    from kctrack.cli import main as kctrack
+    from kctrack.evaluation import keypoint_distances
+    from kctrack.simulate.sequence import SimulationSettings, simulate
+    from kctrack.simulate.trial import write_rendered_trial
+
+    root = Path(tempfile.mkdtemp(prefix="kctrack-rendered-"))
+    body = Body.from_urdf(bundled_urdf("human"))
+    sim = simulate(body, SimulationSettings(frames=29, stride=50.0, seed=3, amplitude=0.3))
+    detector = DetectorSettings(noise=1.0, missing=0.0, junk=0.0)
+    rng = np.random.default_rng(0)
+    trial = write_rendered_trial(root / "session" / "trial", body, sim.qs, sim.rig, "HALPE_26",
+                                 rng, blur=0.0, noise=0.0, detector=detector)  # fmt: skip
+    kp = named_map("HALPE_26", body).on_body(body)
+    truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))
+    calibration = root / "session" / "calibration" / "calibration.toml"
+    off = list(sim.rig)
+    off[1] = sim.rig.cameras[1].moved(np.r_[np.radians([0.3, 1.0, -0.4]), 0.02, -0.01, 0.03])
+    print("3. kctrack run on a rendered video trial (3 cameras, 30 images, 1 px keypoint noise)")
+    cases = [("the true cameras", sim.rig, []), ("camera 2 off by 1.1 deg and 37 mm", Rig(off), []),
+             ("the same with --refine-cameras", Rig(off), ["--refine-cameras"])]  # fmt: skip
+    for k, (label, rig, extra) in enumerate(cases):
+        calibration.unlink(missing_ok=True)
+        write_calibration(calibration, rig)
+        out = root / f"out{k}"
+        argv = ["run", str(trial), "--no-scale", "--no-overlays", "--quiet", *extra, "--out"]
+        assert kctrack([*argv, str(out)]) == 0
+        errors = keypoint_distances(
+            read_pose_csv(out / "poses.csv", body), body, kp, truth, body, kp
+        )
+        print(f"   {label}: keypoints {np.mean(errors) * 1000:.2f} mm from the truth on average, "
+              f"{np.max(errors) * 1000:.2f} mm at most")  # fmt: skip
+
+
 def angle(a, b) -> float:
     return float(np.degrees(np.linalg.norm(cv2.Rodrigues(b.R @ a.R.T)[0])))
 
@@ -242,9 +281,12 @@ def main() -> None:
     parser.add_argument("--trial", type=Path, default=TRIAL)
     parser.add_argument("--work", type=Path, default=None, help="folder for the runs (kept)")
     parser.add_argument("--rendered-only", action="store_true")
+    parser.add_argument("--tracking-only", action="store_true", help="only part 3")
     args = parser.parse_args()
-    rendered()
-    if args.rendered_only:
+    if not args.tracking_only:
+        rendered()
+    rendered_tracking()
+    if args.rendered_only or args.tracking_only:
         return
     if not args.trial.is_dir():
         parser.error(f"no trial at {args.trial}")
