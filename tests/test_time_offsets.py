@@ -97,6 +97,18 @@ def test_offsets_are_recovered_on_rendered_keypoints(offsets):
     assert found.offsets[0] == 0.0 and found.std[0] == 0.0 and (found.std[1:] > 0).all()
 
 
+def test_an_offset_is_recovered_with_two_cameras():
+    """Two cameras: the measured one lends its poses a tenth of its confidence."""
+    body, qs = _motion(0, 40, still=False)
+    rig = ring_rig(2, 3.5, np.array([0.0, 0.0, 0.9]), height=0.6, distortion=DISTORTION)
+    kmap = named_map("BODY_25B", body)
+    truth = np.array([0.0, 1.3])
+    found = estimate_offsets(body, rig, kmap.on_body(body),
+                             _source(body, qs, rig, kmap, truth, 1.0), [40] * 2)  # fmt: skip
+    # measured: 1.261 (1.205 with the camera's whole confidence in its poses)
+    assert abs(found.offsets[1] - 1.3) < 0.05
+
+
 def test_a_person_who_does_not_move_is_refused_by_camera():
     body, qs = _motion(1, 40, still=True)
     rig = ring_rig(3, 3.5, np.array([0.0, 0.0, 0.9]), height=0.6)

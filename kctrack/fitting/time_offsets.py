@@ -54,6 +54,9 @@ SEARCH = 10
 MIN_IMAGES = 20
 MAX_STD = 0.5
 BLOCKS = 5
+#: with two cameras, the share of its confidence the measured camera keeps in the poses
+#: it is measured against (measured, rendered, an offset of 1.3: 1.205 at 1, 1.261 at 0.1)
+LENT = 0.1
 #: images the track is smoothed over before offsets are measured against it
 WINDOW = 9
 #: rounds stop when no offset moves more than this [images] or this share of its
@@ -201,10 +204,18 @@ def _track(
     for n, t in enumerate(frames):
         detections = source.detections(t)
         mapped = [kp.select(p) if p.size else np.zeros((0, len(kp), 3)) for p in detections]
-        used = [np.zeros((0, len(kp), 3)) if c == without else m for c, m in enumerate(mapped)]
+        used = list(mapped)
+        if without is not None:
+            if len(rig) >= 3:
+                used[without] = np.zeros((0, len(kp), 3))
+            elif mapped[without].size:  # two cameras: the measured one only lends depth
+                used[without] = mapped[without].copy()
+                used[without][:, :, 2] *= LENT
+
         start = qs[n] if len(qs) == len(frames) else q
         if start is None:
-            others = [np.zeros((0, 0, 3)) if c == without else d for c, d in enumerate(detections)]
+            others = [np.zeros((0, 0, 3)) if c == without and len(rig) >= 3 else d
+                      for c, d in enumerate(detections)]  # fmt: skip
             start = fit_start_pose(body, rig, kp, others, starts=2).q
         view = chosen_views(kp, rig, start, body, used)
         q = fit_keypoints(body, keypoint_term(kp, rig, view), start, rounds=1)[0]
@@ -227,9 +238,10 @@ def estimate_offsets(
     ``source(c, j)``: camera ``c``'s people ``(P, K, 3)`` in its image ``j``
     (:meth:`BodyKeypoints.select` maps them); ``counts`` per camera its number
     of images; ``images``: at most this many images, from the first that
-    every camera has (None: all). With three cameras or more, a camera's offset is measured
-    against the poses the others give (so it does not pull them its way);
-    with two, against poses fitted to both.
+    every camera has (None: all). With three cameras or more, a camera's
+    offset is measured against the poses the others give (so it does not
+    pull them its way); with two, against poses to which it lends only
+    :data:`LENT` of its confidence (the depth the other camera lacks).
     """
     offsets = np.zeros(len(rig))
     starts: dict[int, list[np.ndarray]] = {}
@@ -262,7 +274,7 @@ def estimate_offsets(
         for c in range(1, len(rig)):  # Gauss-Seidel: each camera with the others' newest
             frames = span()
             shifted = ShiftedKeypoints(source, counts, offsets, shifts)
-            without = c if len(rig) >= 3 else None
+            without = c
             qs, views = _track(body, rig, kp, shifted, frames, starts.get(c, []), without)
             starts[c] = qs
             track = np.full((frames.stop, len(kp), 3), np.nan)
