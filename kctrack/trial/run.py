@@ -9,7 +9,9 @@
    inside the body's box only (:mod:`kctrack.trial.body_flow`), and the
    tracker fuses those displacements with the next image's keypoints. Two
    images per camera are in memory at a time.
-   With ``--refine-cameras``, the cameras are first refined from the person
+   With ``--sync``, the cameras' time offsets are found first and the trial
+   is tracked on the first camera's clock (:mod:`kctrack.trial.sync`); with
+   ``--refine-cameras``, the cameras are then refined from the person
    (:mod:`kctrack.trial.cameras`) and the trial is tracked with them.
 5. The outputs of contract section 7 (and ``segment_lengths.csv`` when
    scaled, :mod:`kctrack.io.segment_lengths`): overlay videos, pose CSV, TRC and MOT
