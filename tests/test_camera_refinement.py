@@ -198,3 +198,27 @@ def test_a_wrong_focal_length_is_recovered_with_the_focal_option(body_cache):
         angle, shift = _change(true, refined)
         assert angle < 0.01 and shift < 1.0
     assert result.after_px.max() < 0.05
+
+
+def test_run_refine_focal_finds_a_focal_length_that_is_off(tmp_path, capsys):
+    import csv
+
+    from kctrack.cli import main
+    from kctrack.io.calibration import read_calibration, write_calibration
+
+    trial, rig = _rendered_trial(tmp_path, frames=9)
+    given = list(rig)
+    given[1] = rig.cameras[1].with_focal_scale(1.02)
+    write_calibration(tmp_path / "session" / "calibration" / "calibration.toml", Rig(given))
+    out = tmp_path / "out"
+    argv = ["run", str(trial), "--no-scale", "--refine-focal", "--no-overlays", "--quiet"]
+    assert main([*argv, "--out", str(out)]) == 0
+    with (out / "cameras.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    refined = read_calibration(out / "calibration.toml")
+    # measured: 2 % off, back within 0.21 % (1 px noise, 10 images, 3 cameras: a focal error
+    # is nearly a move along the optical axis)
+    np.testing.assert_allclose(refined.cameras[1].matrix[0, 0], rig.cameras[1].matrix[0, 0],
+                               rtol=4e-3)  # fmt: skip
+    assert abs(float(rows[1]["focal_change_percent"]) + 100 * (1 - 1 / 1.02)) < 0.4
+    assert "focal" in capsys.readouterr().err

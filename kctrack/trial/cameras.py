@@ -99,17 +99,13 @@ def refine_trial_cameras(
             f"cameras; refining needs {MIN_IMAGES}"
         )
     result = refine_cameras(body, rig, kp, mapped, starts, focal=focal)
+    rows = zip(rig.names, result.rotation_deg, result.translation_mm, result.focal_percent,
+               result.before_px, result.after_px, strict=True)  # fmt: skip
     changes = ", ".join(
-        f"{name} {a:.2f} deg {t:.0f} mm ({b:.1f} -> {c:.1f} px)"
-        for name, a, t, b, c in zip(
-            rig.names,
-            result.rotation_deg,
-            result.translation_mm,
-            result.before_px,
-            result.after_px,
-            strict=True,
-        )  # fmt: skip
-    )
+        f"{name} {angle:.2f} deg {shift:.0f} mm" + (f" focal {focal_pct:+.2f} %" if focal else "")
+        + f" ({before:.1f} -> {after:.1f} px)"
+        for name, angle, shift, focal_pct, before, after in rows
+    )  # fmt: skip
     say(
         f"cameras refined on {len(frames)} images in {result.rounds} rounds (calibration.toml, "
         f"cameras.csv): {changes}"
