@@ -31,7 +31,7 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=2)
     args = parser.parse_args()
     if not (TRIAL / "calibration").is_dir():
-        sys.exit(f"batch_speed: {TRIAL} is not there (the shared Pose2Sim static trial)")
+        parser.error(f"{TRIAL} is not there (the shared Pose2Sim static trial)")
     with tempfile.TemporaryDirectory() as tmp:
         root = make_session(Path(tmp) / "session", 2, args.trials, args.frames)
         n = 2 * (1 + args.trials)

@@ -79,7 +79,7 @@ def main() -> None:
     parser.add_argument("--work", type=Path, default=None, help="folder for the runs (kept)")
     args = parser.parse_args()
     if not args.trial.is_dir():
-        parser.error(f"no trial at {args.trial}")
+        parser.error(f"no trial at {args.trial} (the shared balancing trial, or --trial)")
     work = args.work or Path(tempfile.mkdtemp(prefix="kctrack-cameras-"))
     calibration = next((args.trial / "calibration").glob("*.toml"))
     given = read_calibration(calibration)

@@ -283,13 +283,15 @@ def main() -> None:
     parser.add_argument("--rendered-only", action="store_true")
     parser.add_argument("--tracking-only", action="store_true", help="only part 3")
     args = parser.parse_args()
+    needs_trial = not (args.rendered_only or args.tracking_only)
+    if needs_trial and not args.trial.is_dir():  # said before minutes of rendered work
+        parser.error(f"no trial at {args.trial} (the shared balancing trial, or --trial; "
+                     "--rendered-only needs none)")  # fmt: skip
     if not args.tracking_only:
         rendered()
     rendered_tracking()
-    if args.rendered_only or args.tracking_only:
+    if not needs_trial:
         return
-    if not args.trial.is_dir():
-        parser.error(f"no trial at {args.trial}")
     work = args.work or Path(tempfile.mkdtemp(prefix="kctrack-sync-"))
     real(args.trial, work)
     print(f"runs kept in {work}")
