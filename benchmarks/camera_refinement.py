@@ -36,7 +36,7 @@ from real_trial import CONFIDENCE, TRIAL, pose2sim_method, project  # noqa: E402
 
 from kctrack import Body, read_calibration  # noqa: E402
 from kctrack.camera.rig import Rig  # noqa: E402
-from kctrack.fitting.cameras import refine_cameras  # noqa: E402
+from kctrack.fitting.cameras import camera_change, refine_cameras  # noqa: E402
 from kctrack.fitting.start_pose import fit_start_pose  # noqa: E402
 from kctrack.io.calibration import write_calibration  # noqa: E402
 from kctrack.io.keypoint_map import read_keypoint_map  # noqa: E402
@@ -103,9 +103,7 @@ def main() -> None:
     back = read_calibration(work / "turned" / "calibration.toml")
 
     def angle(a, b) -> float:
-        import cv2
-
-        return float(np.degrees(np.linalg.norm(cv2.Rodrigues(b.R @ a.R.T)[0])))
+        return camera_change(a, b)[0]
 
     pairs = zip(unperturbed.cameras[:3], back.cameras[:3], strict=True)
     print("2. cam_04 turned by 1 deg: refined cam_04 is "

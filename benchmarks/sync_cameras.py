@@ -42,7 +42,7 @@ from real_trial import TRIAL  # noqa: E402
 from kctrack import Body, read_calibration  # noqa: E402
 from kctrack.camera.rig import Rig  # noqa: E402
 from kctrack.data import bundled_urdf  # noqa: E402
-from kctrack.fitting.cameras import _align_to, refine_cameras  # noqa: E402
+from kctrack.fitting.cameras import align_to_given, camera_change, refine_cameras  # noqa: E402
 from kctrack.fitting.start_pose import fit_start_pose  # noqa: E402
 from kctrack.fitting.time_offsets import estimate_offsets  # noqa: E402
 from kctrack.io.calibration import write_calibration  # noqa: E402
@@ -139,7 +139,9 @@ def rendered(seed: int = 0) -> None:
     t0 = time.perf_counter()
     result = refine_cameras(body, Rig(given), kp, mapped, starts)
     took = time.perf_counter() - t0
-    aligned, _ = _align_to(list(result.rig), rig)  # what the keypoints determine: up to a motion
+    aligned, _ = align_to_given(
+        list(result.rig), rig
+    )  # what the keypoints determine: up to a motion
     for name, true, g, r, a in zip(rig.names, rig, given, result.rig, aligned, strict=True):
         print(f"   {name}: given {angle(true, g):.2f} deg {shift(true, g):.0f} mm off; refined "
               f"{angle(true, r):.3f} deg {shift(true, r):.1f} mm off; up to a rigid motion of the "
@@ -184,11 +186,11 @@ def rendered_tracking() -> None:
 
 
 def angle(a, b) -> float:
-    return float(np.degrees(np.linalg.norm(cv2.Rodrigues(b.R @ a.R.T)[0])))
+    return camera_change(a, b)[0]
 
 
 def shift(a, b) -> float:
-    return float(np.linalg.norm(a.center - b.center) * 1000)
+    return camera_change(a, b)[1]
 
 
 def run(trial: Path, out: Path, *extra: str) -> float:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import pytest
 from conftest import load_body
@@ -66,7 +65,7 @@ def _fit(body, rig, kp, detections):
 
 def _change(a, b):
     """The rotation [deg] from camera ``a`` to ``b`` and how far the centre moved [mm]."""
-    angle = np.degrees(np.linalg.norm(cv2.Rodrigues(b.R @ a.R.T)[0]))
+    angle = np.degrees(np.arccos(np.clip((np.trace(b.R @ a.R.T) - 1) / 2, -1, 1)))
     return angle, np.linalg.norm(b.center - a.center) * 1000
 
 

@@ -26,7 +26,7 @@ common motion of all cameras (below) taken out.
 rigid motion of every camera together with the body changes no residual.
 The body's segment lengths fix the scale; the rest is fixed after the last
 round by moving the refined rig rigidly onto the given one (a robust Kabsch
-on each camera's optical centre and the tips of its unit axes, :func:`_align_to`),
+on each camera's optical centre and the tips of its unit axes, :func:`align_to_given`),
 so that the world frame is the given calibration's, no change common to all
 cameras is made, and the cameras that did not move define the world.
 """
@@ -51,7 +51,7 @@ from kctrack.exceptions import KctrackError
 from kctrack.fitting.start_pose import fit_keypoints, keypoint_term
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import MIN_KEYPOINTS, best_person, sides_as_predicted
-from kctrack.solver.robust import DEFAULT_K, robust_weights, scale_from_median
+from kctrack.solver.robust import DEFAULT_K, median_and_scale, robust_weights
 
 #: prior standard deviations of the given calibration: rotation [rad], optical centre [m]
 PRIOR_ROTATION = np.radians(2.0)
@@ -83,7 +83,7 @@ class CameraRefinement:
     poses: list[np.ndarray]
 
 
-def _change(given: Camera, refined: Camera) -> tuple[float, float]:
+def camera_change(given: Camera, refined: Camera) -> tuple[float, float]:
     """The rotation [deg] from ``given``'s orientation to ``refined``'s; the centre's move [mm]."""
     angle = float(np.degrees(np.linalg.norm(cv2.Rodrigues(refined.R @ given.R.T)[0])))
     return angle, float(np.linalg.norm(refined.center - given.center) * 1000)
@@ -106,7 +106,7 @@ def chosen_views(
     return views
 
 
-def _observations(
+def camera_rows(
     views: list[list[np.ndarray | None]], c: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Camera ``c``'s detected keypoints over the images: image, keypoint, uv, confidence."""
@@ -146,7 +146,7 @@ def _camera_step(
     r = _residuals(camera, points, uv)
     ok = np.isfinite(r).all(axis=1)
     norms = np.linalg.norm(r[ok], axis=1)
-    sigma = scale_from_median(float(np.median(norms)), 0.05)
+    _, sigma = median_and_scale(norms, 0.05)
     w = conf[ok] * robust_weights(norms, DEFAULT_K["cauchy"] * sigma, "cauchy") / sigma**2
     J = pixel_jacobian_wrt_camera(camera, points[ok])  # (N, 2, 6)
     if focal:  # a 7th unknown: the log of the focal lengths' scale
@@ -171,7 +171,7 @@ def _camera_step(
     return moved.with_focal_scale(float(np.exp(step[6]))) if focal else moved
 
 
-def _align_to(rig: list[Camera], given: Rig) -> tuple[list[Camera], pin.SE3]:
+def align_to_given(rig: list[Camera], given: Rig) -> tuple[list[Camera], pin.SE3]:
     """``rig`` moved rigidly onto ``given`` (the gauge, module doc), and that world motion.
 
     Each camera's marks (its optical centre and the tips of its unit axes) are
@@ -213,7 +213,7 @@ def _median_residuals(
     points = [kp.world_points(body, q) for q in qs]
     out = np.full(len(rig), np.nan)
     for c, camera in enumerate(rig):
-        image, index, uv, _ = _observations(views, c)
+        image, index, uv, _ = camera_rows(views, c)
         if len(image):
             world = np.array([points[i][k] for i, k in zip(image, index, strict=True)])
             r = _residuals(camera, world, uv)
@@ -264,13 +264,13 @@ def refine_cameras(
             qs[i] = fit_keypoints(body, keypoint_term(kp, current, views[i]), qs[i], rounds=2)[0]
         world = [kp.world_points(body, q) for q in qs]
         for c in range(len(cameras)):  # each camera, poses held
-            image, index, uv, conf = _observations(views, c)
+            image, index, uv, conf = camera_rows(views, c)
             points = np.array([world[i][k] for i, k in zip(image, index, strict=True)])
             for _ in range(3):
                 cameras[c] = _camera_step(cameras[c], given.cameras[c], points, uv, conf, focal)
         # converged when the cameras, the common motion the keypoints cannot see removed, stay
-        aligned = _align_to(cameras, given)[0]
-        moves = [_change(a, b) for a, b in zip(aligned, previous, strict=True)]
+        aligned = align_to_given(cameras, given)[0]
+        moves = [camera_change(a, b) for a, b in zip(aligned, previous, strict=True)]
         previous = aligned
         if max(m[0] for m in moves) < TOLERANCE[0] and max(m[1] for m in moves) < TOLERANCE[1]:
             break
@@ -278,11 +278,11 @@ def refine_cameras(
     if body.fixed_base:  # the base, known in the world, fixes the gauge
         refined = Rig(cameras)
     else:
-        aligned, motion = _align_to(cameras, given)
+        aligned, motion = align_to_given(cameras, given)
         refined = Rig(aligned)
         for q in qs:  # the body moves with the cameras: no residual changes
             q[:7] = pin.SE3ToXYZQUAT(motion * pin.XYZQUATToSE3(q[:7]))
-    change = np.array([_change(g, r) for g, r in zip(given, refined, strict=True)])
+    change = np.array([camera_change(g, r) for g, r in zip(given, refined, strict=True)])
     pairs = zip(given, refined, strict=True)
     focal_change = [100 * (r.matrix[0, 0] / g.matrix[0, 0] - 1) for g, r in pairs]
     return CameraRefinement(

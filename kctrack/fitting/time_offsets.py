@@ -42,11 +42,11 @@ from kctrack.camera.camera import Camera
 from kctrack.camera.projection_jacobian import pixel_jacobian_wrt_point
 from kctrack.camera.rig import Rig
 from kctrack.exceptions import KctrackError
-from kctrack.fitting.cameras import chosen_views
+from kctrack.fitting.cameras import camera_rows, chosen_views
 from kctrack.fitting.start_pose import fit_keypoints, fit_start_pose, keypoint_term
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.shifted import ShiftedKeypoints, overlap
-from kctrack.solver.robust import DEFAULT_K, robust_weights, scale_from_median
+from kctrack.solver.robust import DEFAULT_K, median_and_scale, robust_weights
 
 #: whole-image shifts tried first, either way [images]
 SEARCH = 10
@@ -144,7 +144,7 @@ def _estimate(
             break
         r = r[ok] + bias
         norms = np.linalg.norm(r, axis=1)
-        sigma = scale_from_median(float(np.median(norms)), 0.05)
+        _, sigma = median_and_scale(norms, 0.05)
         w = conf[ok] * robust_weights(norms, DEFAULT_K["cauchy"] * sigma, "cauchy")
         J = np.concatenate([dr[ok][:, :, None], np.broadcast_to(np.eye(2), (ok.sum(), 2, 2))], 2)
         H = np.einsum("n,nai,naj->ij", w, J, J)
@@ -170,20 +170,13 @@ def _cost(camera: Camera, track: np.ndarray, obs: tuple, delta: float) -> float:
 
 
 def _observations(views: list[list[np.ndarray | None]], c: int, frames: range, offset: float):
-    """Camera ``c``'s chosen detections as (camera image, keypoint, uv, confidence) rows."""
-    image, index, uv, conf = [], [], [], []
-    for t, per_camera in zip(frames, views, strict=True):
-        view = per_camera[c]
-        if view is None:
-            continue
-        rows = np.flatnonzero(view[:, 2] > 0)
-        image.append(np.full(len(rows), t - offset))  # the camera's own (fractional) image
-        index.append(rows)
-        uv.append(view[rows, :2])
-        conf.append(view[rows, 2])
-    if not image:
-        return np.zeros(0), np.zeros(0, int), np.zeros((0, 2)), np.zeros(0)
-    return np.concatenate(image), np.concatenate(index), np.concatenate(uv), np.concatenate(conf)
+    """Camera ``c``'s chosen detections as (camera image, keypoint, uv, confidence) rows.
+
+    ``views`` are at the first camera's images ``frames``; the camera's own
+    (fractional) image is that minus its ``offset``.
+    """
+    image, index, uv, conf = camera_rows(views, c)
+    return frames.start + image - offset, index, uv, conf
 
 
 def _track(

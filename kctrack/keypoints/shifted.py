@@ -28,6 +28,18 @@ class ShiftedKeypoints:
         self.source, self.counts, self.offsets = source, list(counts), np.asarray(offsets, float)
         #: per camera an image shift (2,) [px] taken off its keypoints (None: none)
         self.shifts = shifts
+        # per camera its last two images read: the next image of the first camera's
+        # interpolates between one of them and the one after
+        self._recent: list[dict[int, np.ndarray]] = [{} for _ in self.counts]
+
+    def _read(self, c: int, j: int) -> np.ndarray:
+        """Camera ``c``'s people in its image ``j``, each image read once while it is needed."""
+        recent = self._recent[c]
+        if j not in recent:
+            if len(recent) >= 2:
+                del recent[max(recent, key=lambda k: abs(k - j))]  # the farthest from j
+            recent[j] = self.source(c, j)
+        return recent[j]
 
     def camera(self, c: int, t: int) -> np.ndarray:
         """Camera ``c``'s people at the first camera's image ``t`` (module doc)."""
@@ -46,10 +58,10 @@ class ShiftedKeypoints:
         near, far = (a, a + 1) if w <= 0.5 else (a + 1, a)
         if not 0 <= near < self.counts[c]:
             return np.zeros((0, 0, 3))
-        people = self.source(c, near)
+        people = self._read(c, near)
         if w < 1e-9 or w > 1 - 1e-9 or not people.size or not 0 <= far < self.counts[c]:
             return people
-        other = self.source(c, far)
+        other = self._read(c, far)
         if not other.size:
             return people
         share = min(w, 1 - w)  # of the far image
