@@ -186,11 +186,12 @@ def _track(
     source: ShiftedKeypoints,
     frames: range,
     qs: list[np.ndarray],
-    without: int | None,
+    without: int,
 ) -> tuple[list[np.ndarray], list[list[np.ndarray | None]]]:
     """Poses at ``frames`` fitted without camera ``without``'s keypoints, and every camera's views.
 
-    Each pose starts from ``qs`` (when it has one per image) or the last one.
+    With two cameras, ``without`` keeps :data:`LENT` of its confidence. Each
+    pose starts from ``qs`` (when it has one per image) or the last one.
     """
     out, views = [], []
     q = None
@@ -198,12 +199,11 @@ def _track(
         detections = source.detections(t)
         mapped = [kp.select(p) if p.size else np.zeros((0, len(kp), 3)) for p in detections]
         used = list(mapped)
-        if without is not None:
-            if len(rig) >= 3:
-                used[without] = np.zeros((0, len(kp), 3))
-            elif mapped[without].size:  # two cameras: the measured one only lends depth
-                used[without] = mapped[without].copy()
-                used[without][:, :, 2] *= LENT
+        if len(rig) >= 3:
+            used[without] = np.zeros((0, len(kp), 3))
+        elif mapped[without].size:  # two cameras: the measured one only lends depth
+            used[without] = mapped[without].copy()
+            used[without][:, :, 2] *= LENT
 
         start = qs[n] if len(qs) == len(frames) else q
         if start is None:
@@ -242,7 +242,7 @@ def estimate_offsets(
     done, history = 0, [offsets]
     shifts = np.zeros((len(rig), 2))  # each camera's image shift, taken off its keypoints
 
-    def _shifts(c: int) -> list[int]:
+    def whole_image_shifts(c: int) -> list[int]:
         """Whole-image shifts of camera ``c`` that leave :data:`MIN_IMAGES` images in common."""
         out = []
         for s in range(-SEARCH, SEARCH + 1):
@@ -267,8 +267,7 @@ def estimate_offsets(
         for c in range(1, len(rig)):  # Gauss-Seidel: each camera with the others' newest
             frames = span()
             shifted = ShiftedKeypoints(source, counts, offsets, shifts)
-            without = c
-            qs, views = _track(body, rig, kp, shifted, frames, starts.get(c, []), without)
+            qs, views = _track(body, rig, kp, shifted, frames, starts.get(c, []), c)
             starts[c] = qs
             track = np.full((frames.stop, len(kp), 3), np.nan)
             track[frames.start :] = smoothed([kp.world_points(body, q) for q in qs])
@@ -276,7 +275,8 @@ def estimate_offsets(
             obs = _observations(views, c, frames, offsets[c])
             guess = offsets[c]
             if done == 1:  # a whole-image shift first, where one fits clearly better than none
-                costs = {s: _cost(rig.cameras[c], track, obs, float(s)) for s in _shifts(c)}
+                cam = rig.cameras[c]
+                costs = {s: _cost(cam, track, obs, float(s)) for s in whole_image_shifts(c)}
                 best = min(costs, key=costs.__getitem__)
                 guess = float(best) if costs[best] < 0.9 * costs[0] else 0.0
             new, _, shift = _estimate(rig.cameras[c], track, obs, guess)
