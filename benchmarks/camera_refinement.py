@@ -14,6 +14,8 @@ Prints, side by side:
    DLT, camera exclusion above 15 px, Butterworth), with the given and with
    the refined calibration. A calibration that is really better predicts a
    camera it was not fitted on better, whatever model refined it.
+4. **Both on the refined cameras**: run 1's keypoints and Pose2Sim's method
+   re-run with its ``calibration.toml``, against each camera's detections.
 
 Usage: ``python benchmarks/camera_refinement.py [--trial DIR] [--work DIR]``.
 """
@@ -32,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from real_trial import CONFIDENCE, TRIAL, pose2sim_method, project  # noqa: E402
+from real_trial import CONFIDENCE, NAMES, TRIAL, pose2sim_method, project, read_trc, reprojection  # noqa: E402
 
 from kctrack import Body, read_calibration  # noqa: E402
 from kctrack.camera.rig import Rig  # noqa: E402
@@ -130,6 +132,18 @@ def main() -> None:
         print(f"   {name:>16}: each camera left out on images 50-99, Pose2Sim's method from "
               "the other three: " + " / ".join(f"{v:.1f}" for v in values)
               + f" px (mean {np.mean(values):.1f})")  # fmt: skip
+    names, points = read_trc(work / "refined" / "keypoints.trc")
+    refined_rig = read_calibration(work / "refined" / "calibration.toml")
+    folders = KeypointFolders.open(args.trial / "pose", refined_rig)
+    free = pose2sim_method(refined_rig, folders, list(range(len(given))), len(points), 60.0)
+    free_names = [NAMES[k] for k in range(free.shape[1])]
+    ours = [reprojection(refined_rig, folders, names, points, c) for c in range(len(given))]
+    theirs = [reprojection(refined_rig, folders, free_names, free, c) for c in range(len(given))]
+    print("4. both on the refined cameras, median px to each camera's detections: kctrack "
+          + " / ".join(f"{v:.1f}" for v in ours) + "; Pose2Sim's method "
+          + " / ".join(f"{v:.1f}" for v in theirs) + " (ratio "
+          + " / ".join(f"{a / b:.2f}" for a, b in zip(ours, theirs, strict=True))
+          + ")")  # fmt: skip
     print(f"runs kept in {work}")
 
 
