@@ -107,6 +107,23 @@ def test_mot_pelvis_angles_mean_opensims(tmp_path, body_cache, turn, expected):
     np.testing.assert_allclose(got, expected, atol=1e-9)
 
 
+def test_mot_writes_the_bundled_humans_neck_flexion_with_opensims_sign(tmp_path, body_cache):
+    """The URDF's neck_flexion > 0 bends the head forward; Pose2Sim's OpenSim model's, back."""
+    from kctrack.keypoints.keypoint_map import named_map
+
+    body = load_body(body_cache, "human")
+    kp = named_map("BODY_25B", body).on_body(body)
+    nose = kp.map.names.index("Nose")
+    q = body.neutral()
+    before = kp.world_points(body, q)[nose]
+    q[body.model.joints[body.model.getJointId("neck_flexion")].idx_q] = 0.3
+    assert kp.world_points(body, q)[nose][0] > before[0] + 0.01  # forward (x)
+    write_mot(tmp_path / "a.mot", body, PoseTable.from_configurations(body, [0], [q]), 30.0)
+    _, columns, values = read_mot(tmp_path / "a.mot")
+    np.testing.assert_allclose(values[0, columns.index("neck_flexion")], -np.degrees(0.3))
+    np.testing.assert_allclose(values[0, columns.index("neck_bending")], 0.0)
+
+
 def test_streamed_rows_match_the_whole_table_writers(tmp_path, body_cache):
     """``kctrack run`` writes rows as they come; the files equal the whole-table writers'."""
     from kctrack.io.pose_table import write_pose_csv

@@ -19,6 +19,22 @@ landmark. Over many images in different poses the offset of a keypoint is
 distinguished from its joint's angle; on one image it is not (the prior then
 decides).
 
+**Left and right alike.** A detector has no side, and people are nearly
+symmetric, so a left keypoint's offset is the mirror image of its right
+one's, up to :data:`SYMMETRY_STD`:
+
+.. math::
+
+    \delta_a - M_{ab}\, \delta_b \sim N(0, \sigma_s^2 I), \qquad
+    M_{ab} = R_a^\top S R_b,
+
+:math:`R_a, R_b` the pair's joint rotations at the neutral pose and
+:math:`S` the reflection across the body's sagittal plane (its normal the
+mean direction between the pairs at neutral). Without it a pelvis yawed by
+some degrees fits as well with the hips' offsets shifted one forward and one
+back (opposite, not mirrored), and the offsets take the yaw of the detected
+hips away from the pelvis.
+
 The derivative of a keypoint's pixel :math:`x_k` with respect to its offset
 is :math:`\partial x_k / \partial X \cdot R_j`; it is taken here by central
 differences of the projection along each of the joint's three axes, all
@@ -39,11 +55,40 @@ from kctrack.motion.point_velocity import placements_arrays
 #: the start, and the range its estimate from the images is kept in
 LANDMARK_STD = 0.03
 SPREAD_RANGE = (0.002, 0.05)
+#: the spread of a left keypoint's offset from its mirrored right one's, per axis [m]
+SYMMETRY_STD = 0.005
 
 
 def with_offsets(kp: BodyKeypoints, delta: np.ndarray) -> BodyKeypoints:
     """``kp`` with each keypoint moved by ``delta`` (K, 3) [m] in its joint's frame."""
     return BodyKeypoints(kp.map, kp.joint, kp.local + delta)
+
+
+def mirror_difference(body: Body, kp: BodyKeypoints) -> np.ndarray:
+    r"""``(3 P, 3 K)``: ``D @ delta.ravel()`` stacks the pairs' :math:`\delta_a - M_{ab} \delta_b`.
+
+    One block row per mirror pair (none without pairs).
+    """
+    pairs = kp.map.mirror_pairs
+    D = np.zeros((3 * len(pairs), 3 * len(kp)))
+    if not len(pairs):
+        return D
+    world = kp.world_points(body, body.neutral())  # the body at neutral, symmetric
+    R, _ = placements_arrays(body.joint_placements(kp.joint))
+    across = world[pairs[:, 0]] - world[pairs[:, 1]]
+    across *= np.sign(across @ across[np.argmax(np.linalg.norm(across, axis=1))])[:, None]
+    n = across.sum(axis=0)
+    n /= np.linalg.norm(n)
+    S = np.eye(3) - 2.0 * np.outer(n, n)
+    for i, (a, b) in enumerate(pairs):
+        D[3 * i : 3 * i + 3, 3 * a : 3 * a + 3] = np.eye(3)
+        D[3 * i : 3 * i + 3, 3 * b : 3 * b + 3] = -R[a].T @ S @ R[b]
+    return D
+
+
+def offset_precision(D: np.ndarray, spread: float) -> np.ndarray:
+    """``(3 K, 3 K)``: the offsets' prior information, spread and symmetry (module docstring)."""
+    return np.eye(D.shape[1]) / spread**2 + D.T @ D / SYMMETRY_STD**2
 
 
 def offset_jacobian(

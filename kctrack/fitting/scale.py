@@ -42,7 +42,9 @@ from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.fitting.landmarks import (
     LANDMARK_STD,
+    mirror_difference,
     offset_jacobian,
+    offset_precision,
     offset_spread,
     with_offsets,
 )
@@ -50,6 +52,7 @@ from kctrack.fitting.segments import BodyScaling, ScaleError
 from kctrack.fitting.start_pose import fit_start_pose, view_rows
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import projected_keypoints
+from kctrack.keypoints.visibility import KeypointVisibility
 from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 from kctrack.motion.point_velocity import placements_arrays
 from kctrack.solver.robust import robust_cost, robust_weights, scale_from_median
@@ -172,14 +175,17 @@ def _cost(
     log_s: np.ndarray,
     C: np.ndarray,
     delta: np.ndarray,
-    spread: float,
+    precision: np.ndarray,
 ) -> float:
-    """The robust objective the factors minimise: Cauchy reprojection plus the priors."""
-    d = C @ log_s
+    """The robust objective the factors minimise: Cauchy reprojection plus the priors.
+
+    ``precision``: the offsets' prior information (:func:`offset_precision`).
+    """
+    d, x = C @ log_s, delta.ravel()
     return (
         robust_cost(norms, 4.0 * sigma, "cauchy", conf) / sigma**2
         + float(0.5 * d @ d / PRIOR_STD**2)
-        + float(0.5 * np.sum(delta**2) / spread**2)
+        + float(0.5 * x @ precision @ x)
     )
 
 
@@ -224,6 +230,9 @@ def fit_scale(
     fits = [fit_start_pose(body, rig, kp, detections[f]) for f in frames]
     poses = [f.q for f in fits]
     images = [_Image.of(f.views) for f in fits]
+    visibility = KeypointVisibility(body, rig, kp)  # what the body hides at the start poses
+    for im, q in zip(images, poses, strict=True):
+        im.weight = im.weight * visibility.weights(q)[im.camera, im.rows]
     n, nv, K = len(scaling.names), body.nv, len(kp)
     m = 3 * K  # offset columns, after the factors'
     log_s, delta = np.zeros(n), np.zeros((K, 3))
@@ -233,6 +242,7 @@ def fit_scale(
     h = 1e-5
     information: np.ndarray | None = None  # the factors' last Gauss-Newton matrix
     spread = LANDMARK_STD
+    D = mirror_difference(body, kp)
     # the stages of the module docstring
     for fit_s, fit_d in STAGES if landmarks else [(True, False)]:
         damping = 1e-6
@@ -279,8 +289,9 @@ def fit_scale(
             b = -J.T @ (w * r)
             A[:n, :n] += C.T @ C / PRIOR_STD**2
             b[:n] -= C.T @ (C @ log_s) / PRIOR_STD**2
-            A[n : n + m, n : n + m] += np.eye(m) / spread**2
-            b[n : n + m] -= delta.ravel() / spread**2
+            precision = offset_precision(D, spread)
+            A[n : n + m, n : n + m] += precision
+            b[n : n + m] -= precision @ delta.ravel()
             for i, q in enumerate(poses):
                 Hr, gr = rest.add_to(np.zeros((nv, nv)), np.zeros(nv), q)
                 block = slice(n + m + i * nv, n + m + (i + 1) * nv)
@@ -289,7 +300,7 @@ def fit_scale(
             A, b = A[np.ix_(free, free)], b[free]
             if fit_s and not fit_d:
                 information = A
-            cost = _cost(norms, conf, sigma, log_s, C, delta, spread) + rest_cost(poses)
+            cost = _cost(norms, conf, sigma, log_s, C, delta, precision) + rest_cost(poses)
             # Levenberg-Marquardt: raise the damping until the robust cost goes down
             for _ in range(12):
                 step = np.zeros(len(free))
@@ -304,7 +315,7 @@ def fit_scale(
                 ]
                 args = (body, scaling, kp, packed, trial_s, trial_poses, images, trial_d)
                 trial_norms = np.linalg.norm(_residuals(*args), axis=1)
-                trial_cost = _cost(trial_norms, conf, sigma, trial_s, C, trial_d, spread)
+                trial_cost = _cost(trial_norms, conf, sigma, trial_s, C, trial_d, precision)
                 trial_cost += rest_cost(trial_poses)
                 if trial_cost <= cost:
                     break

@@ -16,6 +16,13 @@ CustomJoint order: loaded into Pose2Sim's OpenSim model, the pelvis takes
 the tracked orientation (checked against OpenSim 4.6's
 ``getTransformInGround``). A pelvis facing W's +y, upright, is all zeros;
 an anterior tilt is negative, as OpenSim's.
+
+The joints keep the URDF's values, which mean what OpenSim's coordinates of
+the same names mean for the bundled human (``benchmarks/opensim_conventions.py``
+moves each coordinate in both models and compares the segments), save
+those in :data:`OPENSIM_SIGNS`, written with OpenSim's sign: the URDF's
+``neck_flexion`` bends the head forward, the coordinate of that name in
+Pose2Sim's OpenSim model bends it back.
 """
 
 from __future__ import annotations
@@ -32,6 +39,8 @@ from kctrack.io_utils import atomic_write
 
 #: B: URDF root axes (x forward, y left, z up) -> OpenSim body axes (x forward, y up, z right)
 ROOT_TO_OPENSIM = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+#: per URDF robot name, the joints whose OpenSim coordinate of the same name has the other sign
+OPENSIM_SIGNS: dict[str, dict[str, float]] = {"kctrack_human": {"neck_flexion": -1.0}}
 
 
 def mot_columns(body: Body, table: PoseTable, fps: float) -> tuple[list[str], np.ndarray]:
@@ -46,9 +55,10 @@ def mot_columns(body: Body, table: PoseTable, fps: float) -> tuple[list[str], np
     euler = Rotation.from_matrix(WORLD_TO_TRC @ R @ ROOT_TO_OPENSIM.T).as_euler("ZXY")
     names += [f"{root}_tilt", f"{root}_list", f"{root}_rotation"]
     cols += list(np.degrees(euler).T)
+    signs = OPENSIM_SIGNS.get(body.model.name, {})
     for k, c in enumerate(body.coordinates):
         names.append(c.name)
-        values = table.joints[:, k]
+        values = table.joints[:, k] * signs.get(c.name, 1.0)
         cols.append(values if body.is_prismatic(c) else np.degrees(values))
     return names, np.column_stack(cols)
 

@@ -21,6 +21,7 @@ from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import inlier_gate, select_people
+from kctrack.keypoints.visibility import KeypointVisibility
 from kctrack.motion.fused_kernels import PackedRig
 from kctrack.solver.configuration import Configuration
 from kctrack.solver.gauss_newton import LoopSettings, Objective, Solution, minimize
@@ -65,6 +66,7 @@ class KeypointUpdate:
         self.joint_support = body.joint_support()
         self.joints = np.unique(keypoints.joint)
         self.rest = rest_prior(body)  # at weight 1, scaled each frame
+        self.visibility = KeypointVisibility(body, rig, keypoints)
         self.restart(None)
 
     def restart(self, start_covariance: np.ndarray | None) -> None:
@@ -191,6 +193,7 @@ class KeypointUpdate:
         if chosen is None:
             return None, np.zeros(len(self.rig), np.int64)
         camera, index, target, weight, exchanged = chosen
+        weight = weight * self.visibility.weights(x.q)[camera, index]
         term = KeypointTerm(
             kp.joint[index],
             kp.local[index],

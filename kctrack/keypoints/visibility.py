@@ -1,0 +1,122 @@
+r"""How deep other parts of the body hide each keypoint from each camera, and the weight left.
+
+A detector still places a keypoint it cannot see (the far hip of a person
+seen from the side, a knee behind the other leg), and places it badly: on
+the shared balancing trial such hips and knees were 40-55 px off where the
+cameras that saw them agreed within 10. Pose2Sim's triangulation finds them
+afterwards, as the camera whose exclusion lowers the reprojection most; the
+body model can tell beforehand. Along camera c's ray to keypoint k at the
+predicted pose, the first surface of a part *other than the keypoint's own*
+lies at distance :math:`t_{ck}` and the keypoint at :math:`d_{ck}`; the
+depth it is hidden at is
+
+.. math::
+
+    b_{ck} = \max(0,\ d_{ck} - t_{ck}),
+
+and the detection's weight is divided by :math:`1 + (b_{ck} / L)^2` with
+:math:`L` = :data:`HIDDEN_DEPTH`: a Cauchy fall-off, so a keypoint hidden by
+one length keeps half its say and one hidden by three a tenth.
+
+A joint centre lies inside its own segment from every side, deeper along the
+segment than across it, so its own parts do not hide it (:func:`own_parts`):
+the part on the keypoint's joint and on the joints that share its origin
+(the femur on the hip's last axis), and the segment it ends (the forearm
+for a wrist). A trunk part that several chains hinge from (the pelvis for a
+hip, the torso for a shoulder) hides it by the depth beyond the least any
+camera sees through it, :math:`t` there measured to that part alone: from
+the front a hip centre lies 5 cm inside the pelvis, from the far side 25.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kctrack.body.body import Body
+from kctrack.camera.rig import Rig
+from kctrack.keypoints.keypoint_map import BodyKeypoints
+
+#: depth [m] behind another part at which a detection keeps half its weight
+HIDDEN_DEPTH = 0.05
+
+
+def own_parts(body: Body, joint: int) -> tuple[set[int], int | None]:
+    """Parts (indices into ``body.parts``) that do not hide a keypoint on ``joint``, and its trunk.
+
+    Its own: the parts on ``joint`` and on its descendants through joints at
+    the same origin, and the part of the nearest ancestor joint that carries
+    one when that part leads to no other part. Otherwise that part is the
+    keypoint's trunk, returned apart (None when it has none).
+    """
+    model = body.model
+    part_of = {p.joint_id: i for i, p in enumerate(body.parts)}
+    children = [[c for c in range(model.njoints) if c and model.parents[c] == j]
+                for j in range(model.njoints)]  # fmt: skip
+
+    def carried(j: int, same_origin: bool) -> set[int]:
+        """Parts on ``j`` and below (through joints at ``j``'s origin only, if ``same_origin``)."""
+        out = {part_of[j]} if j in part_of else set()
+        for c in children[j]:
+            if not same_origin or np.linalg.norm(model.jointPlacements[c].translation) < 1e-9:
+                out |= carried(c, same_origin)
+        return out
+
+    own = carried(joint, True)
+    a = joint
+    while a > 0:
+        a = model.parents[a]
+        if a in part_of:
+            # the parts below the ancestor's own (same-origin) ones, by child chain
+            chains = [carried(c, False) - carried(a, True) for c in children[a]]
+            if sum(1 for chain in chains if chain) <= 1:
+                return own | {part_of[a]}, None
+            return own, part_of[a]
+    return own, None
+
+
+class KeypointVisibility:
+    """Per camera and keypoint, the depth other parts hide it at, and the weight left."""
+
+    def __init__(self, body: Body, rig: Rig, keypoints: BodyKeypoints) -> None:
+        self.body, self.rig, self.keypoints = body, rig, keypoints
+        P, K = len(body.parts), len(keypoints)
+        #: (P, K): part p hides keypoint k by its own depth; (P, K): p is k's trunk
+        self.hides, self.trunk = np.zeros((P, K), bool), np.zeros((P, K), bool)
+        for k, j in enumerate(keypoints.joint):
+            own, trunk = own_parts(body, int(j))
+            self.hides[:, k] = [p not in own and p != trunk for p in range(P)]
+            if trunk is not None:
+                self.trunk[trunk, k] = True
+
+    def depths(self, q: np.ndarray) -> np.ndarray:
+        """``(C, K)``: :math:`b_{ck}` [m] at configuration ``q`` (0 where nothing hides it)."""
+        C, K = len(self.rig), len(self.keypoints)
+        world = self.keypoints.world_points(self.body, q)  # kinematics at q, then the parts'
+        placements = self.body.part_placements()
+        eyes = np.array([cam.center for cam in self.rig])
+        rays = world[None] - eyes[:, None]  # (C, K, 3)
+        distance = np.linalg.norm(rays, axis=2)
+        direction = (rays / distance[..., None]).reshape(-1, 3)
+        origin = np.repeat(eyes, K, axis=0)
+        other = np.zeros(C * K)  # depth behind the nearest hiding part
+        trunk = np.zeros(C * K)  # depth inside the trunk part
+        for p, (part, M) in enumerate(zip(self.body.parts, placements, strict=True)):
+            rows = np.flatnonzero(np.tile(self.hides[p] | self.trunk[p], C))
+            if not len(rows):
+                continue
+            o = (origin[rows] - M.translation) @ M.rotation  # into the part frame
+            d = direction[rows] @ M.rotation
+            hit, ray, _ = part.mesh.ray.intersects_location(o, d, multiple_hits=False)
+            if not len(ray):
+                continue
+            r = rows[ray]
+            depth = np.maximum(distance.ravel()[r] - np.einsum("ni,ni->n", hit - o[ray], d[ray]), 0)
+            is_trunk = np.tile(self.trunk[p], C)[r]
+            np.maximum.at(other, r[~is_trunk], depth[~is_trunk])
+            trunk[r[is_trunk]] = depth[is_trunk]
+        trunk = trunk.reshape(C, K)
+        return np.maximum(other.reshape(C, K), trunk - trunk.min(axis=0))
+
+    def weights(self, q: np.ndarray) -> np.ndarray:
+        """``(C, K)``: each detection's weight factor in (0, 1] at ``q``."""
+        return 1.0 / (1.0 + (self.depths(q) / HIDDEN_DEPTH) ** 2)
