@@ -100,16 +100,28 @@ def compared(ours: tuple[list[str], np.ndarray], theirs: tuple[list[str], np.nda
     return out
 
 
-def print_angles(difference: dict[str, np.ndarray], seconds: float) -> None:
-    """RMS and mean offset per coordinate, per third of the trial; the median RMS."""
+def print_angles(
+    difference: dict[str, np.ndarray], seconds: float, unseen: set[str] = frozenset()
+) -> None:
+    """RMS and mean offset per coordinate, per third of the trial; the median RMS.
+
+    ``unseen``: coordinates that move no keypoint of the skeleton (a forearm's
+    twist without hand keypoints), where both tools give their priors; marked,
+    and left out of a second median.
+    """
     print(f"\njoint angles against Pose2Sim's OpenSim IK ({seconds:.1f} s for its four stages), "
           "kctrack - Pose2Sim [deg]")  # fmt: skip
     print(f"{'coordinate':20s} {'RMS':>6s} {'offset':>7s} {'RMS 1/3':>8s} {'2/3':>6s} {'3/3':>6s}")
-    rms_all = []
+    rms_all, rms_seen = [], []
     for name, d in difference.items():
         thirds = np.array_split(d, 3)
         rms = float(np.sqrt(np.mean(d**2)))
         rms_all.append(rms)
+        if name not in unseen:
+            rms_seen.append(rms)
         print(f"{name:20s} {rms:6.1f} {d.mean():7.1f} "
-              + " ".join(f"{np.sqrt(np.mean(t**2)):6.1f}" for t in thirds))  # fmt: skip
+              + " ".join(f"{np.sqrt(np.mean(t**2)):6.1f}" for t in thirds)
+              + ("   no keypoint sees it" if name in unseen else ""))  # fmt: skip
     print(f"median RMS over {len(rms_all)} coordinates: {np.median(rms_all):.1f}")
+    if unseen & set(difference):
+        print(f"median RMS over the {len(rms_seen)} the keypoints see: {np.median(rms_seen):.1f}")

@@ -223,6 +223,28 @@ def joints_of(names: list[str], points: np.ndarray) -> np.ndarray:
     return points[:, [names.index(j) for j in JOINTS]]
 
 
+def unseen_coordinates(run: Path) -> set[str]:
+    """The run's coordinates that move none of its keypoints by 1 cm in 0.2 rad (a random pose).
+
+    A lever under 5 cm: a keypoint moved that little is within a detector's
+    error (the forearm's twist moves the wrist, fitted a few millimetres off
+    the forearm's axis, by 1-2 mm).
+    """
+    from kctrack.io.keypoint_map import read_keypoint_map
+
+    body = Body.from_urdf(run / "subject.urdf")
+    kp = read_keypoint_map(run / "keypoint_map.toml").on_body(body)
+    q = body.random_configuration(np.random.default_rng(0))
+    before = kp.world_points(body, q)
+    out = set()
+    for c in body.coordinates:
+        moved = q.copy()
+        moved[c.idx_q] += 0.2
+        if np.linalg.norm(kp.world_points(body, moved) - before, axis=1).max() < 0.01:
+            out.add(c.name)
+    return out
+
+
 def at_limits(run: Path) -> None:
     """The coordinates on a joint limit (within 1 deg) in more than 2 % of the images."""
     body = Body.from_urdf(run / "subject.urdf")
@@ -301,7 +323,7 @@ def main() -> None:
     if args.pose2sim_python:
         mot, seconds = run_pose2sim(args.pose2sim_python, trial, work, "BODY_25B", fps)
         ours = read_mot(work / "all" / "angles.mot")
-        print_angles(compared(ours, read_mot(mot), fps), seconds)
+        print_angles(compared(ours, read_mot(mot), fps), seconds, unseen_coordinates(work / "all"))
     if args.no_left_out:
         return
     print("\none camera left out: median px from its detections, tracked with the other three")
