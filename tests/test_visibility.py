@@ -101,3 +101,50 @@ def test_the_spine_is_held_nearer_neutral_than_the_other_joints(body_cache, name
         spine = any(w in c.name for w in ("lumbar", "thoracic"))
         assert stds[c.idx_v] == (SPINE_STD if spine else REST_STD), c.name
     assert sum(1 for c in body.coordinates if stds[c.idx_v] == SPINE_STD) >= 3
+
+
+def test_a_hidden_hips_biased_detections_move_the_track_less(body_cache, monkeypatch):
+    """A detector guesses a hip it cannot see: 10 px off where the body hides it by 15 cm.
+
+    The other detections have 3 px of noise, so the guess is no outlier to the
+    robust loss; only the body's own geometry tells it apart. Measured (30
+    frames, 38 of 186 hip detections hidden): the hips 3.20 mm from the truth
+    with the weights, 4.70 without (3.38 and 3.57 with no guess at all).
+    """
+    from conftest import DetectionFolders
+
+    from kctrack.io.pose_table import PoseTable
+    from kctrack.keypoints import visibility
+    from kctrack.simulate.keypoints import DetectorSettings, simulate_detections
+    from kctrack.simulate.sequence import SimulationSettings, simulate
+    from kctrack.tracking.sequence import track_sequence
+
+    body = load_body(body_cache, "human")
+    sim = simulate(body, SimulationSettings(frames=30, noise=0.5, seed=4))
+    kmap = named_map("COCO_17", body)
+    kp = kmap.on_body(body)
+    rng = np.random.default_rng(1)
+    det = simulate_detections(body, sim.rig, sim.qs, kmap, rng, DetectorSettings(distractor=False))
+    hips = [list(kmap.names).index(n) for n in ("LHip", "RHip")]
+    truth_depths = KeypointVisibility(body, sim.rig, kp)
+    hidden = 0
+    for f, q in enumerate(sim.qs):
+        b = truth_depths.depths(q)
+        for c, people in enumerate(det[f]):
+            for k in hips:
+                if b[c, k] > 0.15 and people.size:
+                    people[:, kmap.indices[k], 0] += 10.0
+                    hidden += 1
+    assert hidden > 20
+    start = PoseTable.from_configurations(body, [0], [sim.qs[0]])
+    error = {}
+    for depth in (HIDDEN_DEPTH, np.inf):  # inf: every detection keeps its weight
+        monkeypatch.setattr(visibility, "HIDDEN_DEPTH", depth)
+        seq = track_sequence(body, sim.rig, sim.observations, start,
+                             keypoints=DetectionFolders(det), keypoint_map=kp)  # fmt: skip
+        error[depth] = np.mean([
+            np.linalg.norm(kp.world_points(body, seq.table.configuration(body, f))[hips]
+                           - kp.world_points(body, q)[hips], axis=1)
+            for f, q in enumerate(sim.qs)
+        ])  # fmt: skip
+    assert error[HIDDEN_DEPTH] < 0.8 * error[np.inf] and error[HIDDEN_DEPTH] < 0.0036
