@@ -72,32 +72,102 @@ def run_pose2sim(
     return mot, seconds
 
 
-def compared(ours: tuple[list[str], np.ndarray], theirs: tuple[list[str], np.ndarray],
-             fps: float) -> dict[str, np.ndarray]:  # fmt: skip
-    """kctrack - Pose2Sim [deg] per matched coordinate, over the images both hold."""
+def _aligned(ours: tuple[list[str], np.ndarray], theirs: tuple[list[str], np.ndarray],
+             fps: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Both tables' rows of the images both hold."""
     (names_a, a), (names_b, b) = ours, theirs
     frames_a = np.rint(a[:, names_a.index("time")] * fps).astype(int)
     frames_b = np.rint(b[:, names_b.index("time")] * fps).astype(int)
     common = np.intersect1d(frames_a, frames_b)
-    rows_a = np.searchsorted(frames_a, common)
-    rows_b = np.searchsorted(frames_b, common)
+    return a[np.searchsorted(frames_a, common)], b[np.searchsorted(frames_b, common)]
 
-    def theirs_of(name: str) -> np.ndarray | None:
-        if name == "time" or name.endswith(("_tx", "_ty", "_tz")):
-            return None
-        if name in names_b:
-            return b[rows_b, names_b.index(name)]
-        if name in SPINE:
-            cols = [k for k, n in enumerate(names_b) if n.endswith(SPINE[name]) and n[0] == "L"]
-            return b[np.ix_(rows_b, cols)].sum(axis=1) if cols else None
+
+def _theirs_of(names_b: list[str], b: np.ndarray, name: str) -> np.ndarray | None:
+    """Pose2Sim's column of ``name`` [deg], its spine's summed for kctrack's lumbar joint."""
+    if name == "time" or name.endswith(("_tx", "_ty", "_tz")):
         return None
+    if name in names_b:
+        return b[:, names_b.index(name)]
+    if name in SPINE:
+        cols = [k for k, n in enumerate(names_b) if n.endswith(SPINE[name]) and n[0] == "L"]
+        return b[:, cols].sum(axis=1) if cols else None
+    return None
 
+
+def compared(ours: tuple[list[str], np.ndarray], theirs: tuple[list[str], np.ndarray],
+             fps: float) -> dict[str, np.ndarray]:  # fmt: skip
+    """kctrack - Pose2Sim [deg] per matched coordinate, over the images both hold."""
+    a, b = _aligned(ours, theirs, fps)
     out = {}
-    for k, name in enumerate(names_a):
-        other = theirs_of(name)
+    for k, name in enumerate(ours[0]):
+        other = _theirs_of(theirs[0], b, name)
         if other is not None:
-            out[name] = a[rows_a, k] - other
+            out[name] = a[:, k] - other
     return out
+
+
+#: three-axis joints of the bundled human, compared as one rotation
+BALL_JOINTS = {
+    "hip_r": ("hip_flexion_r", "hip_adduction_r", "hip_rotation_r"),
+    "hip_l": ("hip_flexion_l", "hip_adduction_l", "hip_rotation_l"),
+    "shoulder_r": ("arm_flex_r", "arm_add_r", "arm_rot_r"),
+    "shoulder_l": ("arm_flex_l", "arm_add_l", "arm_rot_l"),
+    "lumbar": ("lumbar_extension", "lumbar_bending", "lumbar_rotation"),
+    "neck": ("neck_flexion", "neck_bending", "neck_rotation"),
+}
+
+
+def ball_joints(ours: tuple[list[str], np.ndarray], theirs: tuple[list[str], np.ndarray],
+                fps: float) -> dict[str, np.ndarray]:  # fmt: skip
+    """Per three-axis joint, the angle [deg] between its rotations from both tools' values.
+
+    Both sets of angles (``angles.mot``'s, so OpenSim's meaning) are put
+    through the bundled human's joints (``benchmarks/opensim_conventions.py``:
+    the two models' coordinates agree there), so what is compared is the
+    joint's whole rotation: Euler components trade near a gimbal (an arm
+    raised 60 deg to the side flexes and twists about nearly one axis), the
+    rotation does not.
+    """
+    import pinocchio as pin
+
+    from kctrack.body.body import Body
+    from kctrack.data import bundled_urdf
+    from kctrack.io.mot import OPENSIM_SIGNS
+
+    body = Body.from_urdf(bundled_urdf("human"))
+    model, data = body.model, body.model.createData()
+    signs = OPENSIM_SIGNS.get(model.name, {})
+    a, b = _aligned(ours, theirs, fps)
+    out = {}
+    for joint, names in BALL_JOINTS.items():
+        cols_b = [_theirs_of(theirs[0], b, n) for n in names]
+        if any(n not in ours[0] for n in names) or any(c is None for c in cols_b):
+            continue
+        first = model.getJointId(names[0])
+        last = model.getJointId(names[-1])
+        rows = []
+        for values in (a[:, [ours[0].index(n) for n in names]], np.column_stack(cols_b)):
+            R = []
+            for row in values:
+                q = body.neutral()
+                for n, v in zip(names, row, strict=True):
+                    q[model.joints[model.getJointId(n)].idx_q] = np.radians(v) * signs.get(n, 1.0)
+                pin.forwardKinematics(model, data, q)
+                parent = data.oMi[model.parents[first]].rotation
+                R.append(parent.T @ data.oMi[last].rotation)
+            rows.append(R)
+        out[joint] = np.array([np.degrees(np.linalg.norm(pin.log3(Ra.T @ Rb)))
+                               for Ra, Rb in zip(*rows, strict=True)])  # fmt: skip
+    return out
+
+
+def print_ball_joints(apart: dict[str, np.ndarray]) -> None:
+    """The three-axis joints' rotations apart: RMS, mean, per third."""
+    print("\nthree-axis joints as one rotation, kctrack's against Pose2Sim's [deg]")
+    print(f"{'joint':20s} {'RMS':>6s} {'mean':>7s} {'RMS 1/3':>8s} {'2/3':>6s} {'3/3':>6s}")
+    for name, d in apart.items():
+        thirds = " ".join(f"{np.sqrt(np.mean(t**2)):6.1f}" for t in np.array_split(d, 3))
+        print(f"{name:20s} {np.sqrt(np.mean(d**2)):6.1f} {d.mean():7.1f} {thirds}")
 
 
 def print_angles(

@@ -43,7 +43,14 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 from fusion import cpu_name  # benchmarks/, the script's folder
-from opensim_angles import compared, print_angles, read_mot, run_pose2sim
+from opensim_angles import (
+    ball_joints,
+    compared,
+    print_angles,
+    print_ball_joints,
+    read_mot,
+    run_pose2sim,
+)
 from scipy import interpolate, signal
 
 from kctrack.body.body import Body
@@ -324,6 +331,7 @@ def main() -> None:
         mot, seconds = run_pose2sim(args.pose2sim_python, trial, work, "BODY_25B", fps)
         ours = read_mot(work / "all" / "angles.mot")
         print_angles(compared(ours, read_mot(mot), fps), seconds, unseen_coordinates(work / "all"))
+        print_ball_joints(ball_joints(ours, read_mot(mot), fps))
     if args.no_left_out:
         return
     print("\none camera left out: median px from its detections, tracked with the other three")
