@@ -66,6 +66,22 @@ def test_the_far_hip_seen_from_the_side_is_hidden_and_no_joint_by_its_own_segmen
     np.testing.assert_allclose(w, 1.0 / (1.0 + (b / HIDDEN_DEPTH) ** 2))
 
 
+def test_a_hidden_detection_keeps_its_weight_while_fewer_than_two_cameras_see_it(body_cache):
+    body = load_body(body_cache, "human")
+    kp = named_map("BODY_25B", body).on_body(body)
+    q = _arms_forward(body)
+    body.forward(q)
+    vis = KeypointVisibility(body, _rig_around(body, q), kp)
+    hip = list(kp.map.names).index("RHip")
+    left = vis.weights(q)[0, hip]
+    assert left < 0.1
+    # detected in all three cameras: two see it, the left one's detection loses its say
+    w = vis.detection_weights(q, np.array([0, 1, 2]), np.full(3, hip))
+    np.testing.assert_allclose(w, [left, vis.weights(q)[1, hip], vis.weights(q)[2, hip]])
+    # detected by the left and the front camera only: the left one is still needed for depth
+    np.testing.assert_array_equal(vis.detection_weights(q, np.array([0, 1]), np.full(2, hip)), 1.0)
+
+
 def test_own_parts_are_the_joints_segment_and_the_one_it_ends(body_cache):
     body = load_body(body_cache, "human")
     part = {body.model.names[p.joint_id]: i for i, p in enumerate(body.parts)}

@@ -26,6 +26,12 @@ for a wrist). A trunk part that several chains hinge from (the pelvis for a
 hip, the torso for a shoulder) hides it by the depth beyond the least any
 camera sees through it, :math:`t` there measured to that part alone: from
 the front a hip centre lies 5 cm inside the pelvis, from the far side 25.
+
+A hidden detection keeps its weight where fewer than :data:`MIN_SEEN` of
+the cameras that detected the keypoint see it unhidden (weight factor at
+least one half): it is then still needed for the depth, as Pose2Sim's
+triangulation excludes a camera only while two remain
+(:meth:`KeypointVisibility.detection_weights`).
 """
 
 from __future__ import annotations
@@ -38,6 +44,8 @@ from kctrack.keypoints.keypoint_map import BodyKeypoints
 
 #: depth [m] behind another part at which a detection keeps half its weight
 HIDDEN_DEPTH = 0.05
+#: cameras that must see a keypoint unhidden before its hidden detections lose weight
+MIN_SEEN = 2
 
 
 def own_parts(body: Body, joint: int) -> tuple[set[int], int | None]:
@@ -120,3 +128,9 @@ class KeypointVisibility:
     def weights(self, q: np.ndarray) -> np.ndarray:
         """``(C, K)``: each detection's weight factor in (0, 1] at ``q``."""
         return 1.0 / (1.0 + (self.depths(q) / HIDDEN_DEPTH) ** 2)
+
+    def detection_weights(self, q: np.ndarray, camera: np.ndarray, index: np.ndarray) -> np.ndarray:
+        """The factors of detections ``(camera, index)`` at ``q`` (the module docstring's rule)."""
+        w = self.weights(q)[camera, index]
+        seen = np.bincount(index[w >= 0.5], minlength=len(self.keypoints))
+        return np.where(seen[index] >= MIN_SEEN, w, 1.0)

@@ -193,7 +193,7 @@ class KeypointUpdate:
         if chosen is None:
             return None, np.zeros(len(self.rig), np.int64)
         camera, index, target, weight, exchanged = chosen
-        weight = weight * self.visibility.weights(x.q)[camera, index]
+        weight = weight * self.visibility.detection_weights(x.q, camera, index)
         term = KeypointTerm(
             kp.joint[index],
             kp.local[index],
