@@ -3,7 +3,9 @@
 After the displacement step (:mod:`kctrack.tracking.tracker`), the pose
 filter (:mod:`kctrack.tracking.pose_filter`) turns the displacements'
 information into a Gaussian on the pose, the people who agree with the body
-give the keypoint term (:mod:`kctrack.solver.terms.keypoints`), the rest
+give the keypoint term (:mod:`kctrack.solver.terms.keypoints`), each
+detection weighted by how deep the body hides it from its camera at the
+predicted pose (:mod:`kctrack.keypoints.visibility`), the rest
 prior (:mod:`kctrack.solver.terms.rest_pose`) holds what neither sees, and
 one Gauss-Newton loop with the joint limits minimises their sum. A chain the
 detections agree on far from the body is refitted to them
