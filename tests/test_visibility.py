@@ -44,7 +44,7 @@ def test_the_far_hip_seen_from_the_side_is_hidden_and_no_joint_by_its_own_segmen
     body.forward(q)
     rig = _rig_around(body, q)
     vis = KeypointVisibility(body, rig, kp)
-    b, w = vis.depths(q), vis.weights(q)
+    b, w = vis.depths(*vis.at(q)), vis.weights(*vis.at(q))
     names = list(kp.map.names)
     left, front, ahead = 0, 1, 2
     # from the left side the right hip lies behind the pelvis and the left thigh: tens of cm
@@ -61,7 +61,7 @@ def test_the_far_hip_seen_from_the_side_is_hidden_and_no_joint_by_its_own_segmen
     assert b[ahead, names.index("RWrist")] == 0.0
     # at neutral the left arm hangs beside the left hip and hides it from the left
     q = body.neutral()
-    assert vis.weights(q)[left, names.index("LHip")] < 0.5
+    assert vis.weights(*vis.at(q))[left, names.index("LHip")] < 0.5
     # the weight is the Cauchy fall-off of the depth
     np.testing.assert_allclose(w, 1.0 / (1.0 + (b / HIDDEN_DEPTH) ** 2))
 
@@ -73,13 +73,16 @@ def test_a_hidden_detection_keeps_its_weight_while_fewer_than_two_cameras_see_it
     body.forward(q)
     vis = KeypointVisibility(body, _rig_around(body, q), kp)
     hip = list(kp.map.names).index("RHip")
-    left = vis.weights(q)[0, hip]
-    assert left < 0.1
+    pose = vis.at(q)
+    every = vis.weights(*pose)[:, hip]
+    assert every[0] < 0.1
     # detected in all three cameras: two see it, the left one's detection loses its say
-    w = vis.detection_weights(q, np.array([0, 1, 2]), np.full(3, hip))
-    np.testing.assert_allclose(w, [left, vis.weights(q)[1, hip], vis.weights(q)[2, hip]])
+    w = vis.detection_weights(*pose, np.array([0, 1, 2]), np.full(3, hip))
+    np.testing.assert_allclose(w, every)
     # detected by the left and the front camera only: the left one is still needed for depth
-    np.testing.assert_array_equal(vis.detection_weights(q, np.array([0, 1]), np.full(2, hip)), 1.0)
+    np.testing.assert_array_equal(
+        vis.detection_weights(*pose, np.array([0, 1]), np.full(2, hip)), 1.0
+    )
 
 
 def test_own_parts_are_the_joints_segment_and_the_one_it_ends(body_cache):
@@ -145,7 +148,7 @@ def test_a_hidden_hips_biased_detections_move_the_track_less(body_cache, monkeyp
     truth_depths = KeypointVisibility(body, sim.rig, kp)
     hidden = 0
     for f, q in enumerate(sim.qs):
-        b = truth_depths.depths(q)
+        b = truth_depths.depths(*truth_depths.at(q))
         for c, people in enumerate(det[f]):
             for k in hips:
                 if b[c, k] > 0.15 and people.size:

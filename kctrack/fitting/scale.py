@@ -232,7 +232,7 @@ def fit_scale(
     images = [_Image.of(f.views) for f in fits]
     visibility = KeypointVisibility(body, rig, kp)  # what the body hides at the start poses
     for im, q in zip(images, poses, strict=True):
-        im.weight = im.weight * visibility.detection_weights(q, im.camera, im.rows)
+        im.weight = im.weight * visibility.detection_weights(*visibility.at(q), im.camera, im.rows)
     n, nv, K = len(scaling.names), body.nv, len(kp)
     m = 3 * K  # offset columns, after the factors'
     log_s, delta = np.zeros(n), np.zeros((K, 3))

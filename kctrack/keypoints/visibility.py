@@ -83,33 +83,47 @@ def own_parts(body: Body, joint: int) -> tuple[set[int], int | None]:
 
 
 class KeypointVisibility:
-    """Per camera and keypoint, the depth other parts hide it at, and the weight left."""
+    """Per camera and keypoint, the depth other parts hide it at, and the weight left.
+
+    Pure geometry: the keypoints' world points and the parts' placements at
+    a pose come from the caller (:meth:`at` computes both from ``q``).
+    """
 
     def __init__(self, body: Body, rig: Rig, keypoints: BodyKeypoints) -> None:
         self.body, self.rig, self.keypoints = body, rig, keypoints
-        P, K = len(body.parts), len(keypoints)
-        #: (P, K): part p hides keypoint k by its own depth; (P, K): p is k's trunk
-        self.hides, self.trunk = np.zeros((P, K), bool), np.zeros((P, K), bool)
+        C, P, K = len(rig), len(body.parts), len(keypoints)
+        hides, trunk = np.zeros((P, K), bool), np.zeros((P, K), bool)
         for k, j in enumerate(keypoints.joint):
-            own, trunk = own_parts(body, int(j))
-            self.hides[:, k] = [p not in own and p != trunk for p in range(P)]
-            if trunk is not None:
-                self.trunk[trunk, k] = True
+            own, trunk_part = own_parts(body, int(j))
+            hides[:, k] = [p not in own and p != trunk_part for p in range(P)]
+            if trunk_part is not None:
+                trunk[trunk_part, k] = True
+        #: per part, the (camera, keypoint) rays it is tested on (row c * K + k) and which of
+        #: them it is the trunk of
+        self._rays = [np.flatnonzero(np.tile(hides[p] | trunk[p], C)) for p in range(P)]
+        self._trunk = [np.tile(trunk[p], C)[rows] for p, rows in enumerate(self._rays)]
+        self._eyes = np.array([cam.center for cam in rig])
 
-    def depths(self, q: np.ndarray) -> np.ndarray:
-        """``(C, K)``: :math:`b_{ck}` [m] at configuration ``q`` (0 where nothing hides it)."""
+    def at(self, q: np.ndarray) -> tuple[np.ndarray, list]:
+        """The keypoints' world points ``(K, 3)`` and the parts' placements at ``q``."""
+        return self.keypoints.world_points(self.body, q), self.body.part_placements(q)
+
+    def depths(self, world: np.ndarray, placements: list) -> np.ndarray:
+        """``(C, K)``: :math:`b_{ck}` [m], 0 where nothing hides a keypoint.
+
+        ``world`` (K, 3): the keypoints; ``placements``: the parts' ``oMi``
+        (:meth:`Body.part_placements`), both at the same pose.
+        """
         C, K = len(self.rig), len(self.keypoints)
-        world = self.keypoints.world_points(self.body, q)  # kinematics at q, then the parts'
-        placements = self.body.part_placements()
-        eyes = np.array([cam.center for cam in self.rig])
-        rays = world[None] - eyes[:, None]  # (C, K, 3)
-        distance = np.linalg.norm(rays, axis=2)
-        direction = (rays / distance[..., None]).reshape(-1, 3)
-        origin = np.repeat(eyes, K, axis=0)
+        rays = world[None] - self._eyes[:, None]  # (C, K, 3)
+        distance = np.linalg.norm(rays, axis=2).ravel()
+        direction = rays.reshape(-1, 3) / distance[:, None]
+        origin = np.repeat(self._eyes, K, axis=0)
         other = np.zeros(C * K)  # depth behind the nearest hiding part
         trunk = np.zeros(C * K)  # depth inside the trunk part
-        for p, (part, M) in enumerate(zip(self.body.parts, placements, strict=True)):
-            rows = np.flatnonzero(np.tile(self.hides[p] | self.trunk[p], C))
+        for part, M, rows, is_trunk in zip(
+            self.body.parts, placements, self._rays, self._trunk, strict=True
+        ):
             if not len(rows):
                 continue
             o = (origin[rows] - M.translation) @ M.rotation  # into the part frame
@@ -118,19 +132,20 @@ class KeypointVisibility:
             if not len(ray):
                 continue
             r = rows[ray]
-            depth = np.maximum(distance.ravel()[r] - np.einsum("ni,ni->n", hit - o[ray], d[ray]), 0)
-            is_trunk = np.tile(self.trunk[p], C)[r]
-            np.maximum.at(other, r[~is_trunk], depth[~is_trunk])
-            trunk[r[is_trunk]] = depth[is_trunk]
+            depth = np.maximum(distance[r] - np.einsum("ni,ni->n", hit - o[ray], d[ray]), 0.0)
+            np.maximum.at(other, r[~is_trunk[ray]], depth[~is_trunk[ray]])
+            trunk[r[is_trunk[ray]]] = depth[is_trunk[ray]]
         trunk = trunk.reshape(C, K)
         return np.maximum(other.reshape(C, K), trunk - trunk.min(axis=0))
 
-    def weights(self, q: np.ndarray) -> np.ndarray:
-        """``(C, K)``: each detection's weight factor in (0, 1] at ``q``."""
-        return 1.0 / (1.0 + (self.depths(q) / HIDDEN_DEPTH) ** 2)
+    def weights(self, world: np.ndarray, placements: list) -> np.ndarray:
+        """``(C, K)``: each detection's weight factor in (0, 1] (arguments of :meth:`depths`)."""
+        return 1.0 / (1.0 + (self.depths(world, placements) / HIDDEN_DEPTH) ** 2)
 
-    def detection_weights(self, q: np.ndarray, camera: np.ndarray, index: np.ndarray) -> np.ndarray:
-        """The factors of detections ``(camera, index)`` at ``q`` (the module docstring's rule)."""
-        w = self.weights(q)[camera, index]
+    def detection_weights(
+        self, world: np.ndarray, placements: list, camera: np.ndarray, index: np.ndarray
+    ) -> np.ndarray:
+        """The factors of detections ``(camera, index)`` (the module docstring's rule)."""
+        w = self.weights(world, placements)[camera, index]
         seen = np.bincount(index[w >= 0.5], minlength=len(self.keypoints))
         return np.where(seen[index] >= MIN_SEEN, w, 1.0)

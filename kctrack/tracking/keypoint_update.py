@@ -195,7 +195,8 @@ class KeypointUpdate:
         if chosen is None:
             return None, np.zeros(len(self.rig), np.int64)
         camera, index, target, weight, exchanged = chosen
-        weight = weight * self.visibility.detection_weights(x.q, camera, index)
+        placements = self.body.part_placements(x.q)
+        weight = weight * self.visibility.detection_weights(world, placements, camera, index)
         term = KeypointTerm(
             kp.joint[index],
             kp.local[index],
