@@ -98,6 +98,8 @@ def main() -> None:
     parser.add_argument("--pose2sim-python", type=Path, required=True,
                         help="a venv's python with pose2sim and opensim")  # fmt: skip
     args = parser.parse_args()
+    if not args.pose2sim_python.is_file():
+        parser.error(f"no interpreter at {args.pose2sim_python} (--pose2sim-python)")
     poses: dict[str, dict[str, float]] = {"zero": {}}
     for name, (_, _, base) in MOVED.items():
         poses[f"{name} base"] = base

@@ -283,6 +283,8 @@ def main() -> None:
     calib = next((trial / "calibration").glob("*.toml"), None)
     if calib is None:
         parser.error(f"no trial at {trial} (the shared balancing trial, or --trial)")
+    if args.pose2sim_python and not args.pose2sim_python.is_file():
+        parser.error(f"no interpreter at {args.pose2sim_python} (--pose2sim-python)")
     rig = read_calibration(calib)
     folders = KeypointFolders.open(trial / "pose", rig)
     fps = 60.0

@@ -23,3 +23,18 @@ def test_a_missing_trial_is_a_usage_error(tmp_path, name):
     assert proc.returncode == 2, proc.stderr
     assert "Traceback" not in proc.stderr and str(tmp_path / "none") in proc.stderr
     assert not proc.stdout.strip()  # refused before any work
+
+
+@pytest.mark.parametrize("name", ["opensim_conventions.py", "real_trial.py"])
+def test_a_missing_pose2sim_interpreter_is_a_usage_error(tmp_path, name):
+    args = ["--pose2sim-python", str(tmp_path / "no-python")]
+    if name == "real_trial.py":
+        trial = tmp_path / "trial"
+        (trial / "calibration").mkdir(parents=True)
+        (trial / "calibration" / "calibration.toml").write_text("")
+        args += ["--trial", str(trial)]
+    proc = subprocess.run([sys.executable, str(BENCHMARKS / name), *args],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr and str(tmp_path / "no-python") in proc.stderr
+    assert not proc.stdout.strip()
