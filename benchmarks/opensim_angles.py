@@ -129,14 +129,13 @@ def ball_joints(ours: tuple[list[str], np.ndarray], theirs: tuple[list[str], np.
     rotation does not.
     """
     import pinocchio as pin
+    from opensim_conventions import mot_configuration  # benchmarks/, this script's folder
 
     from kctrack.body.body import Body
     from kctrack.data import bundled_urdf
-    from kctrack.io.mot import OPENSIM_SIGNS
 
     body = Body.from_urdf(bundled_urdf("human"))
     model, data = body.model, body.model.createData()
-    signs = OPENSIM_SIGNS.get(model.name, {})
     a, b = _aligned(ours, theirs, fps)
     out = {}
     for joint, names in BALL_JOINTS.items():
@@ -149,9 +148,7 @@ def ball_joints(ours: tuple[list[str], np.ndarray], theirs: tuple[list[str], np.
         for values in (a[:, [ours[0].index(n) for n in names]], np.column_stack(cols_b)):
             R = []
             for row in values:
-                q = body.neutral()
-                for n, v in zip(names, row, strict=True):
-                    q[model.joints[model.getJointId(n)].idx_q] = np.radians(v) * signs.get(n, 1.0)
+                q = mot_configuration(body, dict(zip(names, np.radians(row), strict=True)))
                 pin.forwardKinematics(model, data, q)
                 parent = data.oMi[model.parents[first]].rotation
                 R.append(parent.T @ data.oMi[last].rotation)

@@ -71,13 +71,22 @@ COMBINED = {
 STEP = 0.3
 
 
-def kctrack_markers(body: Body, values: dict[str, float]) -> dict[str, np.ndarray]:
-    """The bundled landmarks in the pelvis frame (OpenSim's axes) at ``angles.mot`` ``values``."""
+def mot_configuration(body: Body, values: dict[str, float]) -> np.ndarray:
+    """The bundled human's configuration at ``angles.mot`` coordinate ``values`` [rad].
+
+    Neutral elsewhere; the writer's signs (:data:`OPENSIM_SIGNS`) undone.
+    """
     signs = OPENSIM_SIGNS.get(body.model.name, {})
     q = body.neutral()
     for c in body.coordinates:
         if c.name in values:
             q[c.idx_q] = values[c.name] * signs.get(c.name, 1.0)
+    return q
+
+
+def kctrack_markers(body: Body, values: dict[str, float]) -> dict[str, np.ndarray]:
+    """The bundled landmarks in the pelvis frame (OpenSim's axes) at ``angles.mot`` ``values``."""
+    q = mot_configuration(body, values)
     model = body.model
     data = model.createData()
     pin.framesForwardKinematics(model, data, q)
