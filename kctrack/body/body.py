@@ -292,16 +292,18 @@ class Body:
         """
         return self._world_jacobians([p.joint_id for p in self.parts], self._jacobian_columns)
 
-    def joint_jacobians(self, joint_ids: np.ndarray | None = None) -> np.ndarray:
+    def joint_jacobians(
+        self, joint_ids: np.ndarray | None = None, data: pin.Data | None = None
+    ) -> np.ndarray:
         """WORLD-frame Jacobians of joints ``joint_ids`` (default all), ``(n, 6, nv)``.
 
         As :meth:`part_jacobians`, for any of Pinocchio's joints (keypoints may
         sit on joints that carry no geometry; joint 0 gives zeros). Requires
-        :meth:`forward` first.
+        :meth:`forward` first, or ``data`` after ``pin.computeJointJacobians``.
         """
         ids = np.arange(self.model.njoints) if joint_ids is None else np.asarray(joint_ids)
         columns = None if self._joint_columns is None else self._joint_columns[ids]
-        return self._world_jacobians(ids.tolist(), columns)
+        return self._world_jacobians(ids.tolist(), columns, data)
 
     def _world_jacobians(
         self, joint_ids: Sequence[int], columns: np.ndarray | None, data: pin.Data | None = None

@@ -1,8 +1,11 @@
 r"""The common loop: Gauss-Newton on the configuration manifold over a sum of terms.
 
-Each step minimises the terms' quadratic model as a box QP with the joint
-limits (:mod:`kctrack.solver.qp`), then a backtracking line search accepts
-the largest fraction of it that does not raise the objective. The robust
+Each step minimises the terms' quadratic model as a QP with the joint
+limits and the other constraints (:mod:`kctrack.solver.qp`), then a
+backtracking line search accepts the largest fraction of it that does not
+raise the objective. From a start outside the constraints (a prediction
+through the floor) the first steps are taken whole until it is inside:
+feasibility first, then descent within the feasible set. The robust
 scales are re-estimated over the first ``scale_iterations`` steps, then
 frozen, so the frame minimises one fixed objective. The loop stops when the
 step vanishes, when it lowers the cost by less than ``cost_tolerance`` of
@@ -13,8 +16,9 @@ deviation.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -23,8 +27,22 @@ from kctrack.solver.configuration import Configuration
 from kctrack.solver.spd_inverse import spd_inverse_diagonal
 from kctrack.solver.terms.base import Term
 
-#: ``solve(H, g, q, pinned) -> delta``: the step QP with the limits
-StepSolve = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+#: a configuration this far outside its constraints [m or rad] counts as inside
+FEASIBLE = 1e-6
+
+
+class StepSolve(Protocol):
+    """The step QP with the constraints (:class:`kctrack.solver.qp.LimitedStep`)."""
+
+    def __call__(
+        self, H: np.ndarray, g: np.ndarray, q: np.ndarray, pinned: np.ndarray
+    ) -> np.ndarray:
+        """The constrained step ``delta`` (nv,) for normal equations ``H, g`` at ``q``."""
+        ...
+
+    def violation(self, q: np.ndarray) -> float:
+        """How far ``q`` lies outside the constraints."""
+        ...
 
 
 @dataclass
@@ -127,7 +145,8 @@ def minimize(
     body = objective.body
     x, states = objective.evaluate(q0, start)
     iterations = 0
-    costs: list[float] = []
+    # with scales to re-estimate, the record starts after the first estimate
+    costs = [] if settings.scale_iterations else [objective.cost(states)]
     H = None
     n = max(sum(len(t) for t in objective.terms), 1)
     for free in stages or [np.ones(body.nv, bool)]:
@@ -143,6 +162,10 @@ def minimize(
             iterations += 1
             if np.abs(delta).max(initial=0.0) < settings.step_tolerance:
                 break
+            if solve.violation(x.q) > FEASIBLE:  # outside: the whole step, towards inside
+                x, states = objective.evaluate(body.integrate(x.q, delta))
+                costs = [objective.cost(states)]  # a new start for the cost test
+                continue
             # backtracking: accept the largest step that does not increase the cost
             alpha = 1.0
             for _ in range(8):

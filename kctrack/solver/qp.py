@@ -9,13 +9,16 @@ The Gauss-Newton step :math:`\delta` (tangent, nv) minimises
 
 for every bounded joint j (revolute and prismatic joints integrate
 linearly, so the box on :math:`\delta` is exactly the URDF limit on the
-updated configuration). ``D`` is the diagonal of ``H`` (Levenberg-Marquardt
-damping, which leaves the converged estimate unbiased); joints that no pixel
-observes are pinned with :math:`\delta_j = 0`.
+updated configuration), and :math:`l_C \le C \delta \le u_C` for the
+other constraints, linearised at q (:mod:`kctrack.solver.constraints`).
+``D`` is the diagonal of ``H`` (Levenberg-Marquardt damping, which leaves
+the converged estimate unbiased); joints that no pixel observes are pinned
+with :math:`\delta_j = 0`.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numba
@@ -24,6 +27,8 @@ import proxsuite
 
 from kctrack.body.body import Body
 from kctrack.exceptions import NoSolutionFound
+from kctrack.solver.constraints.base import Constraint, Linearised
+from kctrack.solver.constraints.joint_limits import JointLimits
 
 #: proxsuite's stand-in for an infinite bound.
 INFINITY = 1e20
@@ -31,12 +36,28 @@ INFINITY = 1e20
 
 @dataclass(frozen=True)
 class BoxQP:
-    """``min 1/2 x^T P x - q^T x`` subject to ``lower <= x <= upper``; P (n, n)."""
+    """``min 1/2 x^T P x - q^T x`` s.t. ``lower <= x <= upper`` and ``C_lower <= C x <= C_upper``.
+
+    P (n, n); C (m, n), or None for a box alone.
+    """
 
     P: np.ndarray
     q: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
+    C: np.ndarray | None = None
+    C_lower: np.ndarray | None = None
+    C_upper: np.ndarray | None = None
+
+    def feasible(self, x: np.ndarray, tolerance: float = 1e-12) -> bool:
+        """Whether ``x`` satisfies every bound (rows within ``tolerance``)."""
+        if not (np.all(np.isfinite(x)) and np.all(x >= self.lower) and np.all(x <= self.upper)):
+            return False
+        if self.C is None or not len(self.C):
+            return True
+        Cx = self.C @ x
+        inside = np.all(Cx >= self.C_lower - tolerance) and np.all(Cx <= self.C_upper + tolerance)
+        return bool(inside)
 
 
 def build_step_qp(
@@ -124,9 +145,11 @@ class StepSolver:
     coordinates (metres, radians) and ``eps_abs`` is a relative accuracy.
     """
 
-    def __init__(self, n: int, eps_abs: float = 1e-10, max_iter: int = 5000) -> None:
-        self.n = n
-        self._qp = proxsuite.proxqp.dense.QP(max(n, 1), 0, 0, True)
+    def __init__(
+        self, n: int, eps_abs: float = 1e-10, max_iter: int = 5000, n_rows: int = 0
+    ) -> None:
+        self.n, self.n_rows = n, n_rows
+        self._qp = proxsuite.proxqp.dense.QP(max(n, 1), 0, n_rows, True)
         self._qp.settings.eps_abs = eps_abs
         self._qp.settings.eps_rel = 0.0
         self._qp.settings.max_iter = max_iter
@@ -145,7 +168,12 @@ class StepSolver:
         )
         if not ok:
             raise NoSolutionFound("step QP has a non-finite or non-positive diagonal cost")
-        args = (P, g, None, None, None, None, None, lower, upper)
+        rows: tuple = (None, None, None)
+        if self.n_rows:
+            if problem.C is None or problem.C.shape != (self.n_rows, self.n):
+                raise ValueError(f"the step QP was built for {self.n_rows} constraint rows")
+            rows = (problem.C * D, problem.C_lower, problem.C_upper)  # x = D y
+        args = (P, g, None, None, *rows, lower, upper)
         if self._initialised:
             # the Jacobi scaling gives every problem a unit diagonal: the equilibration
             # proxsuite computed at init still fits
@@ -172,31 +200,55 @@ class StepSolver:
 
 
 class LimitedStep:
-    """``solve(H, g, q, pinned) -> delta``: the step QP of ``body`` with its joint limits at ``q``.
+    """``solve(H, g, q, pinned) -> delta``: the step QP of ``body`` with its constraints at ``q``.
 
+    The constraints are the joint limits (:class:`JointLimits`) unless others
+    are given (:func:`kctrack.solver.constraints.build_constraints`).
     Coordinates the objective does not see at all (``diag H`` below 1e-12 of
     its largest entry) are pinned too: nothing measures them, so they stay.
     When the unconstrained minimiser of the damped model (a linear solve on
-    the free coordinates) lies inside the box it is the QP's solution (no
-    constraint is active, so the KKT conditions hold) and proxsuite is not
-    called; otherwise proxsuite solves the box QP.
+    the free coordinates) satisfies every constraint it is the QP's solution
+    (no constraint is active, so the KKT conditions hold) and proxsuite is not
+    called; otherwise proxsuite solves the QP. A row that no free coordinate
+    moves is dropped (nothing this step can satisfy it); a QP that proxsuite
+    still finds infeasible is solved on the box alone, counted in ``relaxed``.
     """
 
-    def __init__(self, body: Body, damping: float) -> None:
+    def __init__(
+        self, body: Body, damping: float, constraints: Sequence[Constraint] | None = None
+    ) -> None:
         self.body, self.damping = body, damping
-        self.solver = StepSolver(body.nv)
+        self.constraints = list(constraints) if constraints is not None else [JointLimits(body)]
+        self._rows = [c for c in self.constraints if c.size]
+        self.n_rows = sum(c.size for c in self._rows)
+        self.solver = StepSolver(body.nv, n_rows=self.n_rows)
+        self._box_solver: StepSolver | None = None
+        #: steps whose rows proxsuite found infeasible, solved on the box alone
+        self.relaxed = 0
+
+    def violation(self, q: np.ndarray) -> float:
+        """How far ``q`` lies outside the row constraints (the largest of their violations).
+
+        The box needs no restoring: every step keeps within it, and a start
+        beyond a limit may stay there (its gap is widened to 0).
+        """
+        return max((c.violation(q) for c in self._rows), default=0.0)
 
     def __call__(
         self, H: np.ndarray, g: np.ndarray, q: np.ndarray, pinned: np.ndarray
     ) -> np.ndarray:
-        """The limited step ``delta`` (nv,) for normal equations ``H, g`` at ``q``."""
+        """The constrained step ``delta`` (nv,) for normal equations ``H, g`` at ``q``."""
         diag = np.diag(H)
         if not np.any(diag > 0.0):
             return np.zeros(len(g))
         unseen = diag <= 1e-12 * diag.max()
-        lower, upper = self.body.limit_gaps(q)
-        problem = build_step_qp(H, g, lower, upper, self.damping, pinned | unseen)
-        free = ~(pinned | unseen)
+        held = pinned | unseen
+        linear = [c.linearise(q) for c in self.constraints]
+        lower, upper = _box([c for c in linear if c.C is None], len(g))
+        problem = build_step_qp(H, g, lower, upper, self.damping, held)
+        if self.n_rows:
+            problem = _with_rows(problem, [c for c in linear if c.C is not None], ~held)
+        free = ~held
         x = np.zeros(len(g))
         try:  # P is symmetric positive definite (H >= 0 plus the damping's floor)
             if free.all():
@@ -204,7 +256,39 @@ class LimitedStep:
             elif free.any():
                 x[free] = np.linalg.solve(problem.P[np.ix_(free, free)], problem.q[free])
         except np.linalg.LinAlgError:
-            return self.solver.solve(problem)
-        if np.all(np.isfinite(x)) and np.all(x >= problem.lower) and np.all(x <= problem.upper):
+            return self._solve(problem)
+        if problem.feasible(x):
             return x
-        return self.solver.solve(problem)
+        return self._solve(problem)
+
+    def _solve(self, problem: BoxQP) -> np.ndarray:
+        """The proxsuite solution of ``problem``; on the box alone if its rows are infeasible."""
+        try:
+            return self.solver.solve(problem)
+        except NoSolutionFound:
+            if not self.n_rows:
+                raise
+        self.relaxed += 1
+        if self._box_solver is None:
+            self._box_solver = StepSolver(self.body.nv)
+        return self._box_solver.solve(BoxQP(problem.P, problem.q, problem.lower, problem.upper))
+
+
+def _box(boxes: list[Linearised], n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The intersection of the box constraints' gaps (unbounded without any)."""
+    lower, upper = np.full(n, -np.inf), np.full(n, np.inf)
+    for b in boxes:
+        lower, upper = np.maximum(lower, b.lower), np.minimum(upper, b.upper)
+    return lower, upper
+
+
+def _with_rows(problem: BoxQP, rows: list[Linearised], free: np.ndarray) -> BoxQP:
+    """``problem`` with the constraints' rows; a row no free coordinate moves is dropped."""
+    C = np.concatenate([r.C for r in rows])
+    lower = np.concatenate([r.lower for r in rows])
+    upper = np.concatenate([r.upper for r in rows])
+    C = np.where(free[None, :], C, 0.0)
+    dead = np.abs(C).max(axis=1, initial=0.0) <= 1e-12
+    lower = np.where(dead, -INFINITY, np.clip(lower, -INFINITY, INFINITY))
+    upper = np.where(dead, INFINITY, np.clip(upper, -INFINITY, INFINITY))
+    return BoxQP(problem.P, problem.q, problem.lower, problem.upper, C, lower, upper)

@@ -1,0 +1,147 @@
+r"""Floor contact: the feet stay at or above the floor plane.
+
+With the floor the world plane :math:`z = h` (the calibration's ground,
+``h = 0`` by default), every contact point :math:`p` of a foot, at world
+position :math:`{}^o p(q) = R_i\, p + t_i` on its part i, must satisfy
+:math:`e_z^\top {}^o p(q \oplus \delta) \ge h`. To first order in the step,
+with Pinocchio's WORLD joint Jacobian :math:`J_i = [J_v; J_\omega]` (the
+velocity of the point at the world origin, then the angular velocity),
+
+.. math::
+
+    \dot p = J_v \delta + J_\omega \delta \times {}^o p, \qquad
+    e_z^\top \dot p = \big(J_{v,z} + p_y J_{\omega,x} - p_x J_{\omega,y}\big)\,\delta
+    \ge h - {}^o p_z ,
+
+one linear row per contact point. The feet are the parts with no part below
+them in the tree whose lowest point, at the neutral pose, lies within
+:data:`FOOT_BAND` of the body's height of its lowest point; each foot's
+contact points are :data:`POINTS_PER_FOOT` vertices of its convex hull's
+lower half, spread by farthest-point sampling from the lowest. Points higher than
+:data:`REACH` above the floor cannot touch it within a step and stay inactive.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from kctrack.body.body import Body
+from kctrack.exceptions import SettingsError
+from kctrack.solver.constraints.base import Linearised
+
+#: share of the body's neutral height above its lowest point within which a leaf part is a foot
+FOOT_BAND = 0.1
+#: contact points per foot
+POINTS_PER_FOOT = 16
+#: height above the floor [m] beyond which a point's row is left inactive
+REACH = 0.3
+#: proxsuite's "no bound"
+_INFINITY = 1e20
+
+
+class FloorContact:
+    """The feet at or above the floor ``z = height`` (module docstring)."""
+
+    name = "floor"
+
+    def __init__(self, body: Body, height: float = 0.0) -> None:
+        if not np.isfinite(height):
+            raise SettingsError(f"the floor's height must be a finite length [m], got {height}")
+        self.body, self.height = body, float(height)
+        self.parts, self.points = contact_points(body)
+        if not self.parts:
+            raise SettingsError(
+                "the floor constraint found no foot: no part at the end of a chain lies "
+                f"near {body.urdf_path.name}'s lowest point at its neutral pose"
+            )
+        self.joints = np.array([body.parts[k].joint_id for k in self.parts], dtype=int)
+        self.size = int(sum(len(p) for p in self.points))
+        self._data = body.model.createData()  # kinematics of its own: body.data is left alone
+
+    @classmethod
+    def from_option(cls, body: Body, value: str | None) -> FloorContact:
+        """From ``--constraint floor`` (z = 0) or ``floor=HEIGHT`` [m]."""
+        if value is None:
+            return cls(body)
+        try:
+            return cls(body, float(value))
+        except ValueError:
+            raise SettingsError(f"floor=HEIGHT takes a height in metres, got {value!r}") from None
+
+    def world_points(self, q: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
+        """Each foot's contact points in the world (k, 3) at ``q``; the feet's Jacobians.
+
+        The Jacobians are WORLD joint Jacobians, (n_feet, 6, nv).
+        """
+        body, data = self.body, self._data
+        pin.computeJointJacobians(body.model, data, q)
+        oMi = data.oMi.tolist()
+        world = []
+        for joint, local in zip(self.joints, self.points, strict=True):
+            M = oMi[joint] if joint else body.base_placement
+            world.append(local @ M.rotation.T + M.translation)
+        return world, body.joint_jacobians(self.joints, data)
+
+    def linearise(self, q: np.ndarray) -> Linearised:
+        """One row per contact point, as in the module docstring."""
+        world, J = self.world_points(q)
+        rows, lower = [], []
+        for p, Jf in zip(world, J, strict=True):
+            rows.append(Jf[2] + p[:, 1:2] * Jf[3] - p[:, 0:1] * Jf[4])
+            gap = self.height - p[:, 2]
+            lower.append(np.where(-gap > REACH, -_INFINITY, gap))
+        C = np.concatenate(rows) if rows else np.zeros((0, self.body.nv))
+        lower_ = np.concatenate(lower) if lower else np.zeros(0)
+        return Linearised(C, lower_, np.full(len(lower_), _INFINITY))
+
+    def violation(self, q: np.ndarray) -> float:
+        """The deepest contact point's depth below the floor [m] (0 when none is)."""
+        world, _ = self.world_points(q)
+        lowest = min((float(p[:, 2].min()) for p in world), default=np.inf)
+        return max(self.height - lowest, 0.0)
+
+
+def contact_points(body: Body) -> tuple[list[int], list[np.ndarray]]:
+    """The feet's part indices; each foot's contact points in its part frame (module docstring)."""
+    model = body.model
+    data = model.createData()
+    q = body.neutral()
+    pin.forwardKinematics(model, data, q)
+    joints = [p.joint_id for p in body.parts]
+    below = {j: any(k != j and j in model.supports[k] for k in joints) for j in joints}
+    hulls, lowest = [], []
+    for part in body.parts:
+        M = data.oMi[part.joint_id] if part.joint_id else body.base_placement
+        local = np.asarray(part.mesh.convex_hull.vertices, float)
+        hulls.append((local, local @ M.rotation.T + M.translation))
+        lowest.append(hulls[-1][1][:, 2].min())
+    if not hulls:
+        return [], []
+    tops = [w[:, 2].max() for _, w in hulls]
+    band = FOOT_BAND * (max(tops) - min(lowest))
+    feet = [
+        k
+        for k, part in enumerate(body.parts)
+        if not below[part.joint_id] and lowest[k] <= min(lowest) + band
+    ]
+    points = []
+    for k in feet:
+        local, world = hulls[k]
+        z = world[:, 2]
+        order = np.argsort(z)  # the lowest first
+        lower_half = local[order][z[order] <= 0.5 * (z.min() + z.max())]
+        points.append(farthest_points(lower_half, POINTS_PER_FOOT))
+    return feet, points
+
+
+def farthest_points(points: np.ndarray, k: int) -> np.ndarray:
+    """``k`` of ``points`` (n, 3) spread by farthest-point sampling, from the first."""
+    if len(points) <= k:
+        return points.copy()
+    chosen = [0]
+    distance = np.linalg.norm(points - points[0], axis=1)
+    for _ in range(k - 1):
+        chosen.append(int(np.argmax(distance)))
+        distance = np.minimum(distance, np.linalg.norm(points - points[chosen[-1]], axis=1))
+    return points[chosen]

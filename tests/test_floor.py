@@ -1,0 +1,137 @@
+"""The floor constraint (kctrack.solver.constraints.floor): rows, the QP, the loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import load_body
+
+from kctrack.exceptions import SettingsError
+from kctrack.solver.constraints import JointLimits, build_constraints
+from kctrack.solver.constraints.floor import REACH, FloorContact
+from kctrack.solver.gauss_newton import LoopSettings, Objective, minimize
+from kctrack.solver.manifold_gaussian import ManifoldGaussian
+from kctrack.solver.qp import LimitedStep
+from kctrack.solver.terms import GaussianTerm
+
+
+def _heights(floor: FloorContact, q: np.ndarray) -> np.ndarray:
+    world, _ = floor.world_points(q)
+    return np.concatenate([p[:, 2] for p in world])
+
+
+@pytest.mark.parametrize("name", ["human", "human_fixed", "erd_human"])
+def test_rows_are_the_contact_heights_derivative_on_the_manifold(body_cache, name):
+    """C delta = d/de z(q (+) e delta) at e = 0, by central differences with pin.integrate."""
+    body = load_body(body_cache, name)
+    floor = FloorContact(body, height=-5.0)  # far below: none violated
+    assert floor.size > 0
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        q = body.random_configuration(rng, 0.5)
+        delta = rng.normal(size=body.nv)
+        lin = floor.linearise(q)
+        eps = 1e-6
+        up = _heights(floor, pin.integrate(body.model, q, eps * delta))
+        down = _heights(floor, pin.integrate(body.model, q, -eps * delta))
+        np.testing.assert_allclose(lin.C @ delta, (up - down) / (2 * eps), rtol=1e-6, atol=1e-8)
+        gap = -5.0 - _heights(floor, q)  # out of reach: inactive
+        np.testing.assert_array_equal(lin.lower, np.where(-gap > REACH, -1e20, gap))
+
+
+def test_the_feet_are_the_lowest_leaf_parts(body_cache):
+    body = load_body(body_cache, "human")
+    floor = FloorContact(body)
+    assert sorted(body.parts[k].name for k in floor.parts) == [
+        "subtalar_angle_l",
+        "subtalar_angle_r",
+    ]
+    # at the neutral pose the sampled contact points reach the foot's lowest vertex
+    lowest = min(
+        (p.mesh.vertices @ M.rotation.T + M.translation)[:, 2].min()
+        for k, (p, M) in enumerate(
+            zip(body.parts, body.part_placements(body.neutral()), strict=True)
+        )
+        if k in floor.parts
+    )
+    assert _heights(floor, body.neutral()).min() == pytest.approx(lowest, abs=1e-9)
+
+
+def _lowered(body, depth: float) -> tuple[np.ndarray, float]:
+    """A pose whose feet reach ``depth`` below the floor z = 0, and the floor's height."""
+    q = body.neutral()
+    floor = FloorContact(body)
+    return q, float(_heights(floor, q).min()) + depth
+
+
+def test_a_fit_pulled_through_the_floor_stands_on_it(body_cache):
+    """A prior that pulls the feet 5 cm below the floor: the fit stops on the floor.
+
+    It starts outside (the prior's own mean), so the loop restores feasibility first.
+    """
+    body = load_body(body_cache, "human")
+    q_target, height = _lowered(body, 0.05)
+    floor = FloorContact(body, height)
+    information = np.eye(body.nv) * 1e4
+    objective = Objective(body, [GaussianTerm(ManifoldGaussian(body.model, q_target, information))])
+    solve = LimitedStep(body, 1e-6, [JointLimits(body), floor])
+    settings = LoopSettings(max_iterations=30, scale_iterations=0)
+    sol = minimize(objective, q_target, solve, settings, np.zeros(body.nv, bool))
+    assert floor.violation(q_target) == pytest.approx(0.05)
+    assert floor.violation(sol.x.q) < 1e-4  # on the floor, to the linearisation's error
+    assert _heights(floor, sol.x.q).min() == pytest.approx(height, abs=1e-4)
+    # free, the same fit stays on its target
+    free = minimize(objective, q_target, LimitedStep(body, 1e-6), settings, np.zeros(body.nv, bool))
+    np.testing.assert_allclose(free.x.q, q_target, atol=1e-9)
+
+
+def test_a_step_within_the_floor_is_the_qps_minimiser(body_cache):
+    """The constrained step against scipy's SLSQP on the same QP."""
+    from scipy.optimize import minimize as scipy_minimize
+
+    body = load_body(body_cache, "human")
+    q, height = _lowered(body, -0.01)  # 1 cm above the floor
+    floor = FloorContact(body, height)
+    solve = LimitedStep(body, 1e-6, [JointLimits(body), floor])
+    rng = np.random.default_rng(0)
+    A = rng.normal(size=(3 * body.nv, body.nv))
+    H = A.T @ A
+    g = H @ np.concatenate([[0.0, 0.0, -0.05], np.zeros(body.nv - 3)])  # 5 cm straight down
+    pinned = np.zeros(body.nv, bool)
+    delta = solve(H, g, q, pinned)
+    lin = floor.linearise(q)
+    assert np.all(lin.C @ delta >= lin.lower - 1e-7)
+    problem_P = H + 1e-6 * np.diag(np.diag(H))
+    lower, upper = body.limit_gaps(q)
+    ref = scipy_minimize(
+        lambda x: 0.5 * x @ problem_P @ x - g @ x,
+        np.zeros(body.nv),
+        jac=lambda x: problem_P @ x - g,
+        bounds=[
+            (lo if np.isfinite(lo) else None, hi if np.isfinite(hi) else None)
+            for lo, hi in zip(lower, upper, strict=True)
+        ],
+        constraints=[
+            {"type": "ineq", "fun": lambda x: lin.C @ x - lin.lower, "jac": lambda x: lin.C}
+        ],
+        method="SLSQP",
+        options={"ftol": 1e-14, "maxiter": 500},
+    )
+    cost = 0.5 * delta @ problem_P @ delta - g @ delta
+    assert cost <= ref.fun + 1e-7 * abs(ref.fun)
+    np.testing.assert_allclose(delta, ref.x, atol=1e-5)
+
+
+def test_named_constraints_and_their_errors(body_cache):
+    body = load_body(body_cache, "human")
+    limits, floor = build_constraints(body, ["floor=0.05"])
+    assert isinstance(limits, JointLimits) and floor.height == 0.05
+    assert build_constraints(body, ["floor"])[1].height == 0.0
+    with pytest.raises(SettingsError, match="unknown constraint 'wall'.*known: floor"):
+        build_constraints(body, ["wall"])
+    with pytest.raises(SettingsError, match="height in metres"):
+        build_constraints(body, ["floor=low"])
+    # an arm stands on its base, which ends no chain: it has no foot to hold
+    with pytest.raises(SettingsError, match="found no foot"):
+        build_constraints(load_body(body_cache, "panda"), ["floor"])
