@@ -112,6 +112,34 @@ def load_body(args: argparse.Namespace) -> Body:
     return Body.from_urdf(body_urdf(args.urdf), args.package_dir, fixed_base=args.fixed_base)
 
 
+def constraint_args(p: argparse.ArgumentParser) -> None:
+    """``--constraint NAME[=VALUE]``, repeatable, checked against the registry at once."""
+    from kctrack.solver.constraints import CONSTRAINTS
+
+    p.add_argument(
+        "--constraint",
+        action="append",
+        default=[],
+        type=constraint_spec,
+        metavar="NAME[=VALUE]",
+        help="a constraint in every step beyond the joint limits (repeatable): "
+        + ", ".join(sorted(CONSTRAINTS))
+        + "; floor: the feet at or above z = 0, floor=H at or above z = H [m]",
+    )
+
+
+def constraint_spec(text: str) -> str:
+    """An argparse type: a known constraint's ``NAME`` or ``NAME=VALUE``."""
+    from kctrack.exceptions import SettingsError
+    from kctrack.solver.constraints import parse_constraint
+
+    try:
+        parse_constraint(text)
+    except SettingsError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return text
+
+
 def non_negative(text: str) -> float:
     """An argparse type: a number >= 0."""
     value = float(text)

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from kctrack.commands.common import Progress
+from kctrack.commands.common import Progress, constraint_args
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -43,6 +43,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="with --refine-cameras, each camera's focal length too",
     )
+    constraint_args(p)
     p.add_argument("--no-overlays", action="store_true", help="no overlay videos (faster)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--quiet", action="store_true", help="no progress")
@@ -54,6 +55,7 @@ def run(args: argparse.Namespace) -> int:
     from kctrack.exceptions import InputError
     from kctrack.io_utils import check_outputs
     from kctrack.out_lock import locked
+    from kctrack.tracking.options import TrackerOptions
     from kctrack.trial.body_flow import RegionFlowSettings
     from kctrack.trial.run import RunSettings, run_trial
 
@@ -90,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
         refine_cameras=refine,
         refine_focal=args.refine_focal,
         sync=args.sync,
+        tracker=TrackerOptions(constraints=tuple(args.constraint)),
     )
     t0 = time.perf_counter()
     with locked(out):

@@ -8,7 +8,14 @@ from pathlib import Path
 
 import numpy as np
 
-from kctrack.commands.common import Progress, body_args, frame_count, load_body, non_negative
+from kctrack.commands.common import (
+    Progress,
+    body_args,
+    constraint_args,
+    frame_count,
+    load_body,
+    non_negative,
+)
 from kctrack.commands.keypoint_inputs import add_keypoint_args
 from kctrack.settings import MOTION_PRIOR
 
@@ -62,6 +69,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="add per-frame columns of the fit: pixels and keypoints used, their median "
         "residuals [px], and each camera's keypoint residual",
     )
+    constraint_args(p)
     p.add_argument("--plot", help="also write a PNG: joint angles, pixels used, residuals")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -240,6 +248,7 @@ def _options(args: argparse.Namespace):  # noqa: ANN202
         max_iterations=args.max_iterations,
         unobserved=args.unobserved,
         motion_prior=args.motion_prior,
+        constraints=tuple(args.constraint),
     )
 
 

@@ -25,9 +25,16 @@ joint-centre accuracy (3.41 to 3.73 mm; 1.1 and 1.25 keep 3.42 and 3.41);
 on the shared real trial 1.1 raised the jitter from 2.60 to 3.24 mm/image^2
 and 1.25 keeps 2.61, the reprojection the same. What it stops is a smoothed
 pose that leaves its image (a first image moved from 15 to 27 px).
+
+The same geodesic holds a smoothed pose to the tracker's constraints
+(:func:`held_to_constraints`): the smoother's linear correction knows
+nothing of a floor, so a pose it pushes through one comes back towards the
+filter's, which keeps out of it.
 """
 
 from __future__ import annotations
+
+from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -36,6 +43,7 @@ from kctrack.body.body import Body
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import projected_keypoints, select_people
 from kctrack.motion.fused_kernels import PackedRig
+from kctrack.solver.gauss_newton import FEASIBLE
 
 #: the shares of the smoother's correction tried, largest first
 SHARES = (1.0, 0.5, 0.25, 0.125)
@@ -81,4 +89,28 @@ def held_to_evidence(
         q = q_smoothed if share == 1.0 else body.clip(body.integrate(q_filtered, share * step))
         if keypoint_distance(body, kp, rig, q, rows) <= TOLERANCE * bound:
             return q
+    return q_filtered
+
+
+class Constrained(Protocol):
+    """What :func:`held_to_constraints` needs of a tracker."""
+
+    body: Body
+
+    def violation(self, q: np.ndarray) -> float:
+        """How far ``q`` lies outside the constraints (0: inside)."""
+        ...
+
+
+def held_to_constraints(tracker: Constrained, q_filtered: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """``q``, or the furthest pose towards it from ``q_filtered`` no further outside."""
+    bound = max(tracker.violation(q_filtered), FEASIBLE)
+    if tracker.violation(q) <= bound:
+        return q
+    body = tracker.body
+    step = pin.difference(body.model, q_filtered, q)
+    for share in SHARES[1:]:
+        q_try = body.clip(body.integrate(q_filtered, share * step))
+        if tracker.violation(q_try) <= bound:
+            return q_try
     return q_filtered

@@ -7,6 +7,7 @@ from typing import Literal
 
 from kctrack.exceptions import SettingsError
 from kctrack.settings import MOTION_PRIOR
+from kctrack.solver.constraints import parse_constraint
 from kctrack.solver.gauss_newton import LoopSettings
 from kctrack.solver.robust import DEFAULT_K, Loss
 
@@ -62,6 +63,9 @@ class TrackerOptions(LoopSettings):
             frames the pose filter remembers, not one image's guess from the start fit.
         start_std: standard deviation [rad or m] of a given start pose, when
             keypoints can correct it.
+        constraints: constraints beyond the joint limits in every step QP, each
+            ``NAME`` or ``NAME=VALUE`` (:mod:`kctrack.solver.constraints`; for
+            example ``"floor"``: the feet at or above z = 0).
     """
 
     method: Literal["iterative", "linear"] = "iterative"
@@ -79,6 +83,7 @@ class TrackerOptions(LoopSettings):
     adapt: float = 0.05
     rest: float = 1.0
     start_std: float = 0.02
+    constraints: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.method not in ("iterative", "linear"):
@@ -93,5 +98,8 @@ class TrackerOptions(LoopSettings):
             raise SettingsError(f"coast_decay must lie in [0, 1), got {self.coast_decay}")
         if self.loss not in DEFAULT_K:
             raise SettingsError(f"loss must be one of {', '.join(DEFAULT_K)}, got {self.loss!r}")
+        self.constraints = tuple(self.constraints)
+        for spec in self.constraints:
+            parse_constraint(spec)  # a misspelt name or value fails here, before any work
         if self.loss_k is None:
             self.loss_k = DEFAULT_K[self.loss]

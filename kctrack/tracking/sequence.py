@@ -15,7 +15,7 @@ from kctrack.io.observations import Observations
 from kctrack.io.openpose import KeypointFolders
 from kctrack.io.pose_table import PoseTable
 from kctrack.keypoints.keypoint_map import BodyKeypoints
-from kctrack.tracking.evidence import held_to_evidence
+from kctrack.tracking.evidence import held_to_constraints, held_to_evidence
 from kctrack.tracking.frame_result import FrameResult
 from kctrack.tracking.options import TrackerOptions
 from kctrack.tracking.reacquire import Reacquire
@@ -168,14 +168,14 @@ class FusedSteps:
         self._evidence: dict[int, tuple[np.ndarray, list[np.ndarray] | None]] = {}
 
     def _held(self, ready: list[tuple[int, np.ndarray]]) -> list[tuple[int, np.ndarray]]:
-        """The smoothed poses, each held to its image's keypoints (:mod:`~.evidence`)."""
-        kp, out = self.tracker.keypoints, []
+        """The smoothed poses, held to their keypoints and the constraints (:mod:`~.evidence`)."""
+        tracker, out = self.tracker, []
+        kp = tracker.keypoints
         for f, q_s in ready:
             q_f, detections = self._evidence.pop(f, (q_s, None))
             if kp is not None:
-                tracker = self.tracker
                 q_s = held_to_evidence(tracker.body, kp, tracker.packed_rig, q_f, q_s, detections)
-            out.append((f, q_s))
+            out.append((f, held_to_constraints(tracker, q_f, q_s)))
         return out
 
     @property

@@ -30,6 +30,7 @@ from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 from kctrack.motion.pixel_jacobian import normal_equations
 from kctrack.motion.point_velocity import placements_arrays
+from kctrack.solver.constraints import build_constraints
 from kctrack.solver.gauss_newton import LoopSettings, Objective, minimize
 from kctrack.solver.qp import LimitedStep
 from kctrack.solver.robust import median_and_scale, scale_from_median
@@ -76,7 +77,8 @@ class Tracker:
             raise ValueError(f"q0 must have shape ({body.model.nq},), got {q0.shape}")
         self.caster = RayCaster(body)
         self._packed_rig = PackedRig.from_rig(rig)
-        self._solve = LimitedStep(body, self.options.damping)
+        constraints = build_constraints(body, self.options.constraints)
+        self._solve = LimitedStep(body, self.options.damping, constraints)
         self.solver = self._solve.solver
         self._support = body.part_support()
         o = self.options
@@ -108,6 +110,10 @@ class Tracker:
         self.smoother_inputs: SmootherInputs | None = None
         if self._update is not None:
             self._update.restart(start_covariance)
+
+    def violation(self, q: np.ndarray) -> float:
+        """How far ``q`` lies outside the constraints beyond the joint limits (0: inside)."""
+        return self._solve.violation(q)
 
     @property
     def packed_rig(self) -> PackedRig:

@@ -7,7 +7,8 @@ line's ``--constraint NAME[=VALUE]`` then offers it.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
+from typing import Protocol
 
 from kctrack.body.body import Body
 from kctrack.exceptions import SettingsError
@@ -15,22 +16,48 @@ from kctrack.solver.constraints.base import Constraint, Linearised
 from kctrack.solver.constraints.floor import FloorContact
 from kctrack.solver.constraints.joint_limits import JointLimits
 
-#: constraint name -> its builder from the body and the option's value (None: none given)
-CONSTRAINTS: dict[str, Callable[[Body, str | None], Constraint]] = {
-    "floor": FloorContact.from_option,
+
+class Named(Protocol):
+    """A constraint a user can name: its option's value parsed alone, then built on a body."""
+
+    def __init__(self, body: Body, **keywords: float) -> None: ...
+
+    @staticmethod
+    def parse(value: str | None) -> dict[str, float]:
+        """The constructor's keywords from ``NAME=VALUE``'s value (None: NAME alone)."""
+        ...
+
+
+#: constraint name -> its class
+CONSTRAINTS: dict[str, type[Named]] = {
+    "floor": FloorContact,
 }
+
+
+def parse_constraint(spec: str) -> tuple[type[Named], dict[str, float]]:
+    """``NAME`` or ``NAME=VALUE`` to its class and keywords; a clear error otherwise."""
+    name, _, value = spec.partition("=")
+    if name not in CONSTRAINTS:
+        known = ", ".join(sorted(CONSTRAINTS))
+        raise SettingsError(f"unknown constraint {name!r} (known: {known})")
+    cls = CONSTRAINTS[name]
+    return cls, cls.parse(value or None)
 
 
 def build_constraints(body: Body, specs: Sequence[str] = ()) -> list[Constraint]:
     """The joint limits and the constraints named ``NAME`` or ``NAME=VALUE`` in ``specs``."""
     out: list[Constraint] = [JointLimits(body)]
     for spec in specs:
-        name, _, value = spec.partition("=")
-        if name not in CONSTRAINTS:
-            known = ", ".join(sorted(CONSTRAINTS))
-            raise SettingsError(f"unknown constraint {name!r} (known: {known})")
-        out.append(CONSTRAINTS[name](body, value or None))
+        cls, keywords = parse_constraint(spec)
+        out.append(cls(body, **keywords))  # type: ignore[arg-type]
     return out
 
 
-__all__ = ["CONSTRAINTS", "Constraint", "JointLimits", "Linearised", "build_constraints"]
+__all__ = [
+    "CONSTRAINTS",
+    "Constraint",
+    "JointLimits",
+    "Linearised",
+    "build_constraints",
+    "parse_constraint",
+]

@@ -59,13 +59,13 @@ class FloorContact:
         self.size = int(sum(len(p) for p in self.points))
         self._data = body.model.createData()  # kinematics of its own: body.data is left alone
 
-    @classmethod
-    def from_option(cls, body: Body, value: str | None) -> FloorContact:
-        """From ``--constraint floor`` (z = 0) or ``floor=HEIGHT`` [m]."""
+    @staticmethod
+    def parse(value: str | None) -> dict[str, float]:
+        """The keywords of ``--constraint floor`` (z = 0) or ``floor=HEIGHT`` [m]."""
         if value is None:
-            return cls(body)
+            return {}
         try:
-            return cls(body, float(value))
+            return {"height": float(value)}
         except ValueError:
             raise SettingsError(f"floor=HEIGHT takes a height in metres, got {value!r}") from None
 
