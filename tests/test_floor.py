@@ -72,7 +72,7 @@ def test_a_fit_pulled_through_the_floor_stands_on_it(body_cache):
     """
     body = load_body(body_cache, "human")
     q_target, height = _lowered(body, 0.05)
-    floor = FloorContact(body, height)
+    floor = FloorContact(body, height=height)
     information = np.eye(body.nv) * 1e4
     objective = Objective(body, [GaussianTerm(ManifoldGaussian(body.model, q_target, information))])
     solve = LimitedStep(body, 1e-6, [JointLimits(body), floor])
@@ -92,7 +92,7 @@ def test_a_step_within_the_floor_is_the_qps_minimiser(body_cache):
 
     body = load_body(body_cache, "human")
     q, height = _lowered(body, -0.01)  # 1 cm above the floor
-    floor = FloorContact(body, height)
+    floor = FloorContact(body, height=height)
     solve = LimitedStep(body, 1e-6, [JointLimits(body), floor])
     rng = np.random.default_rng(0)
     A = rng.normal(size=(3 * body.nv, body.nv))

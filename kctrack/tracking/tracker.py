@@ -76,9 +76,10 @@ class Tracker:
         if q0.shape != (body.model.nq,):
             raise ValueError(f"q0 must have shape ({body.model.nq},), got {q0.shape}")
         self.caster = RayCaster(body)
-        self._packed_rig = PackedRig.from_rig(rig)
-        constraints = build_constraints(body, self.options.constraints)
+        # the constraints read their geometry (which parts are feet) from the start pose
+        constraints = build_constraints(body, self.options.constraints, q0)
         self._solve = LimitedStep(body, self.options.damping, constraints)
+        self._packed_rig = PackedRig.from_rig(rig)
         self.solver = self._solve.solver
         self._support = body.part_support()
         o = self.options

@@ -10,6 +10,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Protocol
 
+import numpy as np
+
 from kctrack.body.body import Body
 from kctrack.exceptions import SettingsError
 from kctrack.solver.constraints.base import Constraint, Linearised
@@ -18,9 +20,13 @@ from kctrack.solver.constraints.joint_limits import JointLimits
 
 
 class Named(Protocol):
-    """A constraint a user can name: its option's value parsed alone, then built on a body."""
+    """A constraint a user can name: its option's value parsed alone, then built on a body.
 
-    def __init__(self, body: Body, **keywords: float) -> None: ...
+    ``reference`` is a pose of the body in the world (the track's start): what
+    a constraint may read its geometry from (a floor, which parts are feet).
+    """
+
+    def __init__(self, body: Body, reference: np.ndarray | None, **keywords: float) -> None: ...
 
     @staticmethod
     def parse(value: str | None) -> dict[str, float]:
@@ -44,12 +50,18 @@ def parse_constraint(spec: str) -> tuple[type[Named], dict[str, float]]:
     return cls, cls.parse(value or None)
 
 
-def build_constraints(body: Body, specs: Sequence[str] = ()) -> list[Constraint]:
-    """The joint limits and the constraints named ``NAME`` or ``NAME=VALUE`` in ``specs``."""
+def build_constraints(
+    body: Body, specs: Sequence[str] = (), reference: np.ndarray | None = None
+) -> list[Constraint]:
+    """The joint limits and the constraints named ``NAME`` or ``NAME=VALUE`` in ``specs``.
+
+    ``reference``: the body's pose in the world that the constraints read
+    their geometry from (:class:`Named`; None: the neutral pose).
+    """
     out: list[Constraint] = [JointLimits(body)]
     for spec in specs:
         cls, keywords = parse_constraint(spec)
-        out.append(cls(body, **keywords))  # type: ignore[arg-type]
+        out.append(cls(body, reference, **keywords))  # type: ignore[arg-type]
     return out
 
 

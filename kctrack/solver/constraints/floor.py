@@ -14,10 +14,11 @@ velocity of the point at the world origin, then the angular velocity),
     \ge h - {}^o p_z ,
 
 one linear row per contact point. The feet are the parts with no part below
-them in the tree whose lowest point, at the neutral pose, lies within
+them in the tree whose lowest point, at a reference pose standing in the
+world (the track's start; the neutral pose by default), lies within
 :data:`FOOT_BAND` of the body's height of its lowest point; each foot's
 contact points are :data:`POINTS_PER_FOOT` vertices of its convex hull's
-lower half, spread by farthest-point sampling from the lowest. Points higher than
+lower half there, spread by farthest-point sampling from the lowest. Points higher than
 :data:`REACH` above the floor cannot touch it within a step and stay inactive.
 """
 
@@ -45,15 +46,18 @@ class FloorContact:
 
     name = "floor"
 
-    def __init__(self, body: Body, height: float = 0.0) -> None:
+    def __init__(
+        self, body: Body, reference: np.ndarray | None = None, height: float = 0.0
+    ) -> None:
         if not np.isfinite(height):
             raise SettingsError(f"the floor's height must be a finite length [m], got {height}")
         self.body, self.height = body, float(height)
-        self.parts, self.points = contact_points(body)
+        reference = body.neutral() if reference is None else np.asarray(reference, float)
+        self.parts, self.points = contact_points(body, reference)
         if not self.parts:
             raise SettingsError(
                 "the floor constraint found no foot: no part at the end of a chain lies "
-                f"near {body.urdf_path.name}'s lowest point at its neutral pose"
+                f"near {body.urdf_path.name}'s lowest point at the start pose"
             )
         self.joints = np.array([body.parts[k].joint_id for k in self.parts], dtype=int)
         self.size = int(sum(len(p) for p in self.points))
@@ -102,12 +106,11 @@ class FloorContact:
         return max(self.height - lowest, 0.0)
 
 
-def contact_points(body: Body) -> tuple[list[int], list[np.ndarray]]:
+def contact_points(body: Body, reference: np.ndarray) -> tuple[list[int], list[np.ndarray]]:
     """The feet's part indices; each foot's contact points in its part frame (module docstring)."""
     model = body.model
     data = model.createData()
-    q = body.neutral()
-    pin.forwardKinematics(model, data, q)
+    pin.forwardKinematics(model, data, reference)
     joints = [p.joint_id for p in body.parts]
     below = {j: any(k != j and j in model.supports[k] for k in joints) for j in joints}
     hulls, lowest = [], []
