@@ -31,12 +31,21 @@ def test_rows_are_the_contact_heights_derivative_on_the_manifold(body_cache, nam
     for _ in range(3):
         q = body.random_configuration(rng, 0.5)
         delta = rng.normal(size=body.nv)
-        lin = floor.linearise(q)
+        index, z, C = floor.contacts(q)
+        assert len(z) == floor.size
+        np.testing.assert_array_equal(z, _heights(floor, q)[index])
+        # each foot's rows are its lowest vertices
+        world, _ = floor.world_points(q)
+        start = np.cumsum([0] + [len(p) for p in world])
+        for p, lo, hi in zip(world, start[:-1], start[1:], strict=True):
+            mine = z[(index >= lo) & (index < hi)]
+            assert mine.max() <= np.sort(p[:, 2])[len(mine) - 1]
         eps = 1e-6
-        up = _heights(floor, pin.integrate(body.model, q, eps * delta))
-        down = _heights(floor, pin.integrate(body.model, q, -eps * delta))
-        np.testing.assert_allclose(lin.C @ delta, (up - down) / (2 * eps), rtol=1e-6, atol=1e-8)
-        gap = -5.0 - _heights(floor, q)  # out of reach: inactive
+        up = _heights(floor, pin.integrate(body.model, q, eps * delta))[index]
+        down = _heights(floor, pin.integrate(body.model, q, -eps * delta))[index]
+        np.testing.assert_allclose(C @ delta, (up - down) / (2 * eps), rtol=1e-6, atol=1e-8)
+        lin = floor.linearise(q)
+        gap = -5.0 - z  # out of reach: inactive
         np.testing.assert_array_equal(lin.lower, np.where(-gap > REACH, -1e20, gap))
 
 
@@ -47,7 +56,7 @@ def test_the_feet_are_the_lowest_leaf_parts(body_cache):
         "subtalar_angle_l",
         "subtalar_angle_r",
     ]
-    # at the neutral pose the sampled contact points reach the foot's lowest vertex
+    # the violation is the feet's mesh's own lowest point
     lowest = min(
         (p.mesh.vertices @ M.rotation.T + M.translation)[:, 2].min()
         for k, (p, M) in enumerate(

@@ -31,7 +31,8 @@ from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 from kctrack.motion.pixel_jacobian import normal_equations
 from kctrack.motion.point_velocity import placements_arrays
 from kctrack.solver.constraints import build_constraints
-from kctrack.solver.gauss_newton import LoopSettings, Objective, minimize
+from kctrack.solver.gauss_newton import FEASIBLE, LoopSettings, Objective, minimize
+from kctrack.solver.manifold_gaussian import ManifoldGaussian
 from kctrack.solver.qp import LimitedStep
 from kctrack.solver.robust import median_and_scale, scale_from_median
 from kctrack.solver.terms import GaussianTerm, PixelTerm
@@ -103,7 +104,7 @@ class Tracker:
         ``start_covariance`` as in the constructor.
         """
         body, o = self.body, self.options
-        self.q = body.clip(np.asarray(q0, dtype=float))
+        self.q = self.within_constraints(body.clip(np.asarray(q0, dtype=float)))
         self._coverage.reset()
         self._velocity = np.zeros(body.nv)  # last frame's tangent step, to predict the next
         self._filter = StepFilter(body.nv, o.motion_prior, exact=o.residual_tolerance)
@@ -111,6 +112,20 @@ class Tracker:
         self.smoother_inputs: SmootherInputs | None = None
         if self._update is not None:
             self._update.restart(start_covariance)
+
+    def within_constraints(self, q: np.ndarray) -> np.ndarray:
+        """``q``, or the nearest pose inside the constraints (``start_std`` per coordinate).
+
+        A start fitted to keypoints knows nothing of a floor; without this the
+        first image would keep a foot through it.
+        """
+        if self._solve.violation(q) <= FEASIBLE:
+            return q
+        W = np.eye(self.body.nv) / self.options.start_std**2
+        here = Objective(self.body, [GaussianTerm(ManifoldGaussian(self.body.model, q, W))])
+        settings = LoopSettings(max_iterations=10, scale_iterations=0)
+        sol = minimize(here, q, self._solve, settings, np.zeros(self.body.nv, bool))
+        return self.body.clip(sol.x.q)
 
     def violation(self, q: np.ndarray) -> float:
         """How far ``q`` lies outside the constraints beyond the joint limits (0: inside)."""

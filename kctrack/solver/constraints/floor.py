@@ -16,10 +16,12 @@ velocity of the point at the world origin, then the angular velocity),
 one linear row per contact point. The feet are the parts with no part below
 them in the tree whose lowest point, at a reference pose standing in the
 world (the track's start; the neutral pose by default), lies within
-:data:`FOOT_BAND` of the body's height of its lowest point; each foot's
-contact points are :data:`POINTS_PER_FOOT` vertices of its convex hull's
-lower half there, spread by farthest-point sampling from the lowest. Points higher than
-:data:`REACH` above the floor cannot touch it within a step and stay inactive.
+:data:`FOOT_BAND` of the body's height of its lowest point. A foot's
+points are its convex hull's vertices: at each linearisation the
+:data:`POINTS_PER_FOOT` lowest of them give the rows (so the hull's lowest
+point is always among them, whatever the foot's orientation), and the
+violation is the hull's own depth. Points higher than :data:`REACH` above
+the floor cannot touch it within a step and stay inactive.
 """
 
 from __future__ import annotations
@@ -33,8 +35,8 @@ from kctrack.solver.constraints.base import Linearised
 
 #: share of the body's neutral height above its lowest point within which a leaf part is a foot
 FOOT_BAND = 0.1
-#: contact points per foot
-POINTS_PER_FOOT = 16
+#: contact points (rows) per foot at each linearisation: its lowest hull vertices
+POINTS_PER_FOOT = 8
 #: height above the floor [m] beyond which a point's row is left inactive
 REACH = 0.3
 #: proxsuite's "no bound"
@@ -60,7 +62,7 @@ class FloorContact:
                 f"near {body.urdf_path.name}'s lowest point at the start pose"
             )
         self.joints = np.array([body.parts[k].joint_id for k in self.parts], dtype=int)
-        self.size = int(sum(len(p) for p in self.points))
+        self.size = int(sum(min(POINTS_PER_FOOT, len(p)) for p in self.points))
         self._data = body.model.createData()  # kinematics of its own: body.data is left alone
 
     @staticmethod
@@ -74,7 +76,7 @@ class FloorContact:
             raise SettingsError(f"floor=HEIGHT takes a height in metres, got {value!r}") from None
 
     def world_points(self, q: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
-        """Each foot's contact points in the world (k, 3) at ``q``; the feet's Jacobians.
+        """Each foot's hull vertices in the world (k, 3) at ``q``; the feet's Jacobians.
 
         The Jacobians are WORLD joint Jacobians, (n_feet, 6, nv).
         """
@@ -87,27 +89,43 @@ class FloorContact:
             world.append(local @ M.rotation.T + M.translation)
         return world, body.joint_jacobians(self.joints, data)
 
-    def linearise(self, q: np.ndarray) -> Linearised:
-        """One row per contact point, as in the module docstring."""
+    def contacts(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        r"""The rows' points at ``q``: indices into the feet's stacked hull vertices, heights, rows.
+
+        Per foot its :data:`POINTS_PER_FOOT` lowest vertices; the rows are
+        :math:`e_z^\top \dot p` per unit step (m, nv).
+        """
         world, J = self.world_points(q)
-        rows, lower = [], []
+        index, heights, rows = [], [], []
+        offset = 0
         for p, Jf in zip(world, J, strict=True):
-            rows.append(Jf[2] + p[:, 1:2] * Jf[3] - p[:, 0:1] * Jf[4])
-            gap = self.height - p[:, 2]
-            lower.append(np.where(-gap > REACH, -_INFINITY, gap))
-        C = np.concatenate(rows) if rows else np.zeros((0, self.body.nv))
-        lower_ = np.concatenate(lower) if lower else np.zeros(0)
-        return Linearised(C, lower_, np.full(len(lower_), _INFINITY))
+            k = min(POINTS_PER_FOOT, len(p))
+            chosen = np.argpartition(p[:, 2], k - 1)[:k]
+            c = p[chosen]
+            rows.append(Jf[2] + c[:, 1:2] * Jf[3] - c[:, 0:1] * Jf[4])
+            heights.append(c[:, 2])
+            index.append(offset + chosen)
+            offset += len(p)
+        if not rows:
+            return np.zeros(0, int), np.zeros(0), np.zeros((0, self.body.nv))
+        return np.concatenate(index), np.concatenate(heights), np.concatenate(rows)
+
+    def linearise(self, q: np.ndarray) -> Linearised:
+        """The rows ``C delta >= h - z`` of the contact points (module docstring)."""
+        _, z, C = self.contacts(q)
+        gap = self.height - z
+        lower = np.where(-gap > REACH, -_INFINITY, gap)  # out of reach: inactive
+        return Linearised(C, lower, np.full(len(lower), _INFINITY))
 
     def violation(self, q: np.ndarray) -> float:
-        """The deepest contact point's depth below the floor [m] (0 when none is)."""
+        """The depth of the feet's lowest hull vertex below the floor [m] (0 when none is)."""
         world, _ = self.world_points(q)
         lowest = min((float(p[:, 2].min()) for p in world), default=np.inf)
         return max(self.height - lowest, 0.0)
 
 
 def contact_points(body: Body, reference: np.ndarray) -> tuple[list[int], list[np.ndarray]]:
-    """The feet's part indices; each foot's contact points in its part frame (module docstring)."""
+    """The feet's part indices; each foot's hull vertices in its part frame (module docstring)."""
     model = body.model
     data = model.createData()
     pin.forwardKinematics(model, data, reference)
@@ -128,23 +146,4 @@ def contact_points(body: Body, reference: np.ndarray) -> tuple[list[int], list[n
         for k, part in enumerate(body.parts)
         if not below[part.joint_id] and lowest[k] <= min(lowest) + band
     ]
-    points = []
-    for k in feet:
-        local, world = hulls[k]
-        z = world[:, 2]
-        order = np.argsort(z)  # the lowest first
-        lower_half = local[order][z[order] <= 0.5 * (z.min() + z.max())]
-        points.append(farthest_points(lower_half, POINTS_PER_FOOT))
-    return feet, points
-
-
-def farthest_points(points: np.ndarray, k: int) -> np.ndarray:
-    """``k`` of ``points`` (n, 3) spread by farthest-point sampling, from the first."""
-    if len(points) <= k:
-        return points.copy()
-    chosen = [0]
-    distance = np.linalg.norm(points - points[0], axis=1)
-    for _ in range(k - 1):
-        chosen.append(int(np.argmax(distance)))
-        distance = np.minimum(distance, np.linalg.norm(points - points[chosen[-1]], axis=1))
-    return points[chosen]
+    return feet, [hulls[k][0] for k in feet]
