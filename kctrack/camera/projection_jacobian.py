@@ -8,7 +8,8 @@ OpenCV distortion model, so the full Jacobian composes
     \frac{\partial x}{\partial X_o} = K_{2\times2}\, D(x_n)\, P(X_c)\, R
 
 with ``P`` the derivative of the normalised projection (eq. 7 without K),
-``D`` that of the distortion and ``R`` the world -> camera rotation. Each
+``D`` that of the distortion (:mod:`kctrack.camera.distortion`) and ``R``
+the world -> camera rotation. Each
 factor is a small vectorised function with its shape contract.
 """
 
@@ -17,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from kctrack.camera.camera import Camera
+from kctrack.camera.distortion import distort
 
 
 def dx_project_z1(points_c: np.ndarray) -> np.ndarray:
@@ -38,28 +40,14 @@ def dx_project_z1(points_c: np.ndarray) -> np.ndarray:
 
 def distort_normalized(xn: np.ndarray, dist: np.ndarray) -> np.ndarray:
     """OpenCV's radial-tangential distortion of normalised coordinates, ``(N, 2) -> (N, 2)``."""
-    k1, k2, p1, p2, k3 = dist
-    x, y = xn[:, 0], xn[:, 1]
-    r2 = x * x + y * y
-    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+    xd, yd, _, _, _ = distort.py_func(xn[:, 0], xn[:, 1], *dist)
     return np.stack([xd, yd], axis=1)
 
 
 def dx_distort(xn: np.ndarray, dist: np.ndarray) -> np.ndarray:
     """Derivative of :func:`distort_normalized` w.r.t. ``xn``, ``(N, 2) -> (N, 2, 2)``."""
-    k1, k2, p1, p2, k3 = dist
-    x, y = xn[:, 0], xn[:, 1]
-    r2 = x * x + y * y
-    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-    d_radial = k1 + r2 * (2 * k2 + 3 * k3 * r2)  # d radial / d r2
-    out = np.empty((len(xn), 2, 2))
-    out[:, 0, 0] = radial + 2 * x * x * d_radial + 2 * p1 * y + 6 * p2 * x
-    out[:, 0, 1] = 2 * x * y * d_radial + 2 * p1 * x + 2 * p2 * y
-    out[:, 1, 0] = 2 * x * y * d_radial + 2 * p1 * x + 2 * p2 * y
-    out[:, 1, 1] = radial + 2 * y * y * d_radial + 6 * p1 * y + 2 * p2 * x
-    return out
+    _, _, a, b, d = distort.py_func(xn[:, 0], xn[:, 1], *dist)
+    return np.stack([np.stack([a, b], axis=1), np.stack([b, d], axis=1)], axis=1)
 
 
 def _pixel_jacobian_wrt_camera_point(camera: Camera, points_c: np.ndarray) -> np.ndarray:

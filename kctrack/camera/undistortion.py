@@ -5,8 +5,9 @@ iteration: linear convergence, about 20 iterations to 1e-9 px, 3–4 ms for
 15,000 pixels here. The model it inverts (OpenCV's k1, k2, p1, p2, k3, as
 :func:`kctrack.motion.fused_kernels.residuals_and_blocks` evaluates it) is a
 smooth map :math:`x_d = d(x)` of normalised coordinates with a known 2 x 2
-Jacobian, so Newton's method from :math:`x = x_d` converges quadratically: a
-few iterations to machine precision. OpenCV stays the reference (the tests
+Jacobian (:mod:`kctrack.camera.distortion`), so Newton's method from
+:math:`x = x_d` converges quadratically: a few iterations to machine
+precision. OpenCV stays the reference (the tests
 hold this to it) and the fallback.
 
 A pixel whose Newton iteration does not reach a 1e-9 px reprojection error,
@@ -19,6 +20,8 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+
+from kctrack.camera.distortion import distort
 
 #: Newton steps at most; quadratic convergence needs far fewer inside an image.
 MAX_STEPS = 20
@@ -44,15 +47,8 @@ def _undistort(pixels, K, dist, out, ok):  # pragma: no cover - compiled; tested
         x, y = xd, yd
         good = False
         for _ in range(MAX_STEPS):
-            xx, yy, xy = x * x, y * y, x * y
-            r2 = xx + yy
-            radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-            d_radial = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)
-            ex = x * radial + 2.0 * p1 * xy + p2 * (r2 + 2.0 * xx) - xd
-            ey = y * radial + p1 * (r2 + 2.0 * yy) + 2.0 * p2 * xy - yd
-            a = radial + 2.0 * xx * d_radial + 2.0 * p1 * y + 6.0 * p2 * x  # d x_d / d x
-            d = radial + 2.0 * yy * d_radial + 6.0 * p1 * y + 2.0 * p2 * x  # d y_d / d y
-            b = 2.0 * xy * d_radial + 2.0 * p1 * x + 2.0 * p2 * y  # the cross terms
+            x_now, y_now, a, b, d = distort(x, y, k1, k2, p1, p2, k3)
+            ex, ey = x_now - xd, y_now - yd
             det = a * d - b * b
             if abs(ex) < tol and abs(ey) < tol:
                 good = det > 0.0

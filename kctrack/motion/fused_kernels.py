@@ -24,6 +24,7 @@ import numba
 import numpy as np
 
 from kctrack.camera.camera import MIN_DEPTH
+from kctrack.camera.distortion import distort
 from kctrack.camera.rig import Rig
 
 
@@ -94,16 +95,9 @@ def _residuals_and_blocks(
         # rows a, b of P R = d x_n / d X_o
         a0, a1, a2 = (r00 - x * r20) * iz, (r01 - x * r21) * iz, (r02 - x * r22) * iz
         b0, b1, b2 = (r10 - y * r20) * iz, (r11 - y * r21) * iz, (r12 - y * r22) * iz
-        k1, k2, p1, p2, k3 = dist[c, 0], dist[c, 1], dist[c, 2], dist[c, 3], dist[c, 4]
-        xx, yy, xy = x * x, y * y, x * y
-        r2 = xx + yy
-        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        d_radial = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)
-        xd = x * radial + 2.0 * p1 * xy + p2 * (r2 + 2.0 * xx)
-        yd = y * radial + p1 * (r2 + 2.0 * yy) + 2.0 * p2 * xy
-        cross = 2.0 * xy * d_radial + 2.0 * p1 * x + 2.0 * p2 * y
-        dxx = radial + 2.0 * xx * d_radial + 2.0 * p1 * y + 6.0 * p2 * x
-        dyy = radial + 2.0 * yy * d_radial + 6.0 * p1 * y + 2.0 * p2 * x
+        xd, yd, dxx, cross, dyy = distort(
+            x, y, dist[c, 0], dist[c, 1], dist[c, 2], dist[c, 3], dist[c, 4]
+        )
         da0, da1, da2 = dxx * a0 + cross * b0, dxx * a1 + cross * b1, dxx * a2 + cross * b2
         db0, db1, db2 = cross * a0 + dyy * b0, cross * a1 + dyy * b1, cross * a2 + dyy * b2
         fx, s, cx, fy, cy = intr[c, 0], intr[c, 1], intr[c, 2], intr[c, 3], intr[c, 4]
