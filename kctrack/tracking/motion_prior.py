@@ -41,7 +41,7 @@ from kctrack.solver.manifold_gaussian import ManifoldGaussian
 from kctrack.solver.spd_inverse import spd_inverse
 
 #: prior variance of a step nothing has measured yet [rad^2 or m^2 per frame^2]
-UNKNOWN = 1e4
+UNKNOWN_STEP = 1e4
 
 
 class StepFilter:
@@ -56,7 +56,7 @@ class StepFilter:
     def __init__(self, nv: int, std: float, exact: float = 0.0) -> None:
         self.std, self.exact = std, exact
         self.sigma = 0.0
-        self.P = np.eye(nv) * UNKNOWN  # nothing known of the first step
+        self.P = np.eye(nv) * UNKNOWN_STEP  # nothing known of the first step
         self._Q = std**2 * np.eye(nv)
         self._predicted_inverse: np.ndarray | None = None  # inv(P + Q), kept for update()
 
