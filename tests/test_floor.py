@@ -144,3 +144,51 @@ def test_named_constraints_and_their_errors(body_cache):
     # an arm stands on its base, which ends no chain: it has no foot to hold
     with pytest.raises(SettingsError, match="found no foot"):
         build_constraints(load_body(body_cache, "panda"), ["floor"])
+
+
+def test_a_fused_track_keeps_its_feet_out_of_the_floor(body_cache):
+    """Keypoints and displacements of a body whose feet go 2 cm through a floor.
+
+    Floors at the truth's lowest foot point over the sequence (the truth
+    touches it) and 2 cm above that (the evidence goes through). With the
+    constraint every smoothed pose stays within the loop's tolerance of the
+    floor, and on the first as accurate as without; without it the second
+    goes through.
+    """
+    from conftest import fused_sequence
+
+    from kctrack import PoseTable
+    from kctrack.evaluation import pose_errors
+    from kctrack.solver.gauss_newton import FEASIBLE
+    from kctrack.tracking.options import TrackerOptions
+    from kctrack.tracking.sequence import track_sequence
+
+    body = load_body(body_cache, "human")
+    sim, kp, folders = fused_sequence(body, 20)
+    feet = FloorContact(body, sim.qs[0])
+    lowest = float(
+        min(np.concatenate([p[:, 2] for p in feet.world_points(q)[0]]).min() for q in sim.qs)
+    )
+    start = PoseTable.from_configurations(body, [0], [sim.qs[0]])
+    truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))
+
+    def track(height: float, constrained: bool) -> tuple[float, float]:
+        options = TrackerOptions(constraints=(f"floor={height}",) if constrained else ())
+        seq = track_sequence(
+            body,
+            sim.rig,
+            sim.observations,
+            start,
+            options,
+            keypoints=folders,
+            keypoint_map=kp,
+            smooth=5,
+        )
+        floor = FloorContact(body, sim.qs[0], height)
+        depth = max(floor.violation(seq.table.configuration(body, r)) for r in range(len(sim.qs)))
+        return depth, pose_errors(truth, seq.table).joint_rms
+
+    free, held = track(lowest, False), track(lowest, True)
+    assert held[0] <= FEASIBLE and held[1] <= 1.05 * free[1]
+    free, held = track(lowest + 0.02, False), track(lowest + 0.02, True)
+    assert free[0] > 0.015 and held[0] <= FEASIBLE

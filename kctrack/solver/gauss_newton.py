@@ -27,8 +27,10 @@ from kctrack.solver.configuration import Configuration
 from kctrack.solver.spd_inverse import spd_inverse_diagonal
 from kctrack.solver.terms.base import Term
 
-#: a configuration this far outside its constraints [m or rad] counts as inside
-FEASIBLE = 1e-6
+#: a configuration this far outside its constraints [m or rad] counts as inside: a
+#: linearised step that ends on a constraint misses it by its second-order error, and
+#: restoring that with whole, unsearched steps would cost the descent its safeguard
+FEASIBLE = 1e-3
 
 
 class StepSolve(Protocol):

@@ -104,7 +104,7 @@ class Tracker:
         ``start_covariance`` as in the constructor.
         """
         body, o = self.body, self.options
-        self.q = self.within_constraints(body.clip(np.asarray(q0, dtype=float)))
+        self.q = self.within_constraints(body.clip(np.asarray(q0, dtype=float)), start_covariance)
         self._coverage.reset()
         self._velocity = np.zeros(body.nv)  # last frame's tangent step, to predict the next
         self._filter = StepFilter(body.nv, o.motion_prior, exact=o.residual_tolerance)
@@ -113,15 +113,19 @@ class Tracker:
         if self._update is not None:
             self._update.restart(start_covariance)
 
-    def within_constraints(self, q: np.ndarray) -> np.ndarray:
-        """``q``, or the nearest pose inside the constraints (``start_std`` per coordinate).
+    def within_constraints(self, q: np.ndarray, covariance: np.ndarray | None) -> np.ndarray:
+        """``q``, or the likeliest pose inside the constraints under ``covariance``.
 
-        A start fitted to keypoints knows nothing of a floor; without this the
-        first image would keep a foot through it.
+        ``covariance``: the start pose's (its fit's), else ``start_std`` per
+        coordinate. A start fitted to keypoints knows nothing of a floor;
+        without this the first image would keep a foot through it.
         """
         if self._solve.violation(q) <= FEASIBLE:
             return q
-        W = np.eye(self.body.nv) / self.options.start_std**2
+        nv = self.body.nv
+        W = np.eye(nv) / self.options.start_std**2
+        if covariance is not None:
+            W = np.linalg.inv(np.asarray(covariance, float) + 1e-12 * np.eye(nv))
         here = Objective(self.body, [GaussianTerm(ManifoldGaussian(self.body.model, q, W))])
         settings = LoopSettings(max_iterations=10, scale_iterations=0)
         sol = minimize(here, q, self._solve, settings, np.zeros(self.body.nv, bool))
