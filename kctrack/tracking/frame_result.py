@@ -21,6 +21,27 @@ class CovarianceInputs:
     free: np.ndarray
 
 
+@dataclass(frozen=True)
+class CueResiduals:
+    """A cue's residuals at a frame's estimate (:mod:`kctrack.tracking.cues`).
+
+    ``camera`` (rig indices), ``residual`` [px] and ``index`` (the cue's own
+    rows: keypoint-map rows) per point used; ``scale`` its robust scale [px];
+    ``exchanged`` per rig camera the left/right pairs of its detections taken
+    the other way round (:mod:`kctrack.keypoints.selection`; empty for cues
+    without sides).
+    """
+
+    camera: np.ndarray
+    residual: np.ndarray
+    index: np.ndarray
+    scale: float
+    exchanged: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+
+
+_NO_CUE = CueResiduals(np.zeros(0, int), np.zeros(0), np.zeros(0, int), float("nan"))
+
+
 @dataclass
 class FrameResult:
     """What one :meth:`Tracker.step` found.
@@ -33,11 +54,10 @@ class FrameResult:
     (NaN for a camera without any);
     ``costs`` the robust objective under the frame's final scale, before and
     after each step taken with it; ``pinned`` the joints not estimated;
-    ``keypoint_residuals`` [px], ``keypoint_camera`` (rig indices) and
-    ``keypoint_index`` (map rows) the keypoints used, at the estimate;
-    ``sides_exchanged`` per rig camera the left/right pairs of its
-    detections taken the other way round
-    (:mod:`kctrack.keypoints.selection`).
+    ``cues`` each pose cue's residuals at the estimate, by the cue's name;
+    ``keypoint_residuals`` [px], ``keypoint_camera`` (rig indices),
+    ``keypoint_index`` (map rows), ``keypoint_scale`` and ``sides_exchanged``
+    read the keypoint cue's (empty without one).
     """
 
     frame: int
@@ -51,18 +71,38 @@ class FrameResult:
     pinned: list[str] = field(default_factory=list)
     used_per_camera: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     pixel_residual_per_camera: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    keypoint_camera: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
-    keypoint_residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    #: each used keypoint's row in the keypoint map
-    keypoint_index: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
-    keypoint_scale: float = float("nan")
-    sides_exchanged: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    cues: dict[str, CueResiduals] = field(default_factory=dict)
     #: names of the keypoints whose chain was lost and re-acquired in this image
     #: (:mod:`kctrack.tracking.lost_chains`)
     reacquired: list[str] = field(default_factory=list)
     _covariance_inputs: CovarianceInputs | None = field(default=None, repr=False)
     _posterior: np.ndarray | None = field(default=None, repr=False)
     _valid: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def keypoint_camera(self) -> np.ndarray:
+        """The keypoint cue's rig camera per keypoint used."""
+        return self.cues.get("keypoints", _NO_CUE).camera
+
+    @property
+    def keypoint_residuals(self) -> np.ndarray:
+        """The keypoint cue's residual [px] per keypoint used, at the estimate."""
+        return self.cues.get("keypoints", _NO_CUE).residual
+
+    @property
+    def keypoint_index(self) -> np.ndarray:
+        """Each used keypoint's row in the keypoint map."""
+        return self.cues.get("keypoints", _NO_CUE).index
+
+    @property
+    def keypoint_scale(self) -> float:
+        """The keypoint term's robust scale [px] (NaN without keypoints)."""
+        return self.cues.get("keypoints", _NO_CUE).scale
+
+    @property
+    def sides_exchanged(self) -> np.ndarray:
+        """Per rig camera, the left/right pairs of its detections taken the other way round."""
+        return self.cues.get("keypoints", _NO_CUE).exchanged
 
     def summary(self) -> FrameResult:
         """The result without what its covariance is computed from (tens of KB a frame).

@@ -18,6 +18,7 @@ Frame f -> f + 1. Pixels ``x`` of image f are associated with surface points
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -36,11 +37,12 @@ from kctrack.solver.manifold_gaussian import ManifoldGaussian
 from kctrack.solver.qp import LimitedStep
 from kctrack.solver.robust import median_and_scale, scale_from_median
 from kctrack.solver.terms import GaussianTerm, PixelTerm
+from kctrack.tracking.cues import CUES, Cue
 from kctrack.tracking.frame_result import CovarianceInputs, FrameResult, camera_medians
-from kctrack.tracking.keypoint_update import KeypointUpdate, SmootherInputs
 from kctrack.tracking.motion_prior import StepFilter
 from kctrack.tracking.options import TrackerOptions
 from kctrack.tracking.pixel_coverage import PixelCoverage
+from kctrack.tracking.pose_update import PoseUpdate, SmootherInputs
 
 
 @dataclass
@@ -70,7 +72,14 @@ class Tracker:
         options: TrackerOptions | None = None,
         keypoints: BodyKeypoints | None = None,
         start_covariance: np.ndarray | None = None,
+        resources: Mapping[str, object] | None = None,
     ) -> None:
+        """A tracker of ``body`` seen by ``rig`` from the pose ``q0``.
+
+        ``keypoints``: the keypoint map (the keypoint cue's resource);
+        ``resources``: each other registered cue's, by name
+        (:mod:`kctrack.tracking.cues`).
+        """
         self.body, self.rig = body, rig
         self.options = options or TrackerOptions()
         q0 = np.asarray(q0, dtype=float)
@@ -88,13 +97,15 @@ class Tracker:
         self._stages = self._root_first_stages()
         self._names = body.tangent_names()
         self._loop = LoopSettings(**{f.name: getattr(o, f.name) for f in fields(LoopSettings)})
-        #: the keypoint map on this body (None: displacements only)
+        #: the keypoint map on this body (None: no keypoint cue)
         self.keypoints = keypoints
-        self._update: KeypointUpdate | None = None
-        if keypoints is not None:
-            self._update = KeypointUpdate(
-                body, rig, self._packed_rig, keypoints, self.options, self._solve, self._loop
-            )
+        given = {"keypoints": keypoints, **(resources or {})}
+        built = (c.from_resources(body, rig, self._packed_rig, o, given) for c in CUES.values())
+        #: the cues this tracker fuses, each fed its frame input by name
+        self.cues: list[Cue] = [c for c in built if c is not None]
+        self._update: PoseUpdate | None = None
+        if self.cues:
+            self._update = PoseUpdate(body, self.cues, o, self._solve, self._loop)
         self.restart(q0, start_covariance)
 
     def restart(self, q0: np.ndarray, start_covariance: np.ndarray | None = None) -> None:
@@ -179,6 +190,7 @@ class Tracker:
         camera: np.ndarray,
         weight: np.ndarray | None = None,
         keypoints: list[np.ndarray] | None = None,
+        inputs: Mapping[str, object] | None = None,
     ) -> FrameResult:
         """Estimate the pose at image ``frame + 1`` from image ``frame``'s pixels.
 
@@ -190,7 +202,8 @@ class Tracker:
             weight: confidences in (0, 1] (N,), default 1.
             keypoints: per rig camera, the people detected in image ``frame + 1``
                 as ``(P, N, 3)`` arrays (u, v, c) in the detector's order; needs
-                the tracker's keypoint map.
+                the tracker's keypoint map (the keypoint cue's input).
+            inputs: each other cue's input for image ``frame + 1``, by the cue's name.
         """
         self.smoother_inputs = None
         uv = np.asarray(uv, float).reshape(-1, 2)
@@ -213,16 +226,20 @@ class Tracker:
             camera, weight = camera[rows], weight[rows]
             uv, duv = np.take(uv, rows, axis=0), np.take(duv, rows, axis=0)  # fast 2-D gathers
         pts = _Points(camera, part, local, uv + duv, duv, weight)
-        taken_over = None
-        if keypoints is not None and self._update is not None:
-            taken_over = self._update.sees(keypoints)
+        given = dict(inputs or {})
+        if keypoints is not None:
+            given["keypoints"] = keypoints
+        unknown = sorted(set(given) - {c.name for c in self.cues})
+        if unknown:
+            raise ValueError(f"{', '.join(unknown)} given, but the tracker has no such cue")
+        taken_over = self._update.observes(given) if self._update is not None else None
         few, unseen = self._coverage.pinned(pts.part, taken_over)
         if self.options.method == "linear":
-            if keypoints is not None:
-                raise ValueError("keypoints are fused by the iterative method only")
+            if given:
+                raise ValueError("cues (keypoints) are fused by the iterative method only")
             result = self._linear(frame, pts, few)
         else:
-            result = self._iterative(frame, pts, few, unseen, keypoints)
+            result = self._iterative(frame, pts, few, unseen, given)
         result.n_pixels = n_pixels
         used = pts.camera[result._valid] if result._valid is not None else pts.camera[:0]
         result.used_per_camera = np.bincount(used, minlength=len(self.rig))
@@ -267,12 +284,12 @@ class Tracker:
         pts: _Points,
         pinned: np.ndarray,
         unseen: np.ndarray,
-        keypoints: list[np.ndarray] | None,
+        inputs: dict[str, object],
     ) -> FrameResult:
-        """The displacement step with ``pinned`` held, then the keypoints' with ``unseen`` held.
+        """The displacement step with ``pinned`` held, then the cues' update with ``unseen`` held.
 
-        ``pinned``: what the displacements cannot estimate (:meth:`_pinned`);
-        ``unseen``: those of them no keypoint sees either.
+        ``pinned``: what the displacements cannot estimate (:class:`PixelCoverage`);
+        ``unseen``: those of them no cue's input sees either.
         """
         opt, body = self.options, self.body
         # start Gauss-Newton from a constant-velocity prediction (last frame's step);
@@ -317,12 +334,10 @@ class Tracker:
             _covariance_inputs=CovarianceInputs(ne, scale_from_median(median, 1e-12) ** 2, ~pinned),
             _valid=state.points.valid,
         )
-        if keypoints is not None:
+        if inputs and self._update is not None:
             H = objective.blocks(sol.states)[0]
             # what the displacements say of the coordinates they could not estimate: nothing
             H[pinned, :] = 0.0
             H[:, pinned] = 0.0
-            if self._update is None:
-                raise ValueError("keypoints given, but the tracker has no keypoint map")
-            self.smoother_inputs = self._update.fuse(result, H, pinned, unseen, keypoints)
+            self.smoother_inputs = self._update.fuse(result, H, pinned, unseen, inputs)
         return result
