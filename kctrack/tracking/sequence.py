@@ -17,6 +17,7 @@ from kctrack.io.pose_table import PoseTable
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.tracking.evidence import held_to_constraints, held_to_evidence
 from kctrack.tracking.frame_result import FrameResult
+from kctrack.tracking.frames import Frame, TableFrames, track_frames
 from kctrack.tracking.options import TrackerOptions
 from kctrack.tracking.reacquire import Reacquire
 from kctrack.tracking.smoother import FixedLagSmoother
@@ -256,26 +257,16 @@ def track_sequence(
     std_rows = [pose_std_columns(body, tracker.q, P0)]
     steps = FusedSteps(tracker, smooth)
     smoothed = steps.begin(start, keypoints.detections(start) if keypoints is not None else None)
-    empty2, empty = np.zeros((0, 2)), np.zeros(0)
-    t0 = time.perf_counter()
-    for done, f in enumerate(range(start, last + 1), start=1):
-        if observations is not None:
-            rows = observations.rows(f)
-            pixels = (
-                observations.uv[rows],
-                observations.duv[rows],
-                observations.camera[rows],
-                observations.weight[rows],
-            )
-        else:
-            pixels = (empty2, empty2, empty.astype(int), empty)
-        detections = keypoints.detections(f + 1) if keypoints is not None else None
-        result, ready = steps.step(f, pixels, detections)
-        smoothed += ready
+
+    def sink(frame: Frame, result: FrameResult, ready: list[tuple[int, np.ndarray]]) -> None:
+        smoothed.extend(ready)
         if with_std:
             std_rows.append(pose_std_columns(body, result.q, result.covariance))
-        if progress is not None:
-            progress(done + 1, total + 1, result)  # images tracked, the start's included
+        if progress is not None:  # images tracked, the start's included
+            progress(frame.frame - start + 2, total + 1, result)
+
+    t0 = time.perf_counter()
+    track_frames(steps, TableFrames(observations, keypoints, start, last), sink)
     smoothed += steps.finish()
     seconds = time.perf_counter() - t0
     frames, qs = [f for f, _ in smoothed], [q for _, q in smoothed]

@@ -49,6 +49,7 @@ from kctrack.io.track_stream import TrackWriter
 from kctrack.io.viewer import write_viewer
 from kctrack.io_utils import check_outputs, outputs
 from kctrack.tracking.frame_result import FrameResult
+from kctrack.tracking.frames import Frame, track_frames
 from kctrack.tracking.options import TrackerOptions
 from kctrack.tracking.sequence import (
     FusedSteps,
@@ -60,7 +61,7 @@ from kctrack.tracking.sequence import (
 from kctrack.tracking.tracker import Tracker
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings
 from kctrack.trial.cameras import check_refinement_inputs, refine_trial_cameras
-from kctrack.trial.frame_loop import say, track_images
+from kctrack.trial.frame_loop import VideoFrames, image_news, say
 from kctrack.trial.inputs import (
     Used,
     check_inputs,
@@ -312,24 +313,22 @@ def _run_trial(
             ):
                 each(previous, tracker.q, detections, steps.begin(start, detections))
                 ahead = [Prefetched(reader) for reader in readers]  # decoded while it tracks
+                source = VideoFrames(
+                    ahead, grey, folders, regions, rig, settings.flow, start, last, pool
+                )
+
+                def sink(frame: Frame, result: FrameResult, ready: list) -> None:
+                    image_news(steps, frame.frame, result)
+                    each(frame.images, result.q, frame.detections, ready)
+                    if progress is not None:
+                        progress(len(steps.results) + 1, max(expected, 1), result)
+
                 try:
-                    end, dry = track_images(
-                        steps,
-                        ahead,
-                        grey,
-                        folders,
-                        regions,
-                        rig,
-                        settings.flow,
-                        start,
-                        last,
-                        progress,
-                        each,
-                        pool,
-                    )
+                    track_frames(steps, source, sink)
                 finally:
                     for reader in ahead:
                         reader.close()
+                end, dry = source.end, source.dry
                 if dry:
                     say(
                         f"warning: the video of {', '.join(dry)} ends after image {end} although "
