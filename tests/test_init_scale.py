@@ -44,7 +44,7 @@ def scaled_subject(body):
     scaling = BodyScaling.of(truth_body)
     rng = np.random.default_rng(6)
     s = rng.uniform(0.9, 1.1, len(scaling.names))
-    scaling.apply(truth_body, s)
+    scaling.place(truth_body, s)
     return truth_body, scaling, s, [standing(truth_body, rng) for _ in range(6)]
 
 
@@ -104,3 +104,22 @@ def test_scale_reports_how_well_each_factor_is_known(body_cache):
     trunk = std[scaling.names.index("lumbar_extension")]
     limbs = [std[scaling.names.index(n)] for n in ("knee_angle", "elbow_flex", "wrist_flex")]
     assert trunk > 5 * max(limbs)  # measured 0.06-0.10 against at most 0.009
+
+
+def test_the_size_fit_leaves_the_body_it_fits_alone(body_cache):
+    """fit_scale returns the subject as a new body; the one given keeps the model's lengths."""
+    body = load_body(body_cache, "human")
+    truth_body, scaling, s, qs = scaled_subject(body)
+    kmap = named_map("COCO_133", body)
+    rig = rig3()
+    images = scale_images(truth_body, scaling, s, qs, kmap, rig)
+    given = body.__class__.from_urdf(body.urdf_path)
+    before = [given.model.jointPlacements[j].translation.copy() for j in range(given.model.njoints)]
+    fit = fit_scale(given, rig, kmap.on_body(given), images)
+    for j, t in enumerate(before):
+        np.testing.assert_array_equal(given.model.jointPlacements[j].translation, t)
+    assert fit.body is not None and fit.body is not given
+    for j, g, t in zip(scaling.joints, scaling.group, scaling.t0, strict=True):
+        np.testing.assert_allclose(
+            fit.body.model.jointPlacements[int(j)].translation, fit.factors[g] * t
+        )

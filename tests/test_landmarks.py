@@ -26,7 +26,7 @@ def subject_images(body, offsets_std, rng, images=12, sigma=0.5):
     truth = body.__class__.from_urdf(body.urdf_path)
     scaling = BodyScaling.of(truth)
     s = rng.uniform(0.92, 1.08, len(scaling.names))
-    scaling.apply(truth, s)
+    scaling.place(truth, s)
     kmap = named_map("BODY_25B", body)
     scaled = scaling.keypoints(kmap.on_body(truth), s)
     kp_true = BodyKeypoints(kmap, scaled.joint, scaled.local + rng.normal(0, offsets_std, (25, 3)))
@@ -62,7 +62,7 @@ def test_the_landmark_fit_recovers_a_subjects_keypoints_on_its_segments(body_cac
     for landmarks in (False, True):
         fitted = body.__class__.from_urdf(body.urdf_path)
         fit = fit_scale(fitted, rig, kmap.on_body(fitted), train, landmarks=landmarks)
-        d = [np.concatenate(fit_start_pose(fitted, rig, fit.keypoints, detections[f]).residuals)
+        d = [np.concatenate(fit_start_pose(fit.body, rig, fit.keypoints, detections[f]).residuals)
              for f in range(12, 16)]  # fmt: skip
         medians[landmarks] = float(np.median(np.concatenate(d)))
     # 0.5 px of noise: a median distance of 0.59 px where the model is right

@@ -71,6 +71,19 @@ class Body:
         self._jacobian_columns = self._supporting_columns()
         self._joint_columns = self._supporting_columns(range(model.njoints))
 
+    def copy(self) -> Body:
+        """The same body on a model and data of its own (the parts' meshes shared, read-only)."""
+        out = Body(
+            self.model.copy(),
+            self.parts,
+            self.root_link,
+            self.urdf_path,
+            self.fixed_base,
+            self.mimics,
+        )
+        out.base_placement = self.base_placement.copy()
+        return out
+
     # ------------------------------------------------------------------ loading
     @classmethod
     def from_urdf(

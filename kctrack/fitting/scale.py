@@ -83,6 +83,8 @@ class ScaleFit:
     keypoints: BodyKeypoints
     #: the offsets' spread the images gave (:func:`~kctrack.fitting.landmarks.offset_spread`)
     spread: float = 0.0
+    #: the fitted subject: a new body with the fitted placements (the one fitted is unchanged)
+    body: Body | None = None
 
     def segments(self) -> list[tuple[str, str, float, float, float, float]]:
         """``(group, link, original [m], fitted [m], factor, factor_std)`` per segment group.
@@ -115,9 +117,12 @@ class _Image:
 def _scaled(
     body: Body, scaling: BodyScaling, kp: BodyKeypoints, log_s: np.ndarray
 ) -> BodyKeypoints:
-    """Set ``body``'s placements to factors ``exp(log_s)``; the keypoints scaled with them."""
+    """Set ``body``'s placements to factors ``exp(log_s)``; the keypoints scaled with them.
+
+    ``body`` is the fit's own working copy.
+    """
     s = np.exp(log_s)
-    scaling.apply(body, s)
+    scaling.place(body, s)
     return scaling.keypoints(kp, s)
 
 
@@ -219,9 +224,10 @@ def fit_scale(
     """Fit the segment factors of ``body`` to images ``detections`` (frame -> per camera people).
 
     With ``landmarks``, each keypoint's offset from its landmark too
-    (:mod:`kctrack.fitting.landmarks`). ``body`` is left with the fitted
-    placements applied.
+    (:mod:`kctrack.fitting.landmarks`). ``body`` is left as it was; the
+    fitted subject is ``ScaleFit.body``, a new body.
     """
+    body = body.copy()  # the fit's own model, placed at every trial factor
     scaling = BodyScaling.of(body)
     frames = sorted(detections)
     if not frames:
@@ -338,7 +344,9 @@ def fit_scale(
     if information is not None:
         std = s * np.sqrt(np.maximum(np.diag(np.linalg.pinv(information))[:n], 0.0))
     median = float(np.median(np.linalg.norm(r2, axis=1)))
-    result = ScaleFit(scaling, s, frames, median, std, delta, fitted, spread if landmarks else 0.0)
+    result = ScaleFit(
+        scaling, s, frames, median, std, delta, fitted, spread if landmarks else 0.0, body
+    )
     bad = [
         (name, float(f))
         for name, f in zip(scaling.names, s, strict=True)

@@ -110,8 +110,18 @@ class BodyScaling:
         out[alone] = float(np.exp(np.mean(np.log(s))))
         return out
 
-    def apply(self, body: Body, s: np.ndarray) -> None:
-        """Set ``body``'s joint placements to the factors ``s`` (in place)."""
+    def scaled(self, body: Body, s: np.ndarray) -> Body:
+        """A copy of ``body`` with its joint placements at the factors ``s``; ``body`` unchanged."""
+        out = body.copy()
+        self.place(out, s)
+        return out
+
+    def place(self, body: Body, s: np.ndarray) -> None:
+        """Set ``body``'s joint placements to the factors ``s``, in place.
+
+        For a fit's own working copy (:func:`kctrack.fitting.scale.fit_scale`);
+        elsewhere :meth:`scaled` leaves the caller's body alone.
+        """
         for j, g, t in zip(self.joints, self.group, self.t0, strict=True):
             body.model.jointPlacements[int(j)].translation = s[g] * t
 

@@ -64,12 +64,11 @@ def fit_subject(
     landmarks: bool,
     say: Callable[[str], None],
 ) -> tuple[ScaleFit, str]:
-    """The fit to use and the name of the trial it came from; ``body`` left with its placements."""
+    """The fit to use and the name of the trial it came from (``body`` left as it was)."""
     if static is None or static_folders is None:
         fit = fit_scale(body, rig, kp, _images(trial, folders, images), landmarks=landmarks)
         return fit, trial.root.name
-    own_body = Body.from_urdf(body.urdf_path)
-    own = fit_scale(own_body, rig, kp, _images(trial, folders, images), landmarks=landmarks)
+    own = fit_scale(body, rig, kp, _images(trial, folders, images), landmarks=landmarks)
     fit = fit_scale(body, rig, kp, _images(static, static_folders, images), landmarks=landmarks)
     differ = disagreements(fit, own)
     if not differ:
@@ -79,5 +78,4 @@ def fit_subject(
         + "; ".join(differ)
         + "): scaled on this trial instead"
     )
-    own.scaling.apply(body, own.factors)
     return own, trial.root.name
