@@ -89,10 +89,16 @@ def _main(argv: Sequence[str] | None) -> int:
         args = build_parser().parse_args(argv)
         from kctrack.commands.common import blas_threads
         from kctrack.exceptions import KctrackError
+        from kctrack.out_lock import interrupted
 
         try:
-            with blas_threads():
-                return args.func(args)
+            try:
+                with blas_threads():
+                    return args.func(args)
+            except Exception:
+                if interrupted():  # whatever a library made of the interruption
+                    raise KeyboardInterrupt from None
+                raise
         except KctrackError as exc:
             print(f"kctrack: error: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT

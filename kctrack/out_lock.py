@@ -30,8 +30,24 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM received: handled as an interruption."""
 
 
+#: the signals received while a locked block ran (a library may swallow the exception
+#: they raise and fail otherwise: trimesh reports a mesh being read as "not a file")
+RECEIVED: list[int] = []
+
+
 def _terminate(signum: int, frame: object) -> None:
+    RECEIVED.append(signum)
     raise Terminated()
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    RECEIVED.append(signum)
+    raise KeyboardInterrupt()
+
+
+def interrupted() -> bool:
+    """Whether SIGINT or SIGTERM arrived while a locked block ran."""
+    return bool(RECEIVED)
 
 
 @contextmanager
@@ -41,6 +57,7 @@ def locked(out: Path) -> Iterator[None]:
     A block that fails removes ``out`` again if it created it and left it empty.
     """
     created = not out.exists()
+    RECEIVED.clear()
     try:
         out.mkdir(parents=True, exist_ok=True)
         fd = os.open(out / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
@@ -59,6 +76,7 @@ def locked(out: Path) -> Iterator[None]:
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         previous = signal.signal(signal.SIGTERM, _terminate)
+        previous_int = signal.signal(signal.SIGINT, _interrupt)
         try:
             yield
         except BaseException:
@@ -71,6 +89,7 @@ def locked(out: Path) -> Iterator[None]:
             raise
         finally:
             signal.signal(signal.SIGTERM, previous)
+            signal.signal(signal.SIGINT, previous_int)
             (out / LOCK_NAME).unlink(missing_ok=True)
     finally:
         os.close(fd)

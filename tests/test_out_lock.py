@@ -58,3 +58,22 @@ def test_a_stopped_run_leaves_nothing_in_its_folder(tmp_path, sig):
     assert proc.returncode == 130, err
     assert "interrupted; no output written" in err
     assert not out.exists()  # the run made the folder: it took it away again
+
+
+def test_an_interrupt_a_library_swallows_is_still_an_interruption(tmp_path, monkeypatch, capsys):
+    """SIGINT while a library reads a file it then reports unreadable (trimesh does so)."""
+    import kctrack.commands.run as run_command
+
+    def swallowing_run(args) -> int:
+        with locked(tmp_path / "out"):
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(1.0)
+            except BaseException:
+                raise ValueError("string is not a file") from None  # what trimesh made of it
+        return 0
+
+    monkeypatch.setattr(run_command, "run", swallowing_run)
+    assert main(["run", str(tmp_path / "trial"), "--out", str(tmp_path / "out")]) == 130
+    assert "interrupted; no output written" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

@@ -7,6 +7,7 @@ frame ``f`` in its parent joint ``j``.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 import trimesh
 
+from kctrack.body.jacobians import BodyJacobians
 from kctrack.body.urdf_model import MimicCoupling, Part, load_urdf
 from kctrack.exceptions import UnknownName
 
@@ -34,7 +36,7 @@ class Coordinate:
     kind: str
 
 
-class Body:
+class Body(BodyJacobians):
     """An articulated body: Pinocchio model, its parts' meshes and its pose coordinates.
 
     Build one with :meth:`from_urdf`. With a free-flyer base the first six
@@ -55,6 +57,7 @@ class Body:
         self.model = model
         self.mimics = tuple(mimics)
         self.data = model.createData()
+        self._scratch = threading.local()  # per thread: scratch()'s pin.Data
         self.parts = tuple(parts)
         self.root_link = root_link
         self.urdf_path = urdf_path
@@ -248,6 +251,19 @@ class Body:
         """Forward kinematics and joint Jacobians at ``q`` into :attr:`data`."""
         pin.computeJointJacobians(self.model, self.data, q)
 
+    def scratch(self) -> pin.Data:
+        """A ``pin.Data`` of the body for this thread alone, for readers that return copies.
+
+        What :meth:`forward` fills (:attr:`data`) stays the last ``forward``'s:
+        a reader such as a keypoint map's world points computes on this one
+        instead (``createData`` costs 1.5 ms, forward kinematics 1.4 us, so it
+        is made once per thread).
+        """
+        local = self._scratch.__dict__
+        if "data" not in local:
+            local["data"] = self.model.createData()
+        return local["data"]
+
     def part_placements(self, q: np.ndarray | None = None) -> list[pin.SE3]:
         """``oMi`` of every part, in :attr:`parts` order (at :meth:`forward`'s q if None).
 
@@ -260,94 +276,18 @@ class Body:
         base = self.base_placement
         return [oMi[p.joint_id].copy() if p.joint_id else base.copy() for p in self.parts]
 
-    def _support_of(self, joint_ids: Sequence[int], columns: np.ndarray | None) -> np.ndarray:
-        """The WORLD Jacobians' nonzero pattern of ``joint_ids`` at a seeded random pose.
-
-        A generic pose, where no column vanishes by accident; computed in a
-        ``pin.Data`` of its own, so :attr:`data` keeps the last :meth:`forward`.
-        """
-        data = self.model.createData()
-        q = self.random_configuration(np.random.default_rng(0))
-        pin.computeJointJacobians(self.model, data, q)
-        return np.any(self._world_jacobians(joint_ids, columns, data) != 0.0, axis=1)
-
-    def part_support(self) -> np.ndarray:
-        """Mask ``(n_parts, nv)``: which tangent coordinates move each part."""
-        return self._support_of([p.joint_id for p in self.parts], self._jacobian_columns)
-
-    def coordinates_without_geometry(self) -> list[str]:
-        """Pose-table joints that move no part with geometry: no pixel can ever show them."""
-        moves = self.part_support().any(axis=0)
-        return [c.name for c in self.coordinates if not moves[c.idx_v]]
-
-    def _supporting_columns(self, joint_ids: Sequence[int] | None = None) -> np.ndarray | None:
-        """Mask ``(n, nv)`` of the tangent columns of each joint's support.
-
-        ``joint_ids`` default to the parts' joints. None when Pinocchio models
-        mimic joints itself (its ``data.J`` then spans the extended tangent,
-        not ``nv`` columns).
-        """
-        if self.data.J.shape[1] != self.nv:
-            return None
-        ids = [p.joint_id for p in self.parts] if joint_ids is None else list(joint_ids)
-        mask = np.zeros((len(ids), self.nv))
-        for k, joint_id in enumerate(ids):
-            for j in self.model.supports[joint_id] if joint_id else ():
-                joint = self.model.joints[j]
-                mask[k, joint.idx_v : joint.idx_v + joint.nv] = 1.0
-        return mask
-
-    def part_jacobians(self) -> np.ndarray:
-        """WORLD-frame joint Jacobians of every part, shape ``(n_parts, 6, nv)``.
-
-        Row order is Pinocchio's: linear velocity of the point at the world
-        origin, then angular velocity. Requires :meth:`forward` first.
-        """
-        return self._world_jacobians([p.joint_id for p in self.parts], self._jacobian_columns)
-
-    def joint_jacobians(
+    def joint_placements(
         self, joint_ids: np.ndarray | None = None, data: pin.Data | None = None
-    ) -> np.ndarray:
-        """WORLD-frame Jacobians of joints ``joint_ids`` (default all), ``(n, 6, nv)``.
-
-        As :meth:`part_jacobians`, for any of Pinocchio's joints (keypoints may
-        sit on joints that carry no geometry; joint 0 gives zeros). Requires
-        :meth:`forward` first, or ``data`` after ``pin.computeJointJacobians``.
-        """
-        ids = np.arange(self.model.njoints) if joint_ids is None else np.asarray(joint_ids)
-        columns = None if self._joint_columns is None else self._joint_columns[ids]
-        return self._world_jacobians(ids.tolist(), columns, data)
-
-    def _world_jacobians(
-        self, joint_ids: Sequence[int], columns: np.ndarray | None, data: pin.Data | None = None
-    ) -> np.ndarray:
-        data = self.data if data is None else data
-        if columns is not None:
-            # getJointJacobian(WORLD) of joint i is data.J on the columns that support i
-            out = data.J[None] * columns[:, None, :]
-        else:  # Pinocchio's own mimic joints: data.J spans the extended tangent
-            out = np.zeros((len(joint_ids), 6, self.nv))
-            for k, joint_id in enumerate(joint_ids):
-                if joint_id != 0:
-                    out[k] = pin.getJointJacobian(self.model, data, joint_id, pin.WORLD)
-        for m in self.mimics:  # chain rule through q_m = multiplier q_p + offset
-            out[:, :, m.parent_idx_v] += m.multiplier * out[:, :, m.idx_v]
-            out[:, :, m.idx_v] = 0.0
-        return out
-
-    def joint_placements(self, joint_ids: np.ndarray | None = None) -> list[pin.SE3]:
+    ) -> list[pin.SE3]:
         """``oMi`` of joints ``joint_ids`` (default all) at :meth:`forward`'s q, as copies.
 
-        Joint 0 stands for the fixed base's placement.
+        Joint 0 stands for the fixed base's placement. ``data``: another
+        ``pin.Data`` after ``pin.forwardKinematics`` (:meth:`scratch`).
         """
-        oMi = self.data.oMi.tolist()
+        oMi = (self.data if data is None else data).oMi.tolist()
         oMi[0] = self.base_placement
         ids = range(len(oMi)) if joint_ids is None else np.asarray(joint_ids).tolist()
         return [oMi[j].copy() for j in ids]
-
-    def joint_support(self) -> np.ndarray:
-        """Mask ``(njoints, nv)``: which tangent coordinates move each joint's frame."""
-        return self._support_of(list(range(self.model.njoints)), self._joint_columns)
 
     def sample_surface(self, per_part: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
         """Seeded points on every part's mesh: part indices (N,), part-frame points (N, 3)."""

@@ -96,9 +96,10 @@ class BodyKeypoints:
         return len(self.joint)
 
     def world_points(self, body: Body, q: np.ndarray) -> np.ndarray:
-        """The keypoints' world positions (K, 3) [m] at ``q``."""
-        pin.forwardKinematics(body.model, body.data, q)
-        R, t = placements_arrays(body.joint_placements(self.joint))
+        """The keypoints' world positions (K, 3) [m] at ``q`` (``body.data`` left alone)."""
+        data = body.scratch()
+        pin.forwardKinematics(body.model, data, q)
+        R, t = placements_arrays(body.joint_placements(self.joint, data))
         return np.einsum("kij,kj->ki", R, self.local) + t
 
     def select(self, people: np.ndarray) -> np.ndarray:
