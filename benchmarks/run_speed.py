@@ -45,7 +45,7 @@ STAGES = [
     ("the run after the command's start", "run_trial", "run.py"),
     ("size fit", "fit_subject", "subject.py"),
     ("start pose", "fit_start_pose", "start_pose.py"),
-    ("frame loop, in all", "track_images", "frame_loop.py"),
+    ("frame loop, in all", "track_frames", "frames.py"),
     ("  waiting for the camera workers (decode, displacements)", "result", "_base.py"),
     ("  tracker steps", "step", "sequence.py"),
     ("  overlay geometry", "body_shapes", "overlay.py"),
