@@ -120,8 +120,13 @@ class Objective:
         return H, g
 
     def exact(self, states: list, tolerance: float) -> bool:
-        """Whether every term's residual is at numerical precision."""
-        return all(t.exact(s, tolerance) for t, s in zip(self.terms, states, strict=True))
+        """Whether every term with residuals has them at numerical precision.
+
+        False without any such term: priors alone say nothing of the data, and
+        their minimum is found by the other stopping rules.
+        """
+        data = [(t, s) for t, s in zip(self.terms, states, strict=True) if len(t)]
+        return bool(data) and all(t.exact(s, tolerance) for t, s in data)
 
     def noise_ratio(self, states: list) -> float:
         """The smallest unfloored-to-used scale ratio over the terms with data."""
