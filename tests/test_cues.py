@@ -66,3 +66,16 @@ def test_an_input_without_its_cue_is_refused(body_cache):
         tracker.step(
             0, obs.uv[rows], obs.duv[rows], obs.camera[rows], keypoints=folders.detections(1)
         )
+
+
+def test_a_cue_of_a_stage_the_tracker_does_not_know_is_refused(body_cache, monkeypatch):
+    from kctrack.exceptions import SettingsError
+
+    class Rates(SecondDetector):
+        name, stage = "second_detector", "motion"
+
+    body = load_body(body_cache, "human")
+    sim, kp, _ = fused_sequence(body, 1)
+    monkeypatch.setitem(cues.CUES, "second_detector", Rates)
+    with pytest.raises(SettingsError, match="stage 'motion' is not supported"):
+        Tracker(body, sim.rig, sim.qs[0], resources={"second_detector": kp})

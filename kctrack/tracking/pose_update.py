@@ -48,7 +48,7 @@ class PoseUpdate:
         loop: LoopSettings,
     ) -> None:
         self.body, self.options, self.solve = body, options, solve
-        self.cues = [c for c in cues if c.stage == "pose"]
+        self.cues = list(cues)
         # the update starts next to its optimum: one scale estimate is enough, and it
         # relinearises only while its step exceeds KEYPOINT_STEP_SIGMA; a fit from afar
         # (no displacements this frame) runs to convergence

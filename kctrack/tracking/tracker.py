@@ -27,6 +27,7 @@ import pinocchio as pin
 from kctrack.association import RayCaster
 from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
+from kctrack.exceptions import SettingsError
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 from kctrack.motion.pixel_jacobian import normal_equations
@@ -103,6 +104,9 @@ class Tracker:
         built = (c.from_resources(body, rig, self._packed_rig, o, given) for c in CUES.values())
         #: the cues this tracker fuses, each fed its frame input by name
         self.cues: list[Cue] = [c for c in built if c is not None]
+        for cue in self.cues:
+            if cue.stage != "pose":
+                raise SettingsError(f"cue {cue.name!r}: stage {cue.stage!r} is not supported")
         self._update: PoseUpdate | None = None
         if self.cues:
             self._update = PoseUpdate(body, self.cues, o, self._solve, self._loop)

@@ -10,8 +10,10 @@ input, keyed by the cue's :attr:`~Cue.name`, and asks it:
   where some cue takes it over (:mod:`kctrack.tracking.pixel_coverage`);
 * its term at a configuration (:meth:`~Cue.term`), for its stage:
   ``"pose"`` cues measure the pose itself and join the update after the
-  displacement step (:mod:`kctrack.tracking.pose_update`), ``"motion"`` cues
-  measure the motion from the previous image and join the displacement step;
+  displacement step (:mod:`kctrack.tracking.pose_update`). That is the only
+  stage today; a cue that measures the motion from the previous image (an
+  IMU's rates) would join the displacement step, and the tracker refuses a
+  stage it does not know;
 * its residuals at the estimate, by name (:meth:`~Cue.report`), and its
   noise scale (:meth:`~Cue.noise`), which weighs the rest prior;
 * what it sees lost and refits (:meth:`~Cue.refit`; None for most cues).
@@ -37,7 +39,7 @@ class Cue(Protocol):
 
     #: the key of its frame input and of its results
     name: str
-    stage: Literal["pose", "motion"]
+    stage: Literal["pose"]
     #: the Pinocchio joints whose kinematics its terms read (None: none)
     joints: np.ndarray | None
     #: whether its terms read the parts' kinematics
