@@ -21,12 +21,16 @@ def _objective(body, mean, seed=0):
     return Objective(body, [GaussianTerm(ManifoldGaussian(body.model, mean, W))])
 
 
+def _case(body_cache, seed):
+    """The bundled human, a random mean and a random start."""
+    body = load_body(body_cache, "human")
+    rng = np.random.default_rng(seed)
+    return body, body.random_configuration(rng, 0.3), body.random_configuration(rng, 0.3)
+
+
 def test_a_gaussian_is_minimised_at_its_mean_on_the_manifold(body_cache):
     """From a start far on SE(3) x joints, the loop ends at the mean (the base's rotation too)."""
-    body = load_body(body_cache, "human")
-    rng = np.random.default_rng(1)
-    mean = body.random_configuration(rng, 0.3)
-    start = body.random_configuration(rng, 0.3)
+    body, mean, start = _case(body_cache, 1)
     sol = minimize(
         _objective(body, mean), start, LimitedStep(body, 1e-6), SETTINGS, np.zeros(body.nv, bool)
     )
@@ -35,10 +39,7 @@ def test_a_gaussian_is_minimised_at_its_mean_on_the_manifold(body_cache):
 
 
 def test_pinned_coordinates_stay_and_the_rest_minimise_with_them_held(body_cache):
-    body = load_body(body_cache, "human")
-    rng = np.random.default_rng(2)
-    mean = body.random_configuration(rng, 0.3)
-    start = body.random_configuration(rng, 0.3)
+    body, mean, start = _case(body_cache, 2)
     pinned = np.zeros(body.nv, bool)
     pinned[[7, 12, 20]] = True
     objective = _objective(body, mean)
@@ -51,15 +52,17 @@ def test_pinned_coordinates_stay_and_the_rest_minimise_with_them_held(body_cache
 
 
 def test_stages_free_coordinates_in_turn_and_reach_the_same_optimum(body_cache):
-    body = load_body(body_cache, "human")
-    rng = np.random.default_rng(3)
-    mean = body.random_configuration(rng, 0.3)
-    start = body.random_configuration(rng, 0.3)
+    body, mean, start = _case(body_cache, 3)
     base = np.zeros(body.nv, bool)
     base[:6] = True
     stages = [base, np.ones(body.nv, bool)]
     staged = minimize(
-        _objective(body, mean), start, LimitedStep(body, 1e-6), SETTINGS, ~base & False, stages
+        _objective(body, mean),
+        start,
+        LimitedStep(body, 1e-6),
+        SETTINGS,
+        np.zeros(body.nv, bool),
+        stages,
     )
     np.testing.assert_allclose(pin.difference(body.model, mean, staged.x.q), 0.0, atol=1e-9)
 

@@ -66,12 +66,17 @@ def scale_images(truth_body, scaling, s, qs, kmap, rig, noise=None, sigma=0.0):
     return images
 
 
-def test_scale_on_exact_keypoints_of_a_scaled_body_recovers_the_factors(body_cache):
-    body = load_body(body_cache, "human")
+def exact_case(body):
+    """A scaled subject's exact keypoints: its scaling, factors, the map, the rig, the images."""
     truth_body, scaling, s, qs = scaled_subject(body)
     kmap = named_map("COCO_133", body)
     rig = rig3()
-    images = scale_images(truth_body, scaling, s, qs, kmap, rig)
+    return scaling, s, kmap, rig, scale_images(truth_body, scaling, s, qs, kmap, rig)
+
+
+def test_scale_on_exact_keypoints_of_a_scaled_body_recovers_the_factors(body_cache):
+    body = load_body(body_cache, "human")
+    scaling, s, kmap, rig, images = exact_case(body)
     fitted_body = body.__class__.from_urdf(body.urdf_path)
     fit = fit_scale(fitted_body, rig, kmap.on_body(fitted_body), images)
     # segments that keypoints delimit come back; the lumbar / thorax split only as a sum
@@ -109,10 +114,7 @@ def test_scale_reports_how_well_each_factor_is_known(body_cache):
 def test_the_size_fit_leaves_the_body_it_fits_alone(body_cache):
     """fit_scale returns the subject as a new body; the one given keeps the model's lengths."""
     body = load_body(body_cache, "human")
-    truth_body, scaling, s, qs = scaled_subject(body)
-    kmap = named_map("COCO_133", body)
-    rig = rig3()
-    images = scale_images(truth_body, scaling, s, qs, kmap, rig)
+    scaling, s, kmap, rig, images = exact_case(body)
     given = body.__class__.from_urdf(body.urdf_path)
     before = [given.model.jointPlacements[j].translation.copy() for j in range(given.model.njoints)]
     fit = fit_scale(given, rig, kmap.on_body(given), images)
