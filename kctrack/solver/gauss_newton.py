@@ -4,8 +4,9 @@ Each step minimises the terms' quadratic model as a QP with the joint
 limits and the other constraints (:mod:`kctrack.solver.qp`), then a
 backtracking line search accepts the largest fraction of it that does not
 raise the objective. From a start outside the constraints (a prediction
-through the floor) the first steps are taken whole until it is inside:
-feasibility first, then descent within the feasible set. The robust
+through the floor) the first steps are taken whole while they lead inside:
+feasibility first, then descent within the feasible set (a step that cannot
+restore it, its coordinates all held, is line-searched as any other). The robust
 scales are re-estimated over the first ``scale_iterations`` steps, then
 frozen, so the frame minimises one fixed objective. The loop stops when the
 step vanishes, when it lowers the cost by less than ``cost_tolerance`` of
@@ -169,10 +170,13 @@ def minimize(
             iterations += 1
             if np.abs(delta).max(initial=0.0) < settings.step_tolerance:
                 break
-            if solve.violation(x.q) > FEASIBLE:  # outside: the whole step, towards inside
-                x, states = objective.evaluate(body.integrate(x.q, delta))
-                costs = [objective.cost(states)]  # a new start for the cost test
-                continue
+            outside = solve.violation(x.q)
+            if outside > FEASIBLE:  # outside: the whole step, if it leads towards inside
+                trial_x, trial_states = objective.evaluate(body.integrate(x.q, delta))
+                if solve.violation(trial_x.q) < outside:
+                    x, states = trial_x, trial_states
+                    costs = [objective.cost(states)]  # a new start for the cost test
+                    continue
             # backtracking: accept the largest step that does not increase the cost
             alpha = 1.0
             for _ in range(8):
