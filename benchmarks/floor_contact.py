@@ -55,7 +55,7 @@ DEEP = 0.01
 
 def lowest_heights(body: Body, qs: np.ndarray, feet_of: np.ndarray | None = None) -> np.ndarray:
     """Per pose, the lowest world z [m] of the feet's convex hulls (feet found at ``qs[0]``)."""
-    feet = FloorContact(body, qs[0] if feet_of is None else feet_of).parts
+    feet = FloorContact(body, qs[0] if feet_of is None else feet_of, height=-50.0).parts
     hulls = [np.asarray(body.parts[k].mesh.convex_hull.vertices) for k in feet]
     out = []
     for q in qs:

@@ -51,7 +51,7 @@ def test_rows_are_the_contact_heights_derivative_on_the_manifold(body_cache, nam
 
 def test_the_feet_are_the_lowest_leaf_parts(body_cache):
     body = load_body(body_cache, "human")
-    floor = FloorContact(body)
+    floor = FloorContact(body, height=-5.0)
     assert sorted(body.parts[k].name for k in floor.parts) == [
         "subtalar_angle_l",
         "subtalar_angle_r",
@@ -65,12 +65,14 @@ def test_the_feet_are_the_lowest_leaf_parts(body_cache):
         if k in floor.parts
     )
     assert _heights(floor, body.neutral()).min() == pytest.approx(lowest, abs=1e-9)
+    assert floor.violation(body.neutral()) == 0.0
+    assert FloorContact(body, height=lowest + 0.05).violation(body.neutral()) == pytest.approx(0.05)
 
 
 def _lowered(body, depth: float) -> tuple[np.ndarray, float]:
-    """A pose whose feet reach ``depth`` below the floor z = 0, and the floor's height."""
+    """A pose whose feet reach ``depth`` below the floor, and the floor's height."""
     q = body.neutral()
-    floor = FloorContact(body)
+    floor = FloorContact(body, height=-5.0)
     return q, float(_heights(floor, q).min()) + depth
 
 
@@ -134,13 +136,18 @@ def test_a_step_within_the_floor_is_the_qps_minimiser(body_cache):
 
 def test_named_constraints_and_their_errors(body_cache):
     body = load_body(body_cache, "human")
-    limits, floor = build_constraints(body, ["floor=0.05"])
-    assert isinstance(limits, JointLimits) and floor.height == 0.05
-    assert build_constraints(body, ["floor"])[1].height == 0.0
+    limits, floor = build_constraints(body, ["floor=-0.95"])
+    assert isinstance(limits, JointLimits) and floor.height == -0.95
+    standing = body.neutral()
+    standing[2] = 1.0  # the feet on z = 0
+    assert build_constraints(body, ["floor"], standing)[1].height == 0.0
     with pytest.raises(SettingsError, match="unknown constraint 'wall'.*known: floor"):
         build_constraints(body, ["wall"])
     with pytest.raises(SettingsError, match="height in metres"):
         build_constraints(body, ["floor=low"])
+    # a floor far above the feet at the start is not this trial's floor: refused, with the height
+    with pytest.raises(SettingsError, match=r"lies 0\.99 m above the feet.*floor=-0\.99"):
+        build_constraints(body, ["floor"], body.neutral())  # the human's pelvis at z = 0
     # an arm stands on its base, which ends no chain: it has no foot to hold
     with pytest.raises(SettingsError, match="found no foot"):
         build_constraints(load_body(body_cache, "panda"), ["floor"])
@@ -165,7 +172,7 @@ def test_a_fused_track_keeps_its_feet_out_of_the_floor(body_cache):
 
     body = load_body(body_cache, "human")
     sim, kp, folders = fused_sequence(body, 20)
-    feet = FloorContact(body, sim.qs[0])
+    feet = FloorContact(body, sim.qs[0], height=-50.0)  # below everything: the feet alone
     lowest = float(
         min(np.concatenate([p[:, 2] for p in feet.world_points(q)[0]]).min() for q in sim.qs)
     )

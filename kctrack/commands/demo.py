@@ -97,6 +97,7 @@ def run_rendered_trial(body: Body, name: str, out: Path, frames: int, seed: int)
     from kctrack.io.calibration import write_calibration
     from kctrack.io.pose_table import PoseTable, read_pose_csv
     from kctrack.keypoints.keypoint_map import named_map
+    from kctrack.simulate.rig import on_the_floor
     from kctrack.simulate.sequence import SimulationSettings, simulate
     from kctrack.simulate.trial import write_rendered_trial
     from kctrack.trial.run import RunSettings, run_trial
@@ -112,17 +113,18 @@ def run_rendered_trial(body: Body, name: str, out: Path, frames: int, seed: int)
         frames=frames, fps=30.0, seed=seed + 1, amplitude=0.2, size=(480.0, 640.0)
     )
     sim = simulate(body, settings)
-    write_calibration(out / "session" / "calibration" / "calibration.toml", sim.rig)
+    qs, rig = on_the_floor(body, sim.qs, sim.rig)  # the calibration's z = 0 on the floor
+    write_calibration(out / "session" / "calibration" / "calibration.toml", rig)
     config = {"project": {"frame_rate": settings.fps}, "pose": {"pose_model": skeleton}}
     (out / "session" / "Config.toml").write_text(tomli_w.dumps(config))  # as Pose2Sim's
     rng = np.random.default_rng(seed)
-    trial = write_rendered_trial(out / "session" / "trial", body, sim.qs, sim.rig, skeleton, rng)
-    print(f"rendered {len(sim.rig)} x {len(sim.qs)} images and {skeleton} keypoints -> {trial}")
+    trial = write_rendered_trial(out / "session" / "trial", body, qs, rig, skeleton, rng)
+    print(f"rendered {len(rig)} x {len(qs)} images and {skeleton} keypoints -> {trial}")
     results = out / "run"
     figures = run_trial(trial, results, RunSettings(urdf=name), Progress(True))
     model = Body.from_urdf(results / "subject.urdf")
     table = read_pose_csv(results / "poses.csv", model)
-    truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))
+    truth = PoseTable.from_configurations(body, range(len(qs)), list(qs))
     kp_model = named_map(skeleton, model).on_body(model)
     errors = keypoint_distances(table, model, kp_model, truth, body, kp)
     print(

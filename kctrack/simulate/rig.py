@@ -49,3 +49,28 @@ def body_center(body: Body, q: np.ndarray) -> np.ndarray:
         corners.append(box @ oMi.rotation.T + oMi.translation)
     every = np.concatenate(corners)
     return 0.5 * (every.min(axis=0) + every.max(axis=0))
+
+
+def on_the_floor(body: Body, qs: np.ndarray, rig: Rig) -> tuple[np.ndarray, Rig]:
+    """``qs`` and ``rig`` raised together so that the body's lowest point over ``qs`` is at z = 0.
+
+    The world moves, not the scene: every image stays as it was, and the
+    calibration's z = 0 becomes the floor the body stands on, as a
+    calibration board on the floor makes it (a free-flyer base; a fixed base
+    is returned as it is).
+    """
+    if body.fixed_base:
+        return qs, rig
+    lowest = min(
+        float((np.asarray(p.mesh.convex_hull.vertices) @ M.rotation.T + M.translation)[:, 2].min())
+        for q in qs
+        for p, M in zip(body.parts, body.part_placements(q), strict=True)
+    )
+    up = np.array([0.0, 0.0, -lowest])
+    raised = qs.copy()
+    raised[:, :3] += up
+    cameras = [
+        Camera(c.name, c.size, c.matrix, c.distortion, c.rvec.copy(), c.tvec - c.R @ up)
+        for c in rig
+    ]
+    return raised, Rig(cameras)

@@ -39,6 +39,8 @@ FOOT_BAND = 0.1
 POINTS_PER_FOOT = 8
 #: height above the floor [m] beyond which a point's row is left inactive
 REACH = 0.3
+#: feet deeper than this below the floor at the reference pose [m]: the floor is elsewhere
+MISMATCH = 0.1
 #: proxsuite's "no bound"
 _INFINITY = 1e20
 
@@ -64,6 +66,14 @@ class FloorContact:
         self.joints = np.array([body.parts[k].joint_id for k in self.parts], dtype=int)
         self.size = int(sum(min(POINTS_PER_FOOT, len(p)) for p in self.points))
         self._data = body.model.createData()  # kinematics of its own: body.data is left alone
+        depth = self.violation(reference)
+        if depth > MISMATCH:
+            lowest = self.height - depth
+            raise SettingsError(
+                f"the floor z = {self.height:g} m lies {depth:.2f} m above the feet at the start "
+                f"pose: here z = {self.height:g} is not the floor (the feet are at z = "
+                f"{lowest:.2f}; --constraint floor={lowest:.2f} puts it there)"
+            )
 
     @staticmethod
     def parse(value: str | None) -> dict[str, float]:
