@@ -15,17 +15,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 import numpy as np
 
 from kctrack.io.observations import Observations
 from kctrack.io.openpose import KeypointFolders
 from kctrack.tracking.frame_result import FrameResult
-
-if TYPE_CHECKING:  # the loop's steps, above this module in the same package
-    from kctrack.tracking.sequence import FusedSteps
-    from kctrack.tracking.tracker import Tracker
 
 #: image f's pixels: ``(uv, duv, camera, weight)``, (N, 2), (N, 2), (N,), (N,)
 Pixels = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
@@ -44,11 +40,29 @@ class Frame:
     images: list[np.ndarray] | None = None
 
 
+class Tracked(Protocol):
+    """What a source may read of the tracker: the pose tracked so far."""
+
+    q: np.ndarray
+
+
 class FrameSource(Protocol):
     """Where the frames come from (module docstring)."""
 
-    def frames(self, tracker: Tracker) -> Iterator[Frame]:
+    def frames(self, tracker: Tracked) -> Iterator[Frame]:
         """The steps' inputs, in order; ``tracker`` holds the pose tracked so far."""
+        ...
+
+
+class Steps(Protocol):
+    """The steps the loop runs (:class:`kctrack.tracking.sequence.FusedSteps`)."""
+
+    tracker: Tracked
+
+    def step(
+        self, frame: int, pixels: Pixels, detections: list[np.ndarray] | None
+    ) -> tuple[FrameResult, list[tuple[int, np.ndarray]]]:
+        """One step: its result and the smoothed poses that became ready."""
         ...
 
 
@@ -70,7 +84,7 @@ class TableFrames:
         self.observations, self.keypoints = observations, keypoints
         self.start, self.last = start, last
 
-    def frames(self, tracker: Tracker) -> Iterator[Frame]:
+    def frames(self, tracker: Tracked) -> Iterator[Frame]:
         """Image f's rows of the table and image f + 1's detections, f = start .. last."""
         obs, kp = self.observations, self.keypoints
         for f in range(self.start, self.last + 1):
@@ -82,7 +96,7 @@ class TableFrames:
 
 
 def track_frames(
-    steps: FusedSteps,
+    steps: Steps,
     source: FrameSource,
     sink: Callable[[Frame, FrameResult, list[tuple[int, np.ndarray]]], None],
 ) -> None:

@@ -20,10 +20,9 @@ import numpy as np
 from kctrack.camera.rig import Rig
 from kctrack.io.openpose import KeypointFolders
 from kctrack.tracking.frame_result import FrameResult
-from kctrack.tracking.frames import Frame, no_pixels
+from kctrack.tracking.frames import Frame, Tracked, no_pixels
 from kctrack.tracking.reacquire import PATIENCE
 from kctrack.tracking.sequence import FusedSteps
-from kctrack.tracking.tracker import Tracker
 from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings, region_flow
 
 
@@ -58,7 +57,7 @@ class VideoFrames:
         self.start, self.last, self.pool = start, last, pool
         self.end, self.dry = start, []
 
-    def frames(self, tracker: Tracker) -> Iterator[Frame]:
+    def frames(self, tracker: Tracked) -> Iterator[Frame]:
         """Decode, measure flow in the body's box at ``tracker``'s pose, image after image."""
         regions, rig, settings = self.regions, self.rig, self.flow_settings
         previous = self.previous
