@@ -126,3 +126,22 @@ def test_placements_are_copies_a_later_forward_leaves_alone(body_cache):
     body.forward(q1)
     assert [M.homogeneous.tolist() for M in parts + joints] == [H.tolist() for H in held]
     assert not np.allclose(body.part_placements()[1].homogeneous, held[1])
+
+
+def test_a_copied_body_has_a_model_and_data_of_its_own(body_cache):
+    """Body.copy: moving the copy's joint placements or kinematics leaves the original alone."""
+    from conftest import load_body
+
+    body = load_body(body_cache, "human")
+    copy = body.copy()
+    q = body.random_configuration(np.random.default_rng(5))
+    body.forward(q)
+    before = [M.homogeneous for M in body.part_placements()]
+    copy.model.jointPlacements[3].translation = copy.model.jointPlacements[3].translation * 2.0
+    copy.forward(copy.neutral())
+    for M, M0 in zip(body.part_placements(), before, strict=True):
+        np.testing.assert_array_equal(M.homogeneous, M0)
+    assert not np.allclose(
+        body.model.jointPlacements[3].translation, copy.model.jointPlacements[3].translation
+    )
+    assert copy.parts is body.parts  # the meshes are shared, read-only
