@@ -137,11 +137,10 @@ def test_a_copied_body_has_a_model_and_data_of_its_own(body_cache):
     q = body.random_configuration(np.random.default_rng(5))
     body.forward(q)
     before = [M.homogeneous for M in body.part_placements()]
-    copy.model.jointPlacements[3].translation = copy.model.jointPlacements[3].translation * 2.0
+    given = body.model.jointPlacements[3].translation.copy()
+    copy.model.jointPlacements[3].translation = given + np.array([0.1, 0.0, 0.0])
     copy.forward(copy.neutral())
     for M, M0 in zip(body.part_placements(), before, strict=True):
         np.testing.assert_array_equal(M.homogeneous, M0)
-    assert not np.allclose(
-        body.model.jointPlacements[3].translation, copy.model.jointPlacements[3].translation
-    )
+    np.testing.assert_array_equal(body.model.jointPlacements[3].translation, given)
     assert copy.parts is body.parts  # the meshes are shared, read-only
