@@ -251,17 +251,19 @@ class Body(BodyJacobians):
         """Forward kinematics and joint Jacobians at ``q`` into :attr:`data`."""
         pin.computeJointJacobians(self.model, self.data, q)
 
-    def scratch(self) -> pin.Data:
-        """A ``pin.Data`` of the body for this thread alone, for readers that return copies.
+    def scratch(self, q: np.ndarray) -> pin.Data:
+        """Forward kinematics at ``q`` on a ``pin.Data`` of this thread alone, for readers.
 
         What :meth:`forward` fills (:attr:`data`) stays the last ``forward``'s:
-        a reader such as a keypoint map's world points computes on this one
-        instead (``createData`` costs 1.5 ms, forward kinematics 1.4 us, so it
-        is made once per thread).
+        readers that return copies (a keypoint map's world points, its joints'
+        placements) compute here instead; pass the result as ``data`` to
+        :meth:`joint_placements`. ``createData`` costs 1.5 ms and forward
+        kinematics 1.4 us, so the data is made once per thread.
         """
         local = self._scratch.__dict__
         if "data" not in local:
             local["data"] = self.model.createData()
+        pin.forwardKinematics(self.model, local["data"], q)
         return local["data"]
 
     def part_placements(self, q: np.ndarray | None = None) -> list[pin.SE3]:

@@ -44,7 +44,6 @@ keypoints at once (each moves only its own pixel).
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from kctrack.body.body import Body
 from kctrack.keypoints.keypoint_map import BodyKeypoints, KeypointMap
@@ -75,7 +74,7 @@ def mirror_difference(body: Body, kp: BodyKeypoints) -> np.ndarray:
     if not len(pairs):
         return D
     world = kp.world_points(body, body.neutral())  # the body at neutral, symmetric
-    R, _ = placements_arrays(joint_placements_at(body, body.neutral(), kp.joint))
+    R, _ = placements_arrays(body.joint_placements(kp.joint, body.scratch(body.neutral())))
     across = world[pairs[:, 0]] - world[pairs[:, 1]]
     across *= np.sign(across @ across[np.argmax(np.linalg.norm(across, axis=1))])[:, None]
     n = across.sum(axis=0)
@@ -100,7 +99,7 @@ def offset_jacobian(
     NaN where the keypoint is behind the camera.
     """
     world = kp.world_points(body, q)
-    R, _ = placements_arrays(joint_placements_at(body, q, kp.joint))
+    R, _ = placements_arrays(body.joint_placements(kp.joint, body.scratch(q)))
     out = np.empty((len(rig.rotation), len(kp), 2, 3))
     for a in range(3):
         step = h * R[:, :, a]  # the joint's axis a in the world, per keypoint
@@ -141,10 +140,3 @@ def fitted_map(body: Body, kp: BodyKeypoints) -> KeypointMap:
         offsets.append(f.placement.actInv(np.asarray(local, dtype=float)))
     m = kp.map
     return KeypointMap(m.names, m.indices, m.frames, np.array(offsets).reshape(-1, 3), m.source)
-
-
-def joint_placements_at(body: Body, q: np.ndarray, joints: np.ndarray) -> list[pin.SE3]:
-    """``oMi`` of ``joints`` at ``q``, on this thread's scratch data (``body.data`` kept)."""
-    data = body.scratch()
-    pin.forwardKinematics(body.model, data, q)
-    return body.joint_placements(joints, data)

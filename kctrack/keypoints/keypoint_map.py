@@ -97,9 +97,7 @@ class BodyKeypoints:
 
     def world_points(self, body: Body, q: np.ndarray) -> np.ndarray:
         """The keypoints' world positions (K, 3) [m] at ``q`` (``body.data`` left alone)."""
-        data = body.scratch()
-        pin.forwardKinematics(body.model, data, q)
-        R, t = placements_arrays(body.joint_placements(self.joint, data))
+        R, t = placements_arrays(body.joint_placements(self.joint, body.scratch(q)))
         return np.einsum("kij,kj->ki", R, self.local) + t
 
     def select(self, people: np.ndarray) -> np.ndarray:
