@@ -17,7 +17,7 @@ from kctrack.solver.terms import GaussianTerm
 
 
 def _heights(floor: FloorContact, q: np.ndarray) -> np.ndarray:
-    world, _ = floor.world_points(q)
+    world = floor.world_points(q)
     return np.concatenate([p[:, 2] for p in world])
 
 
@@ -35,7 +35,7 @@ def test_rows_are_the_contact_heights_derivative_on_the_manifold(body_cache, nam
         assert len(z) == floor.size
         np.testing.assert_array_equal(z, _heights(floor, q)[index])
         # each foot's rows are its lowest vertices
-        world, _ = floor.world_points(q)
+        world = floor.world_points(q)
         start = np.cumsum([0] + [len(p) for p in world])
         for p, lo, hi in zip(world, start[:-1], start[1:], strict=True):
             mine = z[(index >= lo) & (index < hi)]
@@ -174,7 +174,7 @@ def test_a_fused_track_keeps_its_feet_out_of_the_floor(body_cache):
     sim, kp, folders = fused_sequence(body, 20)
     feet = FloorContact(body, sim.qs[0], height=-50.0)  # below everything: the feet alone
     lowest = float(
-        min(np.concatenate([p[:, 2] for p in feet.world_points(q)[0]]).min() for q in sim.qs)
+        min(np.concatenate([p[:, 2] for p in feet.world_points(q)]).min() for q in sim.qs)
     )
     start = PoseTable.from_configurations(body, [0], [sim.qs[0]])
     truth = PoseTable.from_configurations(body, range(len(sim.qs)), list(sim.qs))

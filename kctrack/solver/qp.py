@@ -27,11 +27,8 @@ import proxsuite
 
 from kctrack.body.body import Body
 from kctrack.exceptions import NoSolutionFound
-from kctrack.solver.constraints.base import Constraint, Linearised
+from kctrack.solver.constraints.base import INFINITY, Constraint, Linearised
 from kctrack.solver.constraints.joint_limits import JointLimits
-
-#: proxsuite's stand-in for an infinite bound.
-INFINITY = 1e20
 
 
 @dataclass(frozen=True)

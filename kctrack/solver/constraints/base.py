@@ -23,6 +23,9 @@ from typing import Protocol
 
 import numpy as np
 
+#: proxsuite's stand-in for an infinite bound (a row or a box side that cannot bind)
+INFINITY = 1e20
+
 
 @dataclass(frozen=True)
 class Linearised:

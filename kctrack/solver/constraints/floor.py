@@ -31,7 +31,7 @@ import pinocchio as pin
 
 from kctrack.body.body import Body
 from kctrack.exceptions import SettingsError
-from kctrack.solver.constraints.base import Linearised
+from kctrack.solver.constraints.base import INFINITY, Linearised
 
 #: share of the body's neutral height above its lowest point within which a leaf part is a foot
 FOOT_BAND = 0.1
@@ -41,8 +41,6 @@ POINTS_PER_FOOT = 8
 REACH = 0.3
 #: feet deeper than this below the floor at the reference pose [m]: the floor is elsewhere
 MISMATCH = 0.1
-#: proxsuite's "no bound"
-_INFINITY = 1e20
 
 
 class FloorContact:
@@ -85,19 +83,18 @@ class FloorContact:
         except ValueError:
             raise SettingsError(f"floor=HEIGHT takes a height in metres, got {value!r}") from None
 
-    def world_points(self, q: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
-        """Each foot's hull vertices in the world (k, 3) at ``q``; the feet's Jacobians.
+    def world_points(self, q: np.ndarray) -> list[np.ndarray]:
+        """Each foot's hull vertices in the world (k, 3) at ``q``."""
+        pin.forwardKinematics(self.body.model, self._data, q)
+        return self._placed(self._data)
 
-        The Jacobians are WORLD joint Jacobians, (n_feet, 6, nv).
-        """
-        body, data = self.body, self._data
-        pin.computeJointJacobians(body.model, data, q)
-        oMi = data.oMi.tolist()
-        world = []
-        for joint, local in zip(self.joints, self.points, strict=True):
-            M = oMi[joint] if joint else body.base_placement
-            world.append(local @ M.rotation.T + M.translation)
-        return world, body.joint_jacobians(self.joints, data)
+    def _placed(self, data: pin.Data) -> list[np.ndarray]:
+        """The feet's hull vertices at the placements ``data`` holds."""
+        placements = self.body.joint_placements(self.joints, data)
+        return [
+            local @ M.rotation.T + M.translation
+            for M, local in zip(placements, self.points, strict=True)
+        ]
 
     def contacts(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         r"""The rows' points at ``q``: indices into the feet's stacked hull vertices, heights, rows.
@@ -105,7 +102,9 @@ class FloorContact:
         Per foot its :data:`POINTS_PER_FOOT` lowest vertices; the rows are
         :math:`e_z^\top \dot p` per unit step (m, nv).
         """
-        world, J = self.world_points(q)
+        pin.computeJointJacobians(self.body.model, self._data, q)
+        world = self._placed(self._data)
+        J = self.body.joint_jacobians(self.joints, self._data)  # WORLD, (n_feet, 6, nv)
         index, heights, rows = [], [], []
         offset = 0
         for p, Jf in zip(world, J, strict=True):
@@ -124,12 +123,12 @@ class FloorContact:
         """The rows ``C delta >= h - z`` of the contact points (module docstring)."""
         _, z, C = self.contacts(q)
         gap = self.height - z
-        lower = np.where(-gap > REACH, -_INFINITY, gap)  # out of reach: inactive
-        return Linearised(C, lower, np.full(len(lower), _INFINITY))
+        lower = np.where(-gap > REACH, -INFINITY, gap)  # out of reach: inactive
+        return Linearised(C, lower, np.full(len(lower), INFINITY))
 
     def violation(self, q: np.ndarray) -> float:
         """The depth of the feet's lowest hull vertex below the floor [m] (0 when none is)."""
-        world, _ = self.world_points(q)
+        world = self.world_points(q)
         lowest = min((float(p[:, 2].min()) for p in world), default=np.inf)
         return max(self.height - lowest, 0.0)
 
