@@ -59,8 +59,6 @@ class KeypointCue:
         #: the Pinocchio joints the keypoints sit on (what the term's kinematics read)
         self.joints = np.unique(keypoints.joint)
         self.visibility = KeypointVisibility(body, rig, keypoints)
-        #: per camera, the left/right pairs exchanged in the last term built
-        self.exchanged = np.zeros(len(rig), np.int64)
 
     @classmethod
     def from_resources(
@@ -91,16 +89,17 @@ class KeypointCue:
     def term(self, x: Configuration, inputs: Detections) -> KeypointTerm | None:
         """The keypoint term of the people who agree with the body at ``x``, per camera.
 
-        ``x`` must hold the kinematics of :attr:`joints`. Sets :attr:`exchanged`.
+        ``x`` must hold the kinematics of :attr:`joints`. The term carries the
+        map rows of its detections (``keypoint``) and, per camera, the
+        left/right pairs exchanged (``exchanged``), for :meth:`report`.
         """
         opt, kp = self.options, self.keypoints
         rows = x.joint_rows(kp.joint)
         world = np.einsum("kij,kj->ki", x.joint_R[rows], kp.local) + x.joint_t[rows]
         chosen = select_people(kp, world, self.packed_rig, inputs)
         if chosen is None:
-            self.exchanged = np.zeros(len(self.rig), np.int64)
             return None
-        camera, index, target, weight, self.exchanged = chosen
+        camera, index, target, weight, exchanged = chosen
         placements = self.body.part_placements(x.q)
         weight = weight * self.visibility.detection_weights(world, placements, camera, index)
         term = KeypointTerm(
@@ -114,7 +113,7 @@ class KeypointCue:
             opt.loss_k,
             MIN_SCALE,
         )
-        term.keypoint = index
+        term.keypoint, term.exchanged = index, exchanged
         return term
 
     def report(self, term: KeypointTerm, state: ReprojectionState) -> CueResiduals:
@@ -125,7 +124,7 @@ class KeypointCue:
             state.points.norm[valid],
             term.keypoint[valid],
             term.sigma,
-            self.exchanged,
+            term.exchanged,
         )
 
     def noise(self, term: KeypointTerm, state: ReprojectionState) -> float:
