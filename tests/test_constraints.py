@@ -60,3 +60,36 @@ def test_a_constraint_registered_by_one_line_holds_in_the_loop(body_cache, monke
     )
     assert sol.x.q[0] == pytest.approx(0.1, abs=1e-9)
     np.testing.assert_allclose(np.delete(sol.x.q, 0), np.delete(target, 0), atol=1e-9)
+
+
+class Unreachable:
+    """A row no step within the joint limits can meet: knee_angle_r beyond its upper limit."""
+
+    name, size = "unreachable", 1
+
+    def __init__(self, body) -> None:
+        self.body = body
+        self.v = body.coordinate("knee_angle_r").idx_v
+
+    def linearise(self, q):
+        row = np.zeros((1, self.body.nv))
+        row[0, self.v] = 1.0
+        _, upper = self.body.limit_gaps(q)
+        return Linearised(row, np.array([upper[self.v] + 0.5]), np.array([1e20]))
+
+    def violation(self, q):
+        return 0.0
+
+
+def test_rows_that_cannot_be_met_are_dropped_for_the_box_and_counted(body_cache):
+    from kctrack.solver.constraints import JointLimits
+
+    body = load_body(body_cache, "human")
+    solve = LimitedStep(body, 1e-6, [JointLimits(body), Unreachable(body)])
+    H, g = np.eye(body.nv), np.zeros(body.nv)
+    g[solve.constraints[1].v] = -1.0  # pulls the knee down: the row can only be met beyond the box
+    q = body.neutral()
+    delta = solve(H, g, q, np.zeros(body.nv, bool))
+    lower, upper = body.limit_gaps(q)
+    assert solve.relaxed == 1
+    assert np.all(delta >= lower - 1e-12) and np.all(delta <= upper + 1e-12)

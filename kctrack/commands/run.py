@@ -56,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
     from kctrack.io_utils import check_outputs
     from kctrack.out_lock import locked
     from kctrack.tracking.options import TrackerOptions
+    from kctrack.tracking.sequence import relaxed_message
     from kctrack.trial.body_flow import RegionFlowSettings
     from kctrack.trial.run import RunSettings, run_trial
 
@@ -113,4 +114,7 @@ def run(args: argparse.Namespace) -> int:
             "with it before (see report.png)",
             file=sys.stderr,
         )
+    relaxed = relaxed_message(figures["relaxed_steps"])
+    if relaxed is not None:
+        print(f"kctrack: {relaxed}", file=sys.stderr)
     return 0

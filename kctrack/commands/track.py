@@ -225,11 +225,14 @@ def _warn_after(seq, options, rig) -> None:  # noqa: ANN001
             f"the keypoints at image(s) {shown}",
             file=sys.stderr,
         )
-    from kctrack.tracking.sequence import sides_exchanged_message
+    from kctrack.tracking.sequence import relaxed_message, sides_exchanged_message
 
-    sides = sides_exchanged_message(seq.results, rig.names)
-    if sides is not None:
-        print(f"kctrack: {sides}", file=sys.stderr)
+    for line in (
+        sides_exchanged_message(seq.results, rig.names),
+        relaxed_message(seq.relaxed_steps),
+    ):
+        if line is not None:
+            print(f"kctrack: {line}", file=sys.stderr)
     if seq.inexact_solves:
         print(
             f"kctrack: warning: {seq.inexact_solves} step QP(s) stopped at proxsuite's iteration "

@@ -30,6 +30,9 @@ from kctrack.exceptions import NoSolutionFound
 from kctrack.solver.constraints.base import INFINITY, Constraint, Linearised
 from kctrack.solver.constraints.joint_limits import JointLimits
 
+#: how far [m or rad] a step's solution may miss a constraint row and still count as meeting it
+ROW_TOLERANCE = 1e-6
+
 
 @dataclass(frozen=True)
 class BoxQP:
@@ -207,8 +210,9 @@ class LimitedStep:
     the free coordinates) satisfies every constraint it is the QP's solution
     (no constraint is active, so the KKT conditions hold) and proxsuite is not
     called; otherwise proxsuite solves the QP. A row that no free coordinate
-    moves is dropped (nothing this step can satisfy it); a QP that proxsuite
-    still finds infeasible is solved on the box alone, counted in ``relaxed``.
+    moves is dropped (nothing this step can satisfy it); a QP whose rows still
+    cannot be met within the box is solved on the box alone, counted in
+    ``relaxed`` (and said by ``track`` and ``run``).
     """
 
     def __init__(
@@ -259,12 +263,20 @@ class LimitedStep:
         return self._solve(problem)
 
     def _solve(self, problem: BoxQP) -> np.ndarray:
-        """The proxsuite solution of ``problem``; on the box alone if its rows are infeasible."""
+        """The proxsuite solution of ``problem``; on the box alone if its rows cannot be met.
+
+        proxsuite does not always say a QP is infeasible: it may stop at its
+        iteration limit instead. So a solution whose rows miss by more than
+        :data:`ROW_TOLERANCE` counts as infeasible too.
+        """
         try:
-            return self.solver.solve(problem)
+            x = self.solver.solve(problem)
         except NoSolutionFound:
             if not self.n_rows:
                 raise
+        else:
+            if not self.n_rows or problem.feasible(x, ROW_TOLERANCE):
+                return x
         self.relaxed += 1
         if self._box_solver is None:
             self._box_solver = StepSolver(self.body.nv)

@@ -34,6 +34,8 @@ class TrackedSequence:
     inexact_solves: int = 0
     #: images where the lost body was fitted afresh (:mod:`kctrack.tracking.reacquire`)
     restarts: list[int] = field(default_factory=list)
+    #: steps whose constraints could not be met (:attr:`Tracker.relaxed_steps`)
+    relaxed_steps: int = 0
 
 
 def pose_std_columns(body: Body, q: np.ndarray, covariance: np.ndarray) -> dict[str, float]:
@@ -274,5 +276,20 @@ def track_sequence(
     if with_std:
         table.extra = {name: np.array([row[name] for row in std_rows]) for name in std_rows[0]}
     return TrackedSequence(
-        table, steps.results, seconds, tracker.solver.inexact_solves, steps.restarts
+        table,
+        steps.results,
+        seconds,
+        tracker.solver.inexact_solves,
+        steps.restarts,
+        tracker.relaxed_steps,
+    )
+
+
+def relaxed_message(steps: int) -> str | None:
+    """One line on the steps whose constraints could not be met, or None if none."""
+    if not steps:
+        return None
+    return (
+        f"warning: {steps} step(s) could not meet the constraints (--constraint) and were "
+        "solved within the joint limits alone"
     )

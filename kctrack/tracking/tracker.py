@@ -146,6 +146,11 @@ class Tracker:
         sol = minimize(here, q, self._solve, settings, np.zeros(self.body.nv, bool))
         return self.body.clip(sol.x.q)
 
+    @property
+    def relaxed_steps(self) -> int:
+        """Steps whose constraint rows could not be met, solved within the joint limits alone."""
+        return self._solve.relaxed
+
     def violation(self, q: np.ndarray) -> float:
         """How far ``q`` lies outside the constraints beyond the joint limits (0: inside)."""
         return self._solve.violation(q)

@@ -390,4 +390,5 @@ def _run_trial(
         "pixels": int(np.median([r.n_used for r in results])),
         "keypoint_residual": float(np.median(residuals)) if len(residuals) else float("nan"),
         "restarts": steps.restarts,
+        "relaxed_steps": tracker.relaxed_steps,
     }
