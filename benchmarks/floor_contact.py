@@ -44,7 +44,7 @@ from kctrack.io.calibration import write_calibration
 from kctrack.io.scaled_urdf import write_scaled_urdf
 from kctrack.keypoints.keypoint_map import named_map
 from kctrack.simulate.motion import smooth_motion
-from kctrack.simulate.rig import ring_rig
+from kctrack.simulate.rig import lowest_heights, ring_rig
 from kctrack.simulate.trial import write_rendered_trial
 from kctrack.solver.constraints.floor import FloorContact
 
@@ -53,32 +53,16 @@ SKELETON = "COCO_133"
 DEEP = 0.01
 
 
-def lowest_heights(body: Body, qs: np.ndarray, feet_of: np.ndarray | None = None) -> np.ndarray:
+def feet_heights(body: Body, qs: np.ndarray, feet_of: np.ndarray | None = None) -> np.ndarray:
     """Per pose, the lowest world z [m] of the feet's convex hulls (feet found at ``qs[0]``)."""
     feet = FloorContact(body, qs[0] if feet_of is None else feet_of, height=-50.0).parts
-    hulls = [np.asarray(body.parts[k].mesh.convex_hull.vertices) for k in feet]
-    out = []
-    for q in qs:
-        placements = body.part_placements(q)
-        out.append(
-            min(
-                float((v @ placements[k].rotation.T + placements[k].translation)[:, 2].min())
-                for k, v in zip(feet, hulls, strict=True)
-            )
-        )
-    return np.array(out)
+    return lowest_heights(body, qs, feet)
 
 
-def on_the_floor(body: Body, qs: np.ndarray) -> np.ndarray:
+def standing(body: Body, qs: np.ndarray) -> np.ndarray:
     """``qs`` each raised or lowered so that the body's lowest mesh point lies at z = 0."""
     out = qs.copy()
-    hulls = [np.asarray(p.mesh.convex_hull.vertices) for p in body.parts]
-    for q in out:
-        lowest = min(
-            float((v @ M.rotation.T + M.translation)[:, 2].min())
-            for v, M in zip(hulls, body.part_placements(q), strict=True)
-        )
-        q[2] -= lowest
+    out[:, 2] -= lowest_heights(body, qs)
     return out
 
 
@@ -99,7 +83,7 @@ def write_trial(root: Path, frames: int, rng: np.random.Generator) -> tuple[Body
         base_turn=0.2,
         q_start=upright(subject, rng),
     )
-    qs = on_the_floor(subject, qs)
+    qs = standing(subject, qs)
     rig = ring_rig(
         3, 3.5, np.array([*qs[0, :2], 0.9]), height=0.5, distortion=np.array([-0.05, 0.01, 0, 0, 0])
     )
@@ -137,7 +121,7 @@ def rendered(root: Path, frames: int, seed: int) -> None:
     print(f"rendered 3 x {frames} images in {time.perf_counter() - t0:.0f} s; CPU: {cpu_name()}")
     truth = PoseTable.from_configurations(subject, range(len(qs)), list(qs))
     true_c = centres(named_map(SKELETON, subject).on_body(subject), subject, truth)
-    print(f"  {'truth':>28}: {penetration(lowest_heights(subject, qs))}")
+    print(f"  {'truth':>28}: {penetration(feet_heights(subject, qs))}")
     common = ["--urdf", "erd_human", "--keypoint-map", SKELETON]
     for label, extra in (
         ("kctrack run", []),
@@ -151,7 +135,7 @@ def rendered(root: Path, frames: int, seed: int) -> None:
         c = centres(named_map(SKELETON, model).on_body(model), model, table)
         err = np.linalg.norm(c - true_c[table.frames], axis=2).mean() * 1e3
         angles = np.degrees(pose_errors(truth, table).joint_rms)
-        heights = lowest_heights(model, fitted, qs[0])
+        heights = feet_heights(model, fitted, qs[0])
         print(
             f"  {label:>28}: {penetration(heights)}; joint centres {err:5.2f} mm, "
             f"angles RMS {angles:4.2f} deg, {wall:5.1f} s"
@@ -170,7 +154,7 @@ def real(trial: Path, root: Path) -> None:
         model = Body.from_urdf(out / "subject.urdf")
         table = read_pose_csv(out / "poses.csv", model)
         fitted = np.array([table.configuration(model, r) for r in range(len(table.frames))])
-        h = lowest_heights(model, fitted)
+        h = feet_heights(model, fitted)
         print(
             f"  {label:>28}: feet's lowest point {1e3 * h.min():5.1f} mm above z = 0 at least "
             f"(median {1e3 * np.median(h):5.1f}), {wall:5.1f} s"

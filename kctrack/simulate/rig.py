@@ -51,6 +51,20 @@ def body_center(body: Body, q: np.ndarray) -> np.ndarray:
     return 0.5 * (every.min(axis=0) + every.max(axis=0))
 
 
+def lowest_heights(body: Body, qs: np.ndarray, parts: list[int] | None = None) -> np.ndarray:
+    """Per pose of ``qs``, the lowest world z [m] of the convex hulls of ``parts`` (default all)."""
+    parts = list(range(len(body.parts))) if parts is None else parts
+    hulls = [np.asarray(body.parts[k].mesh.convex_hull.vertices) for k in parts]
+    out = np.empty(len(qs))
+    for i, q in enumerate(qs):
+        placements = body.part_placements(q)
+        out[i] = min(
+            float((v @ placements[k].rotation.T + placements[k].translation)[:, 2].min())
+            for k, v in zip(parts, hulls, strict=True)
+        )
+    return out
+
+
 def on_the_floor(body: Body, qs: np.ndarray, rig: Rig) -> tuple[np.ndarray, Rig]:
     """``qs`` and ``rig`` raised together so that the body's lowest point over ``qs`` is at z = 0.
 
@@ -61,12 +75,7 @@ def on_the_floor(body: Body, qs: np.ndarray, rig: Rig) -> tuple[np.ndarray, Rig]
     """
     if body.fixed_base:
         return qs, rig
-    lowest = min(
-        float((np.asarray(p.mesh.convex_hull.vertices) @ M.rotation.T + M.translation)[:, 2].min())
-        for q in qs
-        for p, M in zip(body.parts, body.part_placements(q), strict=True)
-    )
-    up = np.array([0.0, 0.0, -lowest])
+    up = np.array([0.0, 0.0, -float(lowest_heights(body, qs).min())])
     raised = qs.copy()
     raised[:, :3] += up
     cameras = [
