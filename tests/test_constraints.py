@@ -18,6 +18,7 @@ class Wall:
     """The base origin at or behind the wall x = value (one row, written here as a user would)."""
 
     name, size = "wall", 1
+    help = "the base at or behind x = 0, wall=X behind x = X [m]"
 
     def __init__(self, body, reference, x: float = 0.0) -> None:
         self.body, self.x = body, x
@@ -38,6 +39,19 @@ class Wall:
 
     def violation(self, q):
         return max(self._x_row(q)[0] - self.x, 0.0)
+
+
+def test_the_command_line_offers_a_registered_constraint_with_its_help(monkeypatch, capsys):
+    from kctrack.cli import main
+
+    monkeypatch.setitem(constraints.CONSTRAINTS, "wall", Wall)
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    assert "wall: the base at or behind x = 0" in " ".join(capsys.readouterr().out.split())
+    with pytest.raises(SystemExit) as stop:  # argparse refuses it before any work
+        main(["run", "trial", "--constraint", "wall=x", "--out", "o"])
+    assert stop.value.code == 2
+    assert "--constraint: wall=x: could not convert" in capsys.readouterr().err
 
 
 def test_a_constraint_registered_by_one_line_holds_in_the_loop(body_cache, monkeypatch):

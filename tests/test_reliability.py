@@ -252,14 +252,16 @@ def test_after_run_warnings_name_joints_frames_and_solves(capsys):
         results=[frame(0, ["j3_x"]), frame(1, ["j3_x"]), frame(2, n_used=0)],
         inexact_solves=2,
         restarts=[2],
+        relaxed_steps=3,
     )
     _warn_after(seq, SimpleNamespace(unobserved="coast"), SimpleNamespace(names=["cam1"]))
     err = errors_and_warnings(capsys)
-    assert len(err) == 4
+    assert len(err) == 5
     assert "too few pixels" in err[0] and "coasting" in err[0] and "j3_x (2)" in err[0]
     assert "lost" in err[1] and "(2)" in err[1]
     assert "fitted afresh" in err[2] and "image(s) 2" in err[2]
-    assert "2 step QP(s)" in err[3]
+    assert "3 step(s) could not meet the constraints" in err[3]
+    assert "2 step QP(s)" in err[4]
 
 
 def test_a_skewed_calibration_warns_in_one_line(tmp_path, sequence, capsys):

@@ -123,20 +123,18 @@ def constraint_args(p: argparse.ArgumentParser) -> None:
         type=constraint_spec,
         metavar="NAME[=VALUE]",
         help="a constraint in every step beyond the joint limits (repeatable): "
-        + ", ".join(sorted(CONSTRAINTS))
-        + "; floor: the feet at or above z = 0, floor=H at or above z = H [m]",
+        + "; ".join(f"{name}: {cls.help}" for name, cls in sorted(CONSTRAINTS.items())),
     )
 
 
 def constraint_spec(text: str) -> str:
     """An argparse type: a known constraint's ``NAME`` or ``NAME=VALUE``."""
-    from kctrack.exceptions import SettingsError
     from kctrack.solver.constraints import parse_constraint
 
     try:
         parse_constraint(text)
-    except SettingsError as e:
-        raise argparse.ArgumentTypeError(str(e)) from None
+    except ValueError as e:  # SettingsError, or a registered constraint's own parse
+        raise argparse.ArgumentTypeError(f"{text}: {e}") from None
     return text
 
 

@@ -34,6 +34,7 @@ filter's, which keeps out of it.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
@@ -84,10 +85,25 @@ def held_to_evidence(
     bound = keypoint_distance(body, kp, rig, q_filtered, rows)
     if not np.isfinite(bound):
         return q_smoothed
+    return furthest_towards(
+        body,
+        q_filtered,
+        q_smoothed,
+        lambda q: keypoint_distance(body, kp, rig, q, rows) <= TOLERANCE * bound,
+    )
+
+
+def furthest_towards(
+    body: Body, q_filtered: np.ndarray, q_smoothed: np.ndarray, ok: Callable[[np.ndarray], bool]
+) -> np.ndarray:
+    """The furthest share (:data:`SHARES`) of ``q_filtered -> q_smoothed`` that is ``ok``.
+
+    ``q_filtered`` itself when none is.
+    """
     step = pin.difference(body.model, q_filtered, q_smoothed)
     for share in SHARES:
         q = q_smoothed if share == 1.0 else body.clip(body.integrate(q_filtered, share * step))
-        if keypoint_distance(body, kp, rig, q, rows) <= TOLERANCE * bound:
+        if ok(q):
             return q
     return q_filtered
 
@@ -105,12 +121,4 @@ class Constrained(Protocol):
 def held_to_constraints(tracker: Constrained, q_filtered: np.ndarray, q: np.ndarray) -> np.ndarray:
     """``q``, or the furthest pose towards it from ``q_filtered`` no further outside."""
     bound = max(tracker.violation(q_filtered), FEASIBLE)
-    if tracker.violation(q) <= bound:
-        return q
-    body = tracker.body
-    step = pin.difference(body.model, q_filtered, q)
-    for share in SHARES[1:]:
-        q_try = body.clip(body.integrate(q_filtered, share * step))
-        if tracker.violation(q_try) <= bound:
-            return q_try
-    return q_filtered
+    return furthest_towards(tracker.body, q_filtered, q, lambda q: tracker.violation(q) <= bound)

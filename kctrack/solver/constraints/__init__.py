@@ -26,6 +26,9 @@ class Named(Protocol):
     a constraint may read its geometry from (a floor, which parts are feet).
     """
 
+    #: one line for the command line's help
+    help: str
+
     def __init__(self, body: Body, reference: np.ndarray | None, **keywords: float) -> None: ...
 
     @staticmethod

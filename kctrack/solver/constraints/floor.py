@@ -47,6 +47,8 @@ class FloorContact:
     """The feet at or above the floor ``z = height`` (module docstring)."""
 
     name = "floor"
+    #: what ``--constraint`` says of it
+    help = "the feet at or above z = 0, floor=H at or above z = H [m]"
 
     def __init__(
         self, body: Body, reference: np.ndarray | None = None, height: float = 0.0
