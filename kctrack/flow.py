@@ -40,11 +40,17 @@ def _natural_key(path: Path) -> list[int | str]:
     return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", path.name)]
 
 
-def read_frames(source: str | Path, colour: bool = False) -> Iterator[np.ndarray]:
+def read_frames(
+    source: str | Path, colour: bool = False, threads: int | None = None
+) -> Iterator[np.ndarray]:
     """Grey (or, with ``colour``, BGR) 8-bit images from a folder of images or a video file.
 
     A folder's images come in natural order of their names (``frame2`` before
     ``frame10``), as image sequences are numbered with or without zero padding.
+    ``threads``: the video decoder's threads (None: the backend's choice, as
+    many as cores); one decoder per camera on a machine with few cores is
+    cheapest with 1 (an HD H.264 image: 5.1 ms of CPU against 6.4 with 2, on
+    a 2-core AMD EPYC).
     """
     source = Path(source)
     if source.is_dir():
@@ -61,8 +67,9 @@ def read_frames(source: str | Path, colour: bool = False) -> Iterator[np.ndarray
         return
     if not source.is_file():
         raise InputError("image folder or video not found", source)
+    params = [] if threads is None else [cv2.CAP_PROP_N_THREADS, max(int(threads), 1)]
     with silenced_stderr():
-        capture = cv2.VideoCapture(str(source))
+        capture = cv2.VideoCapture(str(source), cv2.CAP_ANY, params)
     if not capture.isOpened():
         raise InputError("cannot open as a video", source)
     try:
@@ -140,9 +147,12 @@ def _fb_weight(fb_error: np.ndarray, max_fb_error: float, fb_scale: float) -> tu
     return keep, weight
 
 
-#: pyramidal Lucas-Kanade: widest window [px], pyramid levels above the image, stopping rule
+#: pyramidal Lucas-Kanade: widest window [px], pyramid levels above the image
 LK_WINDOW, LK_LEVELS = 15, 3
-LK_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01)
+#: each level's iterations stop after 20 or below a 0.03 px update: on the rendered HD pairs
+#: of ``benchmarks/body_flow.py`` the error is the same as with 30 and 0.01 px (median
+#: 0.122 px, 90th percentile 0.305 against 0.123 and 0.309) for a fifth less time
+LK_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.03)
 #: smallest eigenvalue of a window's gradient matrix (per pixel, OpenCV's scaling) kept
 LK_MIN_EIGEN = 1e-3
 

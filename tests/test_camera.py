@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
@@ -64,9 +65,13 @@ def test_projection_blocks_match_finite_differences():
         np.testing.assert_allclose(D[:, :, k], fd, atol=1e-7)
 
 
-def test_numpy_distortion_equals_opencv():
-    cam = ring_rig(1, distortion=DISTORTIONS["full"]).cameras[0]
-    X = points_in_view(cam, 100, 2)
+@pytest.mark.parametrize("dist", sorted(DISTORTIONS))
+def test_projection_equals_opencvs(dist):
+    """``Camera.project`` (numpy) gives ``cv2.projectPoints``'s pixels, the reference."""
+    cam = ring_rig(1, distortion=DISTORTIONS[dist]).cameras[0]
+    X = points_in_view(cam, 300, 2)
+    expected, _ = cv2.projectPoints(X, cam.rvec, cam.tvec, cam.matrix, cam.distortion)
+    np.testing.assert_allclose(cam.project(X), expected.reshape(-1, 2), rtol=0, atol=1e-9)
     Xc = cam.to_camera(X)
     xd = distort_normalized(Xc[:, :2] / Xc[:, 2:], cam.distortion)
     ours = xd @ cam.matrix[:2, :2].T + cam.matrix[:2, 2]

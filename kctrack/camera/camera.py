@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from kctrack.camera.distortion import distort
 from kctrack.camera.undistortion import undistort_normalized
 from kctrack.exceptions import PointsBehindCamera
 
@@ -144,22 +145,30 @@ class Camera:
         )
 
     def project(self, points: np.ndarray) -> np.ndarray:
-        """Distorted pixels (N, 2) of world points (N, 3), via ``cv2.projectPoints``.
+        """Distorted pixels (N, 2) of world points (N, 3): ``cv2.projectPoints``'s model.
 
-        Raises :class:`PointsBehindCamera` if any point is at or behind the
-        image plane (OpenCV would silently project it).
+        The model of :mod:`kctrack.camera.distortion`, in numpy: the same
+        pixels as OpenCV's ``projectPoints`` to 1e-9 px (``tests/test_camera.py``)
+        at a tenth of its time for the thousands of mesh vertices a frame's
+        boxes, part labels and overlays project. Raises
+        :class:`PointsBehindCamera` if any point is at or behind the image
+        plane (OpenCV would silently project it).
         """
-        points = np.ascontiguousarray(points, dtype=float).reshape(-1, 3)
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
         if points.shape[0] == 0:
             return np.zeros((0, 2))
-        front = self.in_front(points)
-        if not np.all(front):
+        local = self.to_camera(points)
+        behind = local[:, 2] <= MIN_DEPTH
+        if behind.any():
             raise PointsBehindCamera(
-                f"camera {self.name!r}: {np.count_nonzero(~front)} of {len(points)} points "
+                f"camera {self.name!r}: {np.count_nonzero(behind)} of {len(points)} points "
                 "are at or behind the image plane"
             )
-        pixels, _ = cv2.projectPoints(points, self.rvec, self.tvec, self.matrix, self.distortion)
-        return pixels.reshape(-1, 2)
+        x, y = local[:, 0] / local[:, 2], local[:, 1] / local[:, 2]
+        if np.any(self.distortion):
+            x, y, _, _, _ = distort.py_func(x, y, *self.distortion)
+        K = self.matrix
+        return np.column_stack([K[0, 0] * x + K[0, 2], K[1, 1] * y + K[1, 2]])
 
     def undistort(self, pixels: np.ndarray) -> np.ndarray:
         """Normalised undistorted image coordinates (N, 2) of distorted pixels (N, 2).

@@ -35,7 +35,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from kctrack.body.body import Body
 from kctrack.camera.camera import Camera
@@ -90,6 +89,8 @@ def smoothed(points: list[np.ndarray]) -> np.ndarray:
     points = np.asarray(points)
     if len(points) < WINDOW:
         return points
+    from scipy.signal import savgol_filter  # scipy.signal costs 0.5 s to import: --sync only
+
     return savgol_filter(points, WINDOW, 2, axis=0)
 
 

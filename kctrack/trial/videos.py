@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import queue
 import threading
 from collections.abc import Callable, Iterator
@@ -42,9 +43,10 @@ def open_videos(
         shown = ", ".join(f"{n} {c}" for n, c in counts.items())
         raise TrialError(f"the cameras' videos hold different numbers of images ({shown})")
     readers = []
+    threads = max(1, (os.cpu_count() or 1) // len(rig))  # the cameras decode side by side
     for k, cam in enumerate(rig):
         source = trial.videos[k]
-        frames = read_frames(source, colour=True)
+        frames = read_frames(source, colour=True, threads=threads)
         try:
             first = next(frames)
         except StopIteration:
