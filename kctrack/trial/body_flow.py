@@ -62,12 +62,14 @@ class BodyRegions:
     def __init__(self, body: Body, per_part: int = 200) -> None:
         self.body = body
         self.vertices = []
-        self.hulls = []
+        self.hulls: list[np.ndarray] = []
         for part in body.parts:
             v = part.mesh.vertices
             step = max(1, len(v) // per_part)
             self.vertices.append(np.asarray(v[::step], float))
             self.hulls.append(np.asarray(part.mesh.convex_hull.vertices, float))
+        #: each part's centre (its hull vertices' mean) [m, part frame]: the drawing order
+        self.centres = [hull.mean(axis=0) for hull in self.hulls]
 
     def part_labels(
         self,
@@ -89,30 +91,49 @@ class BodyRegions:
         h, w = shape
         sx, sy = w / (x1 - x0), h / (y1 - y0)
         mask = np.zeros(shape, np.uint8 if len(self.hulls) < 255 else np.uint16)
-        worlds = [
-            hull @ M.rotation.T + M.translation
-            for hull, M in zip(self.hulls, placements or self.body.part_placements(q), strict=True)
+        placements = placements or self.body.part_placements(q)
+        far = [
+            -np.linalg.norm(M.act(c) - camera.center)
+            for c, M in zip(self.centres, placements, strict=True)
         ]
-        far = [-np.linalg.norm(world.mean(axis=0) - camera.center) for world in worlds]
-        # every hull projected in one call, then split back per part
+        outlines = self.outlines(camera, placements, self.hulls)
+        drawn = [i for i in np.argsort(far, kind="stable") if outlines[i] is not None]
+        if not drawn:
+            return mask
+        # pixel centres: x_small + 0.5 = (x_full + 0.5 - x0) * s; 4 bits of subpixel
+        uv = np.concatenate([outlines[i] for i in drawn])
+        fixed = np.round(((uv + 0.5 - (x0, y0)) * (sx, sy) - 0.5) * 16).astype(np.int32)
+        ends = np.cumsum([len(outlines[i]) for i in drawn])
+        for i, polygon in zip(drawn, np.split(fixed, ends[:-1]), strict=True):
+            cv2.fillConvexPoly(mask, polygon, int(i) + 1, lineType=cv2.LINE_8, shift=4)
+        return mask
+
+    def outlines(
+        self, camera: Camera, placements: list[pin.SE3], points: list[np.ndarray] | None = None
+    ) -> list[np.ndarray | None]:
+        """Each part's outline in ``camera`` [px]: the 2D convex hull of its projected ``points``.
+
+        ``points``: per part, in its frame (default: :attr:`vertices`); all
+        are projected in one call and split back. None for a part with fewer
+        than 3 points in front of the camera.
+        """
+        points = self.vertices if points is None else points
+        worlds = [p @ M.rotation.T + M.translation for p, M in zip(points, placements, strict=True)]
         ends = np.cumsum([len(world) for world in worlds])
         world = np.concatenate(worlds)
         front = camera.in_front(world)
-        uv = np.full((len(world), 2), np.nan)
-        if front.any():
+        uv = np.zeros((len(world), 2), np.float32)
+        if front.all():
+            uv[:] = camera.project(world)
+        elif front.any():
             uv[front] = camera.project(world[front])
-        # pixel centres: x_small + 0.5 = (x_full + 0.5 - x0) * s; 4 bits of subpixel
-        fixed = np.column_stack(
-            [(uv[:, 0] + 0.5 - x0) * sx - 0.5, (uv[:, 1] + 0.5 - y0) * sy - 0.5]
-        )
-        fixed = np.round(np.nan_to_num(fixed) * 16).astype(np.int32)
-        for i in np.argsort(far, kind="stable"):
-            rows = slice(ends[i] - len(worlds[i]), ends[i])
-            if np.count_nonzero(front[rows]) < 3:
-                continue
-            hull2d = cv2.convexHull(fixed[rows][front[rows]])
-            cv2.fillConvexPoly(mask, hull2d, int(i) + 1, lineType=cv2.LINE_8, shift=4)
-        return mask
+        outlines: list[np.ndarray | None] = []
+        for seen, pixels in zip(np.split(front, ends[:-1]), np.split(uv, ends[:-1]), strict=True):
+            if not seen.all():
+                pixels = pixels[seen]
+            hull = cv2.convexHull(pixels) if len(pixels) >= 3 else None
+            outlines.append(None if hull is None else hull.reshape(-1, 2).astype(float))
+        return outlines
 
     def box(
         self,

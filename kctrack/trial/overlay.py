@@ -90,14 +90,11 @@ def body_shapes(
     nothing that changes, so a worker thread may compute it from copies of
     the placements.
     """
-    hulls = []
-    for vertices, M in zip(regions.vertices, placements, strict=True):
-        world = vertices @ M.rotation.T + M.translation
-        front = camera.in_front(world)
-        if front.sum() < 3:
-            continue
-        uv = camera.project(world[front]).astype(np.float32)
-        hulls.append(cv2.convexHull(uv).astype(np.int32))
+    hulls = [
+        np.round(outline).astype(np.int32)
+        for outline in regions.outlines(camera, placements)
+        if outline is not None
+    ]
     used = None
     if people is not None and people.size and model_points is not None and indices is not None:
         used = person_used(people, camera.project(model_points), indices)
