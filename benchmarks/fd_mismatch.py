@@ -61,9 +61,8 @@ def main() -> None:
             def positions(qq, part=part, local=local, body=body):
                 return world_points(*placements_arrays(body.part_placements(qq)), part, local)
 
-            body.forward(q)
             X = positions(q)
-            J = body.part_jacobians()
+            J = body.part_jacobians(body.kinematics(q))
             M = point_jacobian(X, part, J)
             for dist in (None, DIST):
                 rig = ring_rig(3, distance=3.0, distortion=dist)
@@ -95,11 +94,10 @@ def main() -> None:
             if not fixed:
                 q0 = q.copy()
                 q0[:7] = [0, 0, 0, 0, 0, 0, 1]
-                body.forward(q0)
                 X0 = positions(q0)
                 report(
                     "W(q) = [I | -[q]x] vs Pinocchio base columns",
-                    point_jacobian(X0, part, body.part_jacobians())[:, :, :6],
+                    point_jacobian(X0, part, body.part_jacobians(body.kinematics(q0)))[:, :, :6],
                     w_block(X0),
                     worst,
                 )

@@ -85,10 +85,10 @@ def scipy_step(body, rig, q, x0, part, local, target, cams, settings):
 
         def jac(delta):  # d residual / d delta = A(q + delta) dIntegrate/d delta
             qd = pin.integrate(body.model, q, delta)
-            body.forward(qd)
-            R, t = placements_arrays(body.part_placements())
+            data = body.kinematics(qd)
+            R, t = placements_arrays(body.part_placements(data=data))
             pts = residuals_and_blocks(R, t, part, local, cams, packed, target)
-            A = pixel_jacobian(pts.B, part, body.part_jacobians())
+            A = pixel_jacobian(pts.B, part, body.part_jacobians(data))
             return A @ pin.dIntegrate(body.model, q, delta, pin.ARG1)
 
     res = least_squares(

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 from conftest import load_body
 
@@ -26,8 +25,7 @@ def test_bvh_joints_are_where_pinocchio_puts_them(tmp_path, body_cache, name):
     assert len(joints) == body.model.njoints - first
     for f, q in enumerate(qs):
         root.loadPose(f)
-        pin.forwardKinematics(body.model, body.data, q)
-        oMi = body.joint_placements()
+        oMi = body.joint_placements(None, body.scratch(q))
         for j in range(first + 1, body.model.njoints):
             got = np.array(joints[body.model.names[j]].PositionWorld)
             np.testing.assert_allclose(got, P @ oMi[j].translation, atol=1e-4)
@@ -40,10 +38,10 @@ def test_the_bvh_rest_pose_stands_as_the_urdf_stands(tmp_path, body_cache):
     root = bvhio.readAsHierarchy(str(tmp_path / "b.bvh"))
     root.loadRestPose()
     joints = {j.Name: np.array(j.PositionWorld) for j, _, _ in root.layout()}
-    pin.forwardKinematics(body.model, body.data, body.neutral())
-    base = body.joint_placements()[1].translation
+    neutral = body.joint_placements(None, body.scratch(body.neutral()))
+    base = neutral[1].translation
     for j in range(2, body.model.njoints):  # every joint at its neutral place, Y-up
-        expected = P @ (body.joint_placements()[j].translation - base)
+        expected = P @ (neutral[j].translation - base)
         np.testing.assert_allclose(joints[body.model.names[j]], expected, atol=1e-6)
     ankle = next(n for n in joints if "ankle" in n.lower())
     head = max(joints, key=lambda n: joints[n][1])

@@ -28,9 +28,9 @@ class Wall:
         return {} if value is None else {"x": float(value)}
 
     def _x_row(self, q):
-        self.body.forward(q)
-        J = self.body.joint_jacobians(np.array([1]))[0]  # the free-flyer joint, WORLD
-        p = self.body.joint_placements(np.array([1]))[0].translation
+        data = self.body.kinematics(q)
+        J = self.body.joint_jacobians(np.array([1]), data)[0]  # the free-flyer joint, WORLD
+        p = self.body.joint_placements(np.array([1]), data)[0].translation
         return p[0], J[0] + p[2] * J[4] - p[1] * J[5]  # e_x . (v + w x p)
 
     def linearise(self, q):

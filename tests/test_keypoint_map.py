@@ -10,22 +10,22 @@ from conftest import load_body
 from kctrack.keypoints.keypoint_map import named_map
 
 
-def test_world_points_leave_the_bodys_last_forward_alone(body_cache):
+def test_world_points_leave_a_kinematics_data_alone(body_cache):
     body = load_body(body_cache, "human")
     kp = named_map("COCO_17", body).on_body(body)
     rng = np.random.default_rng(0)
     q1, q2 = body.random_configuration(rng), body.random_configuration(rng)
-    body.forward(q1)
-    before = [M.homogeneous for M in body.part_placements()]
-    J = body.part_jacobians()
+    data = body.kinematics(q1)
+    before = [M.homogeneous for M in body.part_placements(data=data)]
+    J = body.part_jacobians(data)
     points = kp.world_points(body, q2)
-    for M, M0 in zip(body.part_placements(), before, strict=True):
+    for M, M0 in zip(body.part_placements(data=data), before, strict=True):
         np.testing.assert_array_equal(M.homogeneous, M0)
-    np.testing.assert_array_equal(body.part_jacobians(), J)
+    np.testing.assert_array_equal(body.part_jacobians(data), J)
     # the same points as the body's own kinematics at q2 give
-    body.forward(q2)
-    R = np.array([M.rotation for M in body.joint_placements(kp.joint)])
-    t = np.array([M.translation for M in body.joint_placements(kp.joint)])
+    placements = body.joint_placements(kp.joint, body.kinematics(q2))
+    R = np.array([M.rotation for M in placements])
+    t = np.array([M.translation for M in placements])
     np.testing.assert_allclose(points, np.einsum("kij,kj->ki", R, kp.local) + t, atol=1e-12)
 
 

@@ -37,10 +37,10 @@ def pixels_at(body, rig, q, part, local, camera):
 def test_pixel_jacobian_matches_finite_differences(any_body, distortion):
     body = any_body
     q, rig, part, local, camera = setup(body, 7, distortion)
-    body.forward(q)
-    X = world_points(*placements_arrays(body.part_placements()), part, local)
+    data = body.kinematics(q)
+    X = world_points(*placements_arrays(body.part_placements(data=data)), part, local)
     _, C = project_and_differentiate(rig, camera, X)
-    A = pixel_jacobian(twist_to_pixel(C, X), part, body.part_jacobians())
+    A = pixel_jacobian(twist_to_pixel(C, X), part, body.part_jacobians(data))
     fd = np.empty_like(A)
     for k in range(body.nv):
         e = np.zeros(body.nv)
@@ -62,11 +62,11 @@ def test_twist_to_pixel_is_c_times_w():
 def test_normal_equations_equal_dense_products(any_body):
     body = any_body
     q, rig, part, local, camera = setup(body, 11, np.array([-0.1, 0, 0, 0, 0]))
-    body.forward(q)
-    X = world_points(*placements_arrays(body.part_placements()), part, local)
+    data = body.kinematics(q)
+    X = world_points(*placements_arrays(body.part_placements(data=data)), part, local)
     _, C = project_and_differentiate(rig, camera, X)
     B = twist_to_pixel(C, X)
-    J = body.part_jacobians()
+    J = body.part_jacobians(data)
     rng = np.random.default_rng(1)
     residual = rng.normal(size=(len(X), 2))
     weights = rng.uniform(0.1, 1.0, len(X))

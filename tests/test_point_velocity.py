@@ -24,9 +24,9 @@ def test_point_jacobian_matches_finite_differences(any_body, seed):
     if body.fixed_base:  # the fixed base sits anywhere in the world
         body.set_base_placement(pin.SE3.Random())
     part, local = body.sample_surface(5, seed)
-    body.forward(q)
-    X = world_points(*placements_arrays(body.part_placements()), part, local)
-    M = point_jacobian(X, part, body.part_jacobians())
+    data = body.kinematics(q)
+    X = world_points(*placements_arrays(body.part_placements(data=data)), part, local)
+    M = point_jacobian(X, part, body.part_jacobians(data))
     fd = np.empty_like(M)
     for k in range(body.nv):
         e = np.zeros(body.nv)
@@ -53,9 +53,9 @@ def test_base_columns_move_points_as_a_rigid_twist(body_cache):
     q = body.random_configuration(rng)
     q[:7] = [0, 0, 0, 0, 0, 0, 1]
     part, local = body.sample_surface(4, 3)
-    body.forward(q)
-    X = world_points(*placements_arrays(body.part_placements()), part, local)
-    M = point_jacobian(X, part, body.part_jacobians())
+    data = body.kinematics(q)
+    X = world_points(*placements_arrays(body.part_placements(data=data)), part, local)
+    M = point_jacobian(X, part, body.part_jacobians(data))
     twist = rng.normal(size=6)
     expected = twist[:3] + np.cross(twist[3:], X)
     np.testing.assert_allclose(M[:, :, :6] @ twist, expected, atol=1e-12)
@@ -76,9 +76,9 @@ def test_e_block_is_zero_for_non_ancestor_joints(body_cache):
     body = load_body(body_cache, "paper_chain")
     q = body.random_configuration(np.random.default_rng(4))
     part, local = body.sample_surface(3, 4)
-    body.forward(q)
-    X = world_points(*placements_arrays(body.part_placements()), part, local)
-    M = point_jacobian(X, part, body.part_jacobians())
+    data = body.kinematics(q)
+    X = world_points(*placements_arrays(body.part_placements(data=data)), part, local)
+    M = point_jacobian(X, part, body.part_jacobians(data))
     base_points = part == 0  # the base part is an ancestor of no joint
     assert np.all(M[base_points][:, :, 6:] == 0.0)
     assert np.abs(M[~base_points][:, :, 6:]).max() > 0.01
@@ -89,43 +89,48 @@ def test_part_jacobians_equal_pinocchios_joint_jacobians(any_body):
     body = any_body
     if body._jacobian_columns is None:
         pytest.skip("Pinocchio's own mimic joints: part_jacobians calls getJointJacobian itself")
-    body.forward(body.random_configuration(np.random.default_rng(3)))
-    J = body.part_jacobians()
+    data = body.kinematics(body.random_configuration(np.random.default_rng(3)))
+    J = body.part_jacobians(data)
     for k, part in enumerate(body.parts):
         expected = np.zeros((6, body.nv))
         if part.joint_id:
-            expected = pin.getJointJacobian(body.model, body.data, part.joint_id, pin.WORLD)
+            expected = pin.getJointJacobian(body.model, data, part.joint_id, pin.WORLD)
         for m in body.mimics:  # kctrack's own couplings fold onto the parent
             expected[:, m.parent_idx_v] += m.multiplier * expected[:, m.idx_v]
             expected[:, m.idx_v] = 0.0
         np.testing.assert_array_equal(J[k], expected)
 
 
-def test_supports_leave_the_bodys_kinematics_where_forward_put_them(any_body):
-    """part_support / joint_support read a generic pose in a Data of their own."""
+def test_supports_and_scratch_leave_a_kinematics_data_alone(any_body):
+    """part_support / joint_support read a generic pose in a Data of their own, and
+    :meth:`Body.scratch` has its own: the data :meth:`Body.kinematics` handed out stays."""
     body = any_body
     q = body.random_configuration(np.random.default_rng(7), 0.5)
-    body.forward(q)
-    before = [M.homogeneous.copy() for M in body.part_placements()]
-    J_before = body.part_jacobians().copy()
+    data = body.kinematics(q)
+    before = [M.homogeneous.copy() for M in body.part_placements(data=data)]
+    J_before = body.part_jacobians(data).copy()
     assert body.part_support().shape == (len(body.parts), body.nv)
     assert body.joint_support().shape == (body.model.njoints, body.nv)
-    for M, H in zip(body.part_placements(), before, strict=True):
+    body.scratch(body.neutral())
+    for M, H in zip(body.part_placements(data=data), before, strict=True):
         np.testing.assert_array_equal(M.homogeneous, H)
-    np.testing.assert_array_equal(body.part_jacobians(), J_before)
+    np.testing.assert_array_equal(body.part_jacobians(data), J_before)
 
 
-def test_placements_are_copies_a_later_forward_leaves_alone(body_cache):
+def test_placements_are_copies_later_kinematics_leave_alone(body_cache):
     from conftest import load_body
 
     body = load_body(body_cache, "human")
     rng = np.random.default_rng(3)
     q0, q1 = (body.random_configuration(rng, 0.5) for _ in range(2))
-    parts, joints = body.part_placements(q0), body.joint_placements()
+    parts, joints = body.part_placements(q0), body.joint_placements(None, body.kinematics(q0))
     held = [M.homogeneous.copy() for M in parts + joints]
-    body.forward(q1)
+    body.kinematics(q1)
+    body.scratch(q1)
     assert [M.homogeneous.tolist() for M in parts + joints] == [H.tolist() for H in held]
-    assert not np.allclose(body.part_placements()[1].homogeneous, held[1])
+    assert not np.allclose(body.part_placements(q1)[1].homogeneous, held[1])
+    with pytest.raises(TypeError, match="q or data"):
+        body.part_placements()
 
 
 def test_a_copied_body_has_a_model_and_data_of_its_own(body_cache):
@@ -135,12 +140,12 @@ def test_a_copied_body_has_a_model_and_data_of_its_own(body_cache):
     body = load_body(body_cache, "human")
     copy = body.copy()
     q = body.random_configuration(np.random.default_rng(5))
-    body.forward(q)
-    before = [M.homogeneous for M in body.part_placements()]
+    data = body.kinematics(q)
+    before = [M.homogeneous for M in body.part_placements(data=data)]
     given = body.model.jointPlacements[3].translation.copy()
     copy.model.jointPlacements[3].translation = given + np.array([0.1, 0.0, 0.0])
-    copy.forward(copy.neutral())
-    for M, M0 in zip(body.part_placements(), before, strict=True):
+    copy.kinematics(copy.neutral())
+    for M, M0 in zip(body.part_placements(data=data), before, strict=True):
         np.testing.assert_array_equal(M.homogeneous, M0)
     np.testing.assert_array_equal(body.model.jointPlacements[3].translation, given)
     assert copy.parts is body.parts  # the meshes are shared, read-only

@@ -241,8 +241,8 @@ def test_a_video_that_decodes_short_of_its_header_is_said(tmp_path, capsys, monk
     shutil.copytree(base_session(), tmp_path, dirs_exist_ok=True)
     read = videos.read_frames
 
-    def short(source, colour=False):  # noqa: ANN001, ANN202
-        frames = read(source, colour=colour)
+    def short(source, colour=False, threads=None):  # noqa: ANN001, ANN202
+        frames = read(source, colour=colour, threads=threads)
         for k, image in enumerate(frames):
             if source.stem == "cam2" and k == 5:
                 return

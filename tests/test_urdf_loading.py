@@ -93,8 +93,9 @@ def test_mimic_joint_ordered_before_its_parent_is_coupled(body_cache, tmp_path):
     write_pose_csv(tmp_path / "p.csv", body, PoseTable.from_configurations(body, [0], [q]))
     back = read_pose_csv(tmp_path / "p.csv", body).configuration(body, 0)
     np.testing.assert_allclose(pin.difference(body.model, back, q), 0.0, atol=1e-12)
-    body.forward(q)
-    assert np.all(body.part_jacobians()[:, :, m.idx_v] == 0.0)  # folded onto the parent
+    assert np.all(
+        body.part_jacobians(body.kinematics(q))[:, :, m.idx_v] == 0.0
+    )  # folded onto the parent
 
 
 def test_clip_and_limit_gaps_follow_the_urdf_limits(body_cache):

@@ -31,8 +31,8 @@ def _rig_around(body, q) -> Rig:
     centre = body.part_placements(q)[0].translation
     left = Camera.look_at("left", centre + [0.0, 4.0, 0.0], centre)
     front = Camera.look_at("front", centre + [4.0, 0.0, 0.0], centre)
-    body.forward(q)
-    hand = body.joint_placements(np.array([body.model.getJointId("wrist_flex_r")]))[0].translation
+    wrist = np.array([body.model.getJointId("wrist_flex_r")])
+    hand = body.joint_placements(wrist, body.scratch(q))[0].translation
     ahead = Camera.look_at("ahead", hand + [4.0, 0.0, 0.0], hand)  # along the forearm
     return Rig([left, front, ahead])
 
@@ -41,7 +41,6 @@ def test_the_far_hip_seen_from_the_side_is_hidden_and_no_joint_by_its_own_segmen
     body = load_body(body_cache, "human")
     kp = named_map("BODY_25B", body).on_body(body)
     q = _arms_forward(body)
-    body.forward(q)
     rig = _rig_around(body, q)
     vis = KeypointVisibility(body, rig, kp)
     b, w = vis.depths(*vis.at(q)), vis.weights(*vis.at(q))
@@ -70,7 +69,6 @@ def test_a_hidden_detection_keeps_its_weight_while_fewer_than_two_cameras_see_it
     body = load_body(body_cache, "human")
     kp = named_map("BODY_25B", body).on_body(body)
     q = _arms_forward(body)
-    body.forward(q)
     vis = KeypointVisibility(body, _rig_around(body, q), kp)
     hip = list(kp.map.names).index("RHip")
     pose = vis.at(q)

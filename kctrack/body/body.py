@@ -56,8 +56,8 @@ class Body(BodyJacobians):
     ) -> None:
         self.model = model
         self.mimics = tuple(mimics)
-        self.data = model.createData()
-        self._scratch = threading.local()  # per thread: scratch()'s pin.Data
+        self._scratch = threading.local()  # per thread: the pin.Data of scratch() and kinematics()
+        self._jacobian_width = model.createData().J.shape[1]  # nv, or Pinocchio's extended nv
         self.parts = tuple(parts)
         self.root_link = root_link
         self.urdf_path = urdf_path
@@ -247,46 +247,58 @@ class Body(BodyJacobians):
         """``pin.integrate`` followed by the mimic couplings: q (+) v on the body's manifold."""
         return self.enforce_mimic(pin.integrate(self.model, q, v))
 
-    def forward(self, q: np.ndarray) -> None:
-        """Forward kinematics and joint Jacobians at ``q`` into :attr:`data`."""
-        pin.computeJointJacobians(self.model, self.data, q)
+    def _thread_data(self, slot: str) -> pin.Data:
+        """The calling thread's ``pin.Data`` for ``slot`` (made once: 1.5 ms)."""
+        local = self._scratch.__dict__
+        if slot not in local:
+            local[slot] = self.model.createData()
+        return local[slot]
 
     def scratch(self, q: np.ndarray) -> pin.Data:
-        """Forward kinematics at ``q`` on a ``pin.Data`` of this thread alone, for readers.
+        """Forward kinematics at ``q`` on a ``pin.Data`` of this thread alone.
 
-        What :meth:`forward` fills (:attr:`data`) stays the last ``forward``'s:
-        readers that return copies (a keypoint map's world points, its joints'
-        placements) compute here instead; pass the result as ``data`` to
-        :meth:`joint_placements`. ``createData`` costs 1.5 ms and forward
-        kinematics 1.4 us, so the data is made once per thread.
+        The body holds no kinematic state: every reader is handed the data it
+        reads (``data`` of :meth:`joint_placements`, :meth:`part_placements`).
+        The data is this thread's and is overwritten by its next call (1.4 us),
+        so readers copy out of it at once.
         """
-        local = self._scratch.__dict__
-        if "data" not in local:
-            local["data"] = self.model.createData()
-        pin.forwardKinematics(self.model, local["data"], q)
-        return local["data"]
+        data = self._thread_data("scratch")
+        pin.forwardKinematics(self.model, data, q)
+        return data
 
-    def part_placements(self, q: np.ndarray | None = None) -> list[pin.SE3]:
-        """``oMi`` of every part, in :attr:`parts` order (at :meth:`forward`'s q if None).
+    def kinematics(self, q: np.ndarray) -> pin.Data:
+        """Forward kinematics and joint Jacobians at ``q``, on this thread's own ``pin.Data``.
 
-        Copies, not views into :attr:`data`: a later :meth:`forward` leaves them
-        as they were (0.5 us a part).
+        As :meth:`scratch`, with ``pin.computeJointJacobians``: pass it as
+        ``data`` to :meth:`part_jacobians` and :meth:`joint_jacobians` too.
+        A data of its own, so a :meth:`scratch` in between leaves it alone.
         """
-        if q is not None:
-            pin.forwardKinematics(self.model, self.data, q)
-        oMi = self.data.oMi.tolist()  # 4x faster than indexing data.oMi
+        data = self._thread_data("kinematics")
+        pin.computeJointJacobians(self.model, data, q)
+        return data
+
+    def part_placements(
+        self, q: np.ndarray | None = None, data: pin.Data | None = None
+    ) -> list[pin.SE3]:
+        """``oMi`` of every part, in :attr:`parts` order, at ``q`` or from ``data``.
+
+        Copies, not views into the data (0.5 us a part).
+        """
+        if data is None:
+            if q is None:
+                raise TypeError("part_placements needs q or data")
+            data = self.scratch(q)
+        oMi = data.oMi.tolist()  # 4x faster than indexing data.oMi
         base = self.base_placement
         return [oMi[p.joint_id].copy() if p.joint_id else base.copy() for p in self.parts]
 
-    def joint_placements(
-        self, joint_ids: np.ndarray | None = None, data: pin.Data | None = None
-    ) -> list[pin.SE3]:
-        """``oMi`` of joints ``joint_ids`` (default all) at :meth:`forward`'s q, as copies.
+    def joint_placements(self, joint_ids: np.ndarray | None, data: pin.Data) -> list[pin.SE3]:
+        """``oMi`` of joints ``joint_ids`` (None: all) in ``data``, as copies.
 
-        Joint 0 stands for the fixed base's placement. ``data``: another
-        ``pin.Data`` after ``pin.forwardKinematics`` (:meth:`scratch`).
+        Joint 0 stands for the fixed base's placement. ``data``: after
+        ``pin.forwardKinematics`` (:meth:`scratch`, :meth:`kinematics`).
         """
-        oMi = (self.data if data is None else data).oMi.tolist()
+        oMi = data.oMi.tolist()
         oMi[0] = self.base_placement
         ids = range(len(oMi)) if joint_ids is None else np.asarray(joint_ids).tolist()
         return [oMi[j].copy() for j in ids]

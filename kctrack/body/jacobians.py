@@ -19,7 +19,7 @@ class BodyJacobians:
     """The Jacobian half of :class:`~kctrack.body.body.Body` (module docstring)."""
 
     model: pin.Model
-    data: pin.Data
+    _jacobian_width: int
     parts: tuple[Part, ...]
     mimics: tuple[MimicCoupling, ...]
     nv: int
@@ -32,8 +32,7 @@ class BodyJacobians:
     def _support_of(self, joint_ids: Sequence[int], columns: np.ndarray | None) -> np.ndarray:
         """The WORLD Jacobians' nonzero pattern of ``joint_ids`` at a seeded random pose.
 
-        A generic pose, where no column vanishes by accident; computed in a
-        ``pin.Data`` of its own, so :attr:`data` keeps the last :meth:`forward`.
+        A generic pose, where no column vanishes by accident.
         """
         data = self.model.createData()
         q = self.random_configuration(np.random.default_rng(0))
@@ -56,7 +55,7 @@ class BodyJacobians:
         mimic joints itself (its ``data.J`` then spans the extended tangent,
         not ``nv`` columns).
         """
-        if self.data.J.shape[1] != self.nv:
+        if self._jacobian_width != self.nv:
             return None
         ids = [p.joint_id for p in self.parts] if joint_ids is None else list(joint_ids)
         mask = np.zeros((len(ids), self.nv))
@@ -66,31 +65,29 @@ class BodyJacobians:
                 mask[k, joint.idx_v : joint.idx_v + joint.nv] = 1.0
         return mask
 
-    def part_jacobians(self) -> np.ndarray:
+    def part_jacobians(self, data: pin.Data) -> np.ndarray:
         """WORLD-frame joint Jacobians of every part, shape ``(n_parts, 6, nv)``.
 
         Row order is Pinocchio's: linear velocity of the point at the world
-        origin, then angular velocity. Requires :meth:`forward` first.
+        origin, then angular velocity. ``data``: after
+        ``pin.computeJointJacobians`` (:meth:`~kctrack.body.body.Body.kinematics`).
         """
-        return self._world_jacobians([p.joint_id for p in self.parts], self._jacobian_columns)
+        parts = [p.joint_id for p in self.parts]
+        return self._world_jacobians(parts, self._jacobian_columns, data)
 
-    def joint_jacobians(
-        self, joint_ids: np.ndarray | None = None, data: pin.Data | None = None
-    ) -> np.ndarray:
+    def joint_jacobians(self, joint_ids: np.ndarray | None, data: pin.Data) -> np.ndarray:
         """WORLD-frame Jacobians of joints ``joint_ids`` (default all), ``(n, 6, nv)``.
 
         As :meth:`part_jacobians`, for any of Pinocchio's joints (keypoints may
-        sit on joints that carry no geometry; joint 0 gives zeros). Requires
-        :meth:`forward` first, or ``data`` after ``pin.computeJointJacobians``.
+        sit on joints that carry no geometry; joint 0 gives zeros).
         """
         ids = np.arange(self.model.njoints) if joint_ids is None else np.asarray(joint_ids)
         columns = None if self._joint_columns is None else self._joint_columns[ids]
         return self._world_jacobians(ids.tolist(), columns, data)
 
     def _world_jacobians(
-        self, joint_ids: Sequence[int], columns: np.ndarray | None, data: pin.Data | None = None
+        self, joint_ids: Sequence[int], columns: np.ndarray | None, data: pin.Data
     ) -> np.ndarray:
-        data = self.data if data is None else data
         if columns is not None:
             # getJointJacobian(WORLD) of joint i is data.J on the columns that support i
             out = data.J[None] * columns[:, None, :]

@@ -163,9 +163,9 @@ def _pose_jacobian(
     chain; zero where the keypoint is behind its camera.
     """
     joints = np.unique(kps.joint)
-    body.forward(q)
-    R, t = placements_arrays(body.joint_placements(joints))
-    J = body.joint_jacobians(joints)
+    data = body.kinematics(q)
+    R, t = placements_arrays(body.joint_placements(joints, data))
+    J = body.joint_jacobians(joints, data)
     rows = np.searchsorted(joints, kps.joint[im.rows])
     points = residuals_and_blocks(R, t, rows, kps.local[im.rows], im.camera, rig, im.target)
     out = -np.einsum("nij,njv->niv", points.B, J[rows])

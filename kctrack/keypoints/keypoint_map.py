@@ -96,7 +96,7 @@ class BodyKeypoints:
         return len(self.joint)
 
     def world_points(self, body: Body, q: np.ndarray) -> np.ndarray:
-        """The keypoints' world positions (K, 3) [m] at ``q`` (``body.data`` left alone)."""
+        """The keypoints' world positions (K, 3) [m] at ``q``."""
         R, t = placements_arrays(body.joint_placements(self.joint, body.scratch(q)))
         return np.einsum("kij,kj->ki", R, self.local) + t
 

@@ -1,8 +1,9 @@
 """A configuration snapshot: forward kinematics at ``q`` once, then placements and Jacobians.
 
 Every term of a frame's objective reads the same snapshot (pink's
-``Configuration``), so the body's Pinocchio data is touched once per
-evaluated configuration, whatever the number of terms.
+``Configuration``), so kinematics run once per evaluated configuration,
+whatever the number of terms, on a ``pin.Data`` the body hands this thread
+(:meth:`kctrack.body.body.Body.kinematics`); the snapshot owns copies.
 """
 
 from __future__ import annotations
@@ -28,14 +29,14 @@ class Configuration:
     ) -> None:
         self.q = np.array(q, dtype=float)
         self.q.flags.writeable = False
-        body.forward(self.q)
+        data = body.kinematics(self.q)  # this thread's; everything below is copied out
         if parts:
-            self.part_R, self.part_t = placements_arrays(body.part_placements())
-            self.part_J = body.part_jacobians()
+            self.part_R, self.part_t = placements_arrays(body.part_placements(data=data))
+            self.part_J = body.part_jacobians(data)
         self.joints = joints
         if joints is not None:
-            self.joint_R, self.joint_t = placements_arrays(body.joint_placements(joints))
-            self.joint_J = body.joint_jacobians(joints)
+            self.joint_R, self.joint_t = placements_arrays(body.joint_placements(joints, data))
+            self.joint_J = body.joint_jacobians(joints, data)
 
     def joint_rows(self, joint_ids: np.ndarray) -> np.ndarray:
         """Rows of ``joint_R``, ``joint_t``, ``joint_J`` holding joints ``joint_ids``."""

@@ -93,8 +93,8 @@ def find_lost(
 
 def moving_coordinates(body: Body, kp: BodyKeypoints, q: np.ndarray) -> np.ndarray:
     """``(K, nv)`` mask: which tangent coordinates move each keypoint's position at ``q``."""
-    body.forward(q)
-    J = body.joint_jacobians(kp.joint)  # (K, 6, nv) WORLD: origin velocity, then angular
+    # (K, 6, nv) WORLD: the origin's velocity, then the angular one
+    J = body.joint_jacobians(kp.joint, body.kinematics(q))
     world = kp.world_points(body, q)
     v = J[:, :3] + np.cross(J[:, 3:], world[:, :, None], axisa=1, axisb=1, axisc=1)
     return np.linalg.norm(v, axis=1) > 1e-9

@@ -261,12 +261,12 @@ class Tracker:
 
     def _linear(self, frame: int, pts: _Points, pinned: np.ndarray) -> FrameResult:
         q, body = self.q, self.body
-        body.forward(q)
-        R, t = placements_arrays(body.part_placements())
+        data = body.kinematics(q)
+        R, t = placements_arrays(body.part_placements(data=data))
         points = residuals_and_blocks(
             R, t, pts.part, pts.local, pts.camera, self._packed_rig, pts.target
         )
-        valid, B, J = points.valid, points.B, body.part_jacobians()
+        valid, B, J = points.valid, points.B, body.part_jacobians(data)
         ne = normal_equations(B, pts.part, J, pts.displacement, pts.weight * valid, True)
         delta = self._solve(ne.H, ne.g, q, pinned)
         q_next = self.body.clip(self.body.integrate(q, delta))

@@ -65,7 +65,7 @@ class FloorContact:
             )
         self.joints = np.array([body.parts[k].joint_id for k in self.parts], dtype=int)
         self.size = int(sum(min(POINTS_PER_FOOT, len(p)) for p in self.points))
-        self._data = body.model.createData()  # kinematics of its own: body.data is left alone
+        self._data = body.model.createData()  # kinematics of its own
         depth = self.violation(reference)
         if depth > MISMATCH:
             lowest = self.height - depth
