@@ -2,6 +2,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from kctrack import Body
@@ -74,3 +75,23 @@ def fused_sequence(body: Body, frames: int, seed: int = 4):
         body, sim.rig, sim.qs, kmap, np.random.default_rng(1), DetectorSettings(distractor=False)
     )
     return sim, kmap.on_body(body), DetectionFolders(det)
+
+
+@pytest.fixture(scope="module")
+def keypoint_sequence(tmp_path_factory):
+    """The bundled human, 8 frames, exact displacements and exact keypoints (+ a distractor)."""
+    from kctrack.keypoints.keypoint_map import named_map
+    from kctrack.simulate.keypoints import DetectorSettings, simulate_detections, write_detections
+    from kctrack.simulate.sequence import SimulationSettings, simulate, write_simulation
+
+    body = Body.from_urdf(body_urdf("human"))
+    out = tmp_path_factory.mktemp("kp")
+    sim = simulate(body, SimulationSettings(frames=8, seed=3))
+    paths = write_simulation(out, body, sim)
+    kmap = named_map("COCO_133", body)
+    rng = np.random.default_rng(0)
+    det = simulate_detections(
+        body, sim.rig, sim.qs, kmap, rng, DetectorSettings(noise=0.0, missing=0.1, junk=0.0)
+    )
+    write_detections(out / "pose", sim.rig, det)
+    return out, paths

@@ -7,8 +7,13 @@ import pytest
 from conftest import load_body
 from keypoint_cases import rig3, sides_mixed_up, standing
 
+from kctrack import Body, read_pose_csv
+from kctrack.cli import main
+from kctrack.data import body_urdf
+from kctrack.evaluation import pose_errors
 from kctrack.fitting.scale import BodyScaling, fit_scale
 from kctrack.fitting.start_pose import fit_start_pose
+from kctrack.io.keypoint_map import read_keypoint_map
 from kctrack.keypoints.keypoint_map import named_map
 from kctrack.simulate.keypoints import DetectorSettings, simulate_detections
 
@@ -125,3 +130,35 @@ def test_the_size_fit_leaves_the_body_it_fits_alone(body_cache):
         np.testing.assert_allclose(
             fit.body.model.jointPlacements[int(j)].translation, fit.factors[g] * t
         )
+
+
+def test_init_and_scale_commands_write_their_files(tmp_path, keypoint_sequence):
+    seq, paths = keypoint_sequence
+    common = [
+        "--urdf",
+        "human",
+        "--cameras",
+        str(paths["calibration"]),
+        "--keypoints",
+        str(seq / "pose"),
+        "--keypoint-map",
+        "COCO_133",
+    ]
+    assert main(["init", *common, "--frame", "2", "--out", str(tmp_path / "start.csv")]) == 0
+    body = Body.from_urdf(body_urdf("human"))
+    start = read_pose_csv(tmp_path / "start.csv", body)
+    truth = read_pose_csv(paths["truth"], body)
+    assert list(start.frames) == [2]
+    assert pose_errors(truth, start).base_position.max() < 1e-6
+    assert main(["scale", *common, "--out", str(tmp_path / "subject.urdf")]) == 0
+    subject = Body.from_urdf(tmp_path / "subject.urdf")
+    assert subject.joint_names == body.joint_names
+    np.testing.assert_allclose(subject.lower, body.lower)
+    # the data are of the unscaled body: every factor comes back 1
+    for a, b in zip(subject.model.jointPlacements, body.model.jointPlacements, strict=True):
+        np.testing.assert_allclose(a.translation, b.translation, atol=2e-3)
+    # beside it, the keypoints where the fit placed them: on exact data, at their landmarks
+    placed = read_keypoint_map(tmp_path / "subject.keypoints.toml").on_body(subject)
+    bundled = named_map("COCO_133", subject).on_body(subject)
+    assert placed.map.names == bundled.map.names
+    np.testing.assert_allclose(placed.local, bundled.local, atol=2e-3)

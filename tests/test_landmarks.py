@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from conftest import load_body
-from test_keypoints import rig3, standing
+from keypoint_cases import rig3, standing
 
 from kctrack.fitting.landmarks import fitted_map, offset_jacobian, offset_spread
 from kctrack.fitting.scale import BodyScaling, fit_scale
