@@ -6,7 +6,8 @@ The factors are fitted to several images of a trial (a static one is
 typical): each image's pose starts from :mod:`kctrack.fitting.start_pose`,
 then the log-factors and every image's pose are refined together by
 Gauss-Newton (Levenberg-Marquardt) on the robust (Cauchy) reprojection
-residuals, the Jacobian by central differences on the manifold, under a
+residuals, with analytic Jacobians (the poses' on the manifold, the
+factors' through the chain, :meth:`BodyScaling.point_jacobian`), under a
 weak prior :math:`\log s_g \sim N(\overline{\log s}, 0.15^2)`
 that keeps segments no keypoint delimits (a lumbar split) with the rest.
 Each image's pose carries the start fit's rest-pose prior
@@ -152,15 +153,26 @@ def _residuals(
     return np.concatenate(out)
 
 
-def _pose_jacobian(
-    body: Body, kps: BodyKeypoints, rig: PackedRig, q: np.ndarray, im: _Image
-) -> np.ndarray:
-    r"""``(2M, nv)``: an image's residuals per tangent step of its pose.
+def _image_jacobians(
+    body: Body,
+    scaling: BodyScaling,
+    kp: BodyKeypoints,
+    kps: BodyKeypoints,
+    rig: PackedRig,
+    q: np.ndarray,
+    im: _Image,
+    s: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""``(2M, nv)`` and ``(2M, G)``: an image's residuals per step of its pose and log-factor.
 
-    The residual is :math:`x - \pi(X)`, so its Jacobian is :math:`-B\, J`
+    The residual is :math:`x - \pi(X)`, so its Jacobians are :math:`-B\, J`
     with :math:`B = C^c W(X)` (eqs. 7-8, :func:`residuals_and_blocks`) and
     :math:`J` the WORLD Jacobian of the keypoint's joint, the tracker's
-    chain; zero where the keypoint is behind its camera.
+    chain, and :math:`-C^c\, \partial X / \partial \log s`
+    (:meth:`BodyScaling.point_jacobian`; :math:`C^c` is the first three
+    columns of :math:`B`). ``kp``: the keypoints before scaling, ``kps`` at
+    the factors ``s`` with their offsets, ``body`` placed at ``s``; zero
+    where the keypoint is behind its camera.
     """
     joints = np.unique(kps.joint)
     data = body.kinematics(q)
@@ -168,9 +180,11 @@ def _pose_jacobian(
     J = body.joint_jacobians(joints, data)
     rows = np.searchsorted(joints, kps.joint[im.rows])
     points = residuals_and_blocks(R, t, rows, kps.local[im.rows], im.camera, rig, im.target)
-    out = -np.einsum("nij,njv->niv", points.B, J[rows])
-    out[~points.valid] = 0.0
-    return out.reshape(-1, body.nv)
+    pose = -np.einsum("nij,njv->niv", points.B, J[rows])
+    dX = scaling.point_jacobian(body, data, kp.joint[im.rows], kp.local[im.rows], s)
+    factors = -np.einsum("nij,njg->nig", points.B[:, :, :3], dX)
+    pose[~points.valid], factors[~points.valid] = 0.0, 0.0
+    return pose.reshape(-1, body.nv), factors.reshape(-1, len(s))
 
 
 def _cost(
@@ -245,7 +259,6 @@ def fit_scale(
     C = np.eye(n) - 1.0 / n  # log s minus its mean, for the prior
     conf = np.concatenate([im.weight for im in images])
     rest = rest_prior(body).gaussian
-    h = 1e-5
     information: np.ndarray | None = None  # the factors' last Gauss-Newton matrix
     spread = LANDMARK_STD
     D = mirror_difference(body, kp)
@@ -266,15 +279,8 @@ def fit_scale(
 
             w = np.repeat(conf * robust_weights(norms, 4.0 * sigma, "cauchy"), 2) / sigma**2
             r = r2.ravel()
-            # the Jacobian: the factors by central differences, the offsets' and each image's
-            # pose's analytic
+            # the Jacobian, analytic: the factors', the offsets' and each image's pose's
             J = np.zeros((len(r), n + m + nv * len(poses)))
-            for g in range(n if fit_s else 0):
-                e = np.zeros(n)
-                e[g] = h
-                plus = _residuals(body, scaling, kp, packed, log_s + e, poses, images, delta)
-                minus = _residuals(body, scaling, kp, packed, log_s - e, poses, images, delta)
-                J[:, g] = (plus - minus).ravel() / (2 * h)
             start = 0
             kps = with_offsets(_scaled(body, scaling, kp, log_s), delta)  # shared by the poses
             image_rows = []
@@ -287,9 +293,12 @@ def fit_scale(
                     for a in range(3):
                         J[u, n + 3 * im.rows + a] = dx[:, 0, a]
                         J[u + 1, n + 3 * im.rows + a] = dx[:, 1, a]
-                J[rows, n + m + i * nv : n + m + (i + 1) * nv] = _pose_jacobian(
-                    body, kps, packed, q, im
+                pose, factors = _image_jacobians(
+                    body, scaling, kp, kps, packed, q, im, np.exp(log_s)
                 )
+                J[rows, n + m + i * nv : n + m + (i + 1) * nv] = pose
+                if fit_s:
+                    J[rows, :n] = factors
                 start += len(im.rows)
             A = _normal_matrix(J, w, n + m, nv, image_rows)
             b = -J.T @ (w * r)

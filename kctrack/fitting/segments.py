@@ -42,7 +42,8 @@ class BodyScaling:
     ``link_group`` per Pinocchio joint the groups whose mean factor scales
     the geometry and keypoint offsets of its part; ``links`` per group the
     link its segment lies on (the parent's, side removed: ``femur`` for
-    ``knee_angle``), what a person calls the segment.
+    ``knee_angle``), what a person calls the segment; ``chains`` which of
+    the ``joints`` each Pinocchio joint hangs from.
     """
 
     names: list[str]
@@ -51,6 +52,8 @@ class BodyScaling:
     t0: np.ndarray
     link_groups: list[list[int]]
     links: list[str]
+    #: ``(njoints, n)``: 1 where joint ``joints[a]`` is on the chain from the root to joint j
+    chains: np.ndarray
 
     @classmethod
     def of(cls, body: Body) -> BodyScaling:
@@ -88,7 +91,14 @@ class BodyScaling:
             parent = model.parents[joints[groups.index(g)]]
             on = [f.name for f in model.frames if f.type == pin.BODY and f.parentJoint == parent]
             links.append(segment_group(on[0]) if on else names[g])
-        return cls(names, np.array(joints), np.array(groups), np.array(t0), link_groups, links)
+        chains = np.zeros((model.njoints, len(joints)))
+        for j in range(model.njoints):
+            for a in model.supports[j]:
+                if a in joints:
+                    chains[j, joints.index(a)] = 1.0
+        return cls(
+            names, np.array(joints), np.array(groups), np.array(t0), link_groups, links, chains
+        )
 
     @functools.cached_property
     def _averaging(self) -> tuple[np.ndarray, np.ndarray]:
@@ -139,6 +149,36 @@ class BodyScaling:
             elif frame.type == pin.FIXED_JOINT:
                 joint[frame.name] = float(link_f[frame.parentJoint])
         return joint, link
+
+    def point_jacobian(
+        self, body: Body, data: pin.Data, joint: np.ndarray, local: np.ndarray, s: np.ndarray
+    ) -> np.ndarray:
+        r"""``(N, 3, G)``: :math:`\partial X / \partial \log s`, points on the body per log-factor.
+
+        A point fixed on joint :math:`j` at :math:`f_j(s)\, p + \delta` (``local`` =
+        :math:`p`, before its part's factor :math:`f_j`, :meth:`link_factors`)
+        sits at :math:`X = {}^oM_j (f_j\, p + \delta)`. Each scaled joint
+        :math:`a` on the chain from the root to :math:`j` shifts everything
+        after it by :math:`{}^oR_{\lambda(a)}\, s_{g(a)} t^0_a` per unit
+        :math:`\log s_{g(a)}` (its origin's offset in the parent's frame is
+        :math:`s_g t^0_a`), and the part's own factor moves the point by
+        :math:`{}^oR_j\, p\, \partial f_j / \partial \log s`. ``data``: the
+        kinematics of ``body`` placed at ``s`` (:meth:`place`).
+        """
+        model, G = body.model, len(self.names)
+        oMi = data.oMi.tolist()
+        joint = np.asarray(joint, dtype=int)
+        parents = [model.parents[int(a)] for a in self.joints]
+        # each scaled joint's shift of all after it, per unit of its group's log-factor
+        shift = np.array([oMi[p].rotation @ (s[g] * t) for p, g, t in
+                          zip(parents, self.group, self.t0, strict=True)])  # fmt: skip
+        chain = self.chains[joint]  # (N, n): the scaled joints from the root to j
+        out = np.einsum("na,ai,ag->nig", chain, shift, np.eye(G)[self.group])
+        M, alone = self._averaging
+        f = self.link_factors(s)
+        dlog_f = np.where(alone[joint, None], f[joint, None] / G, M[joint] * s)
+        R = np.array([oMi[j].rotation for j in joint.tolist()]).reshape(-1, 3, 3)
+        return out + np.einsum("nij,nj,ng->nig", R, np.asarray(local, float), dlog_f)
 
     def keypoints(self, kp: BodyKeypoints, s: np.ndarray) -> BodyKeypoints:
         """``kp`` with each offset scaled by its part's factor."""
