@@ -87,13 +87,13 @@ def _main(argv: Sequence[str] | None) -> int:
     warnings.showwarning = _one_line_warning
     try:
         args = build_parser().parse_args(argv)
-        from kctrack.commands.common import blas_threads
         from kctrack.exceptions import KctrackError
         from kctrack.out_lock import interrupted
+        from kctrack.solver.blas import limited_blas
 
         try:
             try:
-                with blas_threads():
+                with limited_blas():  # the whole command, workers included
                     return args.func(args)
             except Exception:
                 if interrupted():  # whatever a library made of the interruption

@@ -157,21 +157,6 @@ def frame_count(text: str) -> int:
     return value
 
 
-@contextmanager
-def blas_threads() -> Iterator[None]:
-    """BLAS on one thread (``KCTRACK_BLAS_THREADS`` to change) inside the block.
-
-    The tracker's dense algebra is small (tens of unknowns) and runs beside
-    numba and Embree: a BLAS thread per core only adds contention
-    (``benchmarks/blas_threads.py`` measures it).
-    """
-    from threadpoolctl import threadpool_limits
-
-    n = int(os.environ.get("KCTRACK_BLAS_THREADS", "1"))
-    with threadpool_limits(limits=n if n > 0 else None, user_api="blas"):
-        yield
-
-
 class Progress:
     """Progress of a long run on stderr: a bar on a terminal, else a plain line every ~10 %."""
 

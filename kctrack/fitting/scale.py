@@ -56,6 +56,7 @@ from kctrack.keypoints.selection import projected_keypoints
 from kctrack.keypoints.visibility import KeypointVisibility
 from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 from kctrack.motion.point_velocity import placements_arrays
+from kctrack.solver.blas import one_blas_thread
 from kctrack.solver.robust import robust_cost, robust_weights, scale_from_median
 from kctrack.solver.terms.keypoints import MIN_SCALE
 from kctrack.solver.terms.rest_pose import rest_prior, rest_weight
@@ -227,6 +228,7 @@ def _normal_matrix(
     return A
 
 
+@one_blas_thread
 def fit_scale(
     body: Body,
     rig: Rig,

@@ -58,6 +58,7 @@ from kctrack.keypoints.selection import (
 )
 from kctrack.keypoints.triangulation import reprojection_errors, triangulate
 from kctrack.motion.fused_kernels import PackedRig
+from kctrack.solver.blas import one_blas_thread
 from kctrack.solver.gauss_newton import LoopSettings, Objective, minimize
 from kctrack.solver.qp import LimitedStep
 from kctrack.solver.robust import robust_cost, scale_from_median
@@ -280,6 +281,7 @@ def _inliers(
     return weighed_by_size(rig, kept, points), points
 
 
+@one_blas_thread
 def fit_start_pose(
     body: Body,
     rig: Rig,

@@ -15,6 +15,7 @@ from kctrack.io.observations import Observations
 from kctrack.io.openpose import KeypointFolders
 from kctrack.io.pose_table import PoseTable
 from kctrack.keypoints.keypoint_map import BodyKeypoints
+from kctrack.solver.blas import one_blas_thread
 from kctrack.tracking.evidence import held_to_constraints, held_to_evidence
 from kctrack.tracking.frame_result import FrameResult
 from kctrack.tracking.frames import Frame, TableFrames, track_frames
@@ -218,6 +219,7 @@ class FusedSteps:
         return self._held(self.smoother.flush())
 
 
+@one_blas_thread
 def track_sequence(
     body: Body,
     rig: Rig,

@@ -32,6 +32,7 @@ from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 from kctrack.motion.pixel_jacobian import normal_equations
 from kctrack.motion.point_velocity import placements_arrays
+from kctrack.solver.blas import one_blas_thread
 from kctrack.solver.constraints import build_constraints
 from kctrack.solver.gauss_newton import FEASIBLE, LoopSettings, Objective, minimize
 from kctrack.solver.manifold_gaussian import ManifoldGaussian
@@ -191,6 +192,7 @@ class Tracker:
         return rows, hits.part[rows], np.take(hits.local, rows, axis=0)
 
     # ----------------------------------------------------------------- step
+    @one_blas_thread
     def step(
         self,
         frame: int,
