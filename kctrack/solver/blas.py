@@ -1,14 +1,15 @@
 """Dense linear algebra on one BLAS thread while kctrack computes (``KCTRACK_BLAS_THREADS``).
 
 The solver's matrices are small (tens of unknowns), and a BLAS thread per
-core only adds its wake-ups and contention beside numba, Embree and
-OpenCV's threads. On a 2-core AMD EPYC the fused step of
-``benchmarks/fusion.py``, called through the Python API, spent 3.0 of its
-7.8 s in 1,203 Cholesky inverses of 48 x 48 matrices with OpenBLAS's
-default threads; on one thread the whole step took 3.2 s (cProfile, 150
-frames, one-off). The command line has limited BLAS this way since it
-began (``benchmarks/blas_threads.py``); :func:`one_blas_thread` does it
-for the Python API's entry points too (:class:`~kctrack.tracking.tracker.Tracker`'s
+core only adds its wake-ups and contention when the cores are busy (numba,
+Embree and OpenCV's threads, another process). On a 2-core AMD EPYC the
+fused step of ``benchmarks/fusion.py``'s scene, called through the Python
+API, took a median 13.1 / 13.8 ms with OpenBLAS's default threads and 14.2
+/ 11.7 ms on one, alone on the machine; beside two busy processes 33.9 /
+26.4 ms against 12.6 / 21.4 (one-off, 150 frames, two rounds each). The
+command line has limited BLAS this way since it began
+(``benchmarks/blas_threads.py``); :func:`one_blas_thread` does it for the
+Python API's entry points too (:class:`~kctrack.tracking.tracker.Tracker`'s
 steps, :func:`~kctrack.tracking.sequence.track_sequence`, the start and
 size fits), and only while they run: the caller's own numpy keeps its threads.
 
