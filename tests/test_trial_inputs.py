@@ -282,3 +282,29 @@ def test_overlays_are_written_whole_or_not_at_all(tmp_path, capsys, overlays):
         while capture.read()[0]:
             count += 1
         assert count == IMAGES
+
+
+def test_keypoints_seen_along_one_line_are_said_with_their_cameras():
+    """Two cameras facing each other across a wrist: its depth along their line is unmeasured.
+
+    A third camera off that line measures it; a keypoint only one camera
+    detects counts for nothing.
+    """
+    from kctrack.camera import Camera, Rig
+    from kctrack.trial.inputs import NARROW_DEG, depth_warning
+
+    def camera(name: str, eye: list[float]) -> Camera:
+        return Camera.look_at(name, np.array(eye), np.array([0.0, 0.0, 1.0]))
+
+    facing = Rig([camera("cam_a", [3.0, 0.0, 1.0]), camera("cam_b", [-3.0, 0.3, 1.0])])
+    wrist = np.array([0.0, 0.0, 1.0])  # on the line between them, 5.7 deg off it
+    hip = np.array([0.0, 1.5, 1.0])  # 1.5 m aside: the rays cross at 48 deg
+    points = np.tile(np.array([wrist, hip]), (10, 1, 1))  # (F, K, 3)
+    detected = np.ones((10, 2, 2), bool)
+    message = depth_warning(facing, ["RWrist", "RHip"], points, detected)
+    assert message is not None and "(cam_a and cam_b)" in message and "RWrist 100 %" in message
+    assert "RHip" not in message and f"{NARROW_DEG:g} deg" in message
+    detected[:, 1, 0] = False  # cam_b never detects the wrist: no pair to judge it by
+    assert depth_warning(facing, ["RWrist", "RHip"], points, detected) is None
+    third = Rig([*facing.cameras, camera("cam_c", [0.0, -3.0, 1.0])])
+    assert depth_warning(third, ["RWrist", "RHip"], points, np.ones((10, 3, 2), bool)) is None

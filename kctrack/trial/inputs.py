@@ -23,6 +23,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from kctrack.camera.rig import Rig
 from kctrack.io.openpose import KeypointFolders, read_openpose_raw, unusable
 from kctrack.keypoints.keypoint_map import KeypointMap, skeleton_name
@@ -181,6 +183,81 @@ def image_warnings(
     if last > dets:
         warnings.append(f"{span(dets + 1, last)}: no keypoint files, tracked on displacements only")
     return warnings
+
+
+#: the widest angle [deg] between two detecting cameras' rays below which depth is said
+NARROW_DEG = 20.0
+#: the share of images a keypoint must be so seen in to be named
+NARROW_SHARE = 0.1
+
+
+def depth_warning(
+    rig: Rig, names: list[str], points: np.ndarray, detected: np.ndarray
+) -> str | None:
+    """The keypoints that the cameras detecting them see along nearly one line, or None.
+
+    ``points`` (F, K, 3) [m, world] the tracked keypoints, ``detected`` (F,
+    C, K) which camera's detection each image's fit used. Only cameras off a
+    keypoint's line of sight measure its depth along it: where the widest
+    angle between two detecting cameras' rays is under :data:`NARROW_DEG`,
+    triangulation's error along the line is three times or more the error
+    across, and the body may slide along it (on the shared trial's cam_02
+    and cam_04 alone the right wrist, 10-14 deg there, ends up to half a
+    metre off). Named: keypoints so seen in more than :data:`NARROW_SHARE`
+    of the images, with the pair of cameras most often the widest.
+    """
+    C = len(rig)
+    if C < 2 or not len(points):
+        return None
+    eyes = np.array([c.center for c in rig])
+    rays = points[:, None] - eyes[None, :, None]  # (F, C, K, 3)
+    rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
+    pairs = [(a, b) for a in range(C) for b in range(a + 1, C)]
+    sines = np.stack(
+        [
+            np.where(
+                detected[:, a] & detected[:, b],
+                np.linalg.norm(np.cross(rays[:, a], rays[:, b]), axis=-1),
+                -1.0,
+            )
+            for a, b in pairs
+        ]
+    )  # (pairs, F, K); -1 where not both detected
+    widest, which = sines.max(axis=0), sines.argmax(axis=0)
+    seen = widest >= 0.0
+    narrow = seen & (widest < np.sin(np.radians(NARROW_DEG)))
+    share = narrow.sum(axis=0) / np.maximum(seen.sum(axis=0), 1)
+    named = sorted(np.flatnonzero(share > NARROW_SHARE), key=lambda k: -share[k])
+    if not named:
+        return None
+    pair = {}
+    for k in named:
+        a, b = pairs[int(np.bincount(which[narrow[:, k], k]).argmax())]
+        pair[k] = f"{rig.cameras[a].name} and {rig.cameras[b].name}"
+    shown = [f"{names[k]} {100 * share[k]:.0f} %" for k in named[:5]]
+    more = f" and {len(named) - 5} more" if len(named) > 5 else ""
+    by = sorted(set(pair.values()))
+    return (
+        f"depth hardly measured where the cameras detecting a keypoint see it within "
+        f"{NARROW_DEG:g} deg of one line ({' / '.join(by)}), in this share of its images: "
+        f"{', '.join(shown)}{more}; the body may slide along those lines there, and a "
+        "camera off them would measure it"
+    )
+
+
+def seen_keypoints(
+    results: list, body: object, kp: object, cameras: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The tracked keypoints ``(F, K, 3)`` of steps' ``results`` and the detections used.
+
+    ``detected`` ``(F, C, K)``: which camera's detection of each keypoint the
+    step's keypoint update used (:class:`~kctrack.tracking.frame_result.FrameResult`).
+    """
+    points = np.array([kp.world_points(body, r.q) for r in results]).reshape(-1, len(kp), 3)
+    detected = np.zeros((len(results), cameras, len(kp)), bool)
+    for f, r in enumerate(results):
+        detected[f, r.keypoint_camera, r.keypoint_index] = True
+    return points, detected
 
 
 @dataclass

@@ -65,7 +65,9 @@ from kctrack.trial.frame_loop import VideoFrames, image_news, say
 from kctrack.trial.inputs import (
     Used,
     check_inputs,
+    depth_warning,
     image_warnings,
+    seen_keypoints,
     skeleton_of,
     span,
     survey_detections,
@@ -371,6 +373,9 @@ def _run_trial(
     sides = sides_exchanged_message(results, rig.names)
     if sides is not None:
         say(sides)
+    depth = depth_warning(rig, list(kp.map.names), *seen_keypoints(results, body, kp, len(rig)))
+    if depth is not None:
+        say(f"warning: {depth}")
     detected = [
         sum(start <= f + shifts[k] <= end for f in survey.frames[k]) for k in range(len(rig))
     ]
