@@ -129,6 +129,8 @@ def run(args: argparse.Namespace) -> int:
         smooth=args.smooth,
     )
     _warn_after(seq, options, rig)
+    if kp is not None:
+        _warn_depth(seq, body, kp, rig)
     if args.fit:
         seq.table.extra |= fit_columns(seq, rig.names)
     with outputs():
@@ -239,6 +241,15 @@ def _warn_after(seq, options, rig) -> None:  # noqa: ANN001
             "limit; their steps were line-searched and used",
             file=sys.stderr,
         )
+
+
+def _warn_depth(seq, body, kp, rig) -> None:  # noqa: ANN001
+    """The keypoints the cameras detecting them see along nearly one line (``run`` says it too)."""
+    from kctrack.trial.inputs import depth_warning, seen_keypoints
+
+    line = depth_warning(rig, list(kp.map.names), *seen_keypoints(seq.results, body, kp, len(rig)))
+    if line is not None:
+        print(f"kctrack: warning: {line}", file=sys.stderr)
 
 
 def _options(args: argparse.Namespace):  # noqa: ANN202
