@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_info, threadpool_limits
 
+from kctrack.exceptions import SettingsError
 from kctrack.solver.blas import limited_blas, one_blas_thread
 
 
@@ -42,6 +43,20 @@ def test_the_environment_sets_the_limit_and_zero_leaves_blas_alone(two_threads, 
     monkeypatch.setenv("KCTRACK_BLAS_THREADS", "2")
     with limited_blas():
         assert set(_threads()) == {2}
+    monkeypatch.setenv("KCTRACK_BLAS_THREADS", "two")
+    with pytest.raises(SettingsError, match="whole number"), limited_blas():
+        pass
+
+
+def test_a_bad_setting_is_one_line_from_the_command_line(tmp_path, monkeypatch, capsys):
+    from kctrack.cli import main
+
+    monkeypatch.setenv("KCTRACK_BLAS_THREADS", "-1")
+    out = tmp_path / "sim"
+    assert main(["simulate", "--urdf", "human", "--frames", "2", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "KCTRACK_BLAS_THREADS must be a whole number >= 0, got '-1'" in err
+    assert "Traceback" not in err and not out.exists()
 
 
 def test_a_tracker_step_runs_on_one_thread(two_threads, body_cache, monkeypatch):

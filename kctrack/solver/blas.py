@@ -26,6 +26,8 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import ParamSpec, TypeVar
 
+from kctrack.exceptions import SettingsError
+
 P = ParamSpec("P")
 R = TypeVar("R")
 
@@ -49,7 +51,10 @@ def _controller() -> object:
 
 def blas_thread_limit() -> int | None:
     """``KCTRACK_BLAS_THREADS`` (default 1); None for no limit (0)."""
-    n = int(os.environ.get("KCTRACK_BLAS_THREADS", "1"))
+    text = os.environ.get("KCTRACK_BLAS_THREADS", "1")
+    if not text.strip().isdigit():
+        raise SettingsError(f"KCTRACK_BLAS_THREADS must be a whole number >= 0, got {text!r}")
+    n = int(text)
     return n if n > 0 else None
 
 
