@@ -70,6 +70,8 @@ def read_frames(
     params = [] if threads is None else [cv2.CAP_PROP_N_THREADS, max(int(threads), 1)]
     with silenced_stderr():
         capture = cv2.VideoCapture(str(source), cv2.CAP_ANY, params)
+        if not capture.isOpened() and params:  # a backend that takes no thread count
+            capture = cv2.VideoCapture(str(source))
     if not capture.isOpened():
         raise InputError("cannot open as a video", source)
     try:

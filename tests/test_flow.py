@@ -248,3 +248,28 @@ def test_lucas_kanade_at_the_body_pixels_against_dis_and_the_truth():
     assert np.median(lk) < 0.14 and np.percentile(lk, 90) < 0.34
     assert np.median(lk) <= np.median(dis)
     assert np.percentile(lk, 90) <= 1.05 * np.percentile(dis, 90)
+
+
+def test_a_video_backend_that_takes_no_thread_count_still_opens(tmp_path, monkeypatch):
+    """``read_frames(threads=...)`` asks for a decoder thread count; a backend that refuses
+    the request gets the video opened as before, every image read."""
+    import kctrack.flow as flow
+
+    path = tmp_path / "v.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (64, 48))
+    for k in range(5):
+        writer.write(np.full((48, 64, 3), 40 * k, np.uint8))
+    writer.release()
+    real = cv2.VideoCapture
+    asked = []
+
+    class Refusing:
+        def __new__(cls, *args):  # noqa: ANN002, ANN204
+            asked.append(len(args))
+            if len(args) == 3 and args[2]:  # with parameters: as a backend that takes none
+                return real()  # not opened
+            return real(*args)
+
+    monkeypatch.setattr(flow.cv2, "VideoCapture", Refusing)
+    frames = list(flow.read_frames(path, threads=1))
+    assert len(frames) == 5 and asked == [3, 1]
