@@ -82,6 +82,45 @@ def own_parts(body: Body, joint: int) -> tuple[set[int], int | None]:
     return own, None
 
 
+class _PartSurface:
+    """One part's mesh as an Embree scene of its own, for first hits of rays in its frame.
+
+    What ``trimesh``'s ``intersects_location(multiple_hits=False)`` does,
+    without its per-call overhead (a third of the depths' time): the same
+    scene (vertices moved to the origin and scaled to about 100, in float32
+    as Embree wants), then the hit's distance along the ray from its
+    triangle's plane in float64.
+    """
+
+    def __init__(self, mesh: object) -> None:
+        from embreex import rtcore_scene
+        from embreex.mesh_construction import TriangleMesh
+
+        vertices = np.asarray(mesh.vertices, dtype=np.float64)
+        self.origin, self.scale = vertices.min(axis=0), 100.0 / float(mesh.scale)
+        self.scene = rtcore_scene.EmbreeScene()
+        TriangleMesh(
+            scene=self.scene,
+            vertices=((vertices - self.origin) * self.scale).astype(np.float32),
+            indices=np.asarray(mesh.faces, dtype=np.int32),
+        )
+        self.corner = np.asarray(mesh.triangles[:, 0], dtype=np.float64)
+        self.normal = np.asarray(mesh.face_normals, dtype=np.float64)
+
+    def first_hits(self, o: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rays (origins ``o``, unit directions ``d``, (N, 3), part frame) that hit, and how far."""
+        face = self.scene.run(
+            ((o - self.origin) * self.scale).astype(np.float32), d.astype(np.float32)
+        )
+        rays = np.flatnonzero(face != -1)
+        n = self.normal[face[rays]]
+        along = np.einsum("ni,ni->n", d[rays], n)
+        kept = np.abs(along) > 1e-5  # a ray in its triangle's plane: no single point
+        rays, n, along = rays[kept], n[kept], along[kept]
+        to_plane = np.einsum("ni,ni->n", self.corner[face[rays]] - o[rays], n)
+        return rays, to_plane / along
+
+
 class KeypointVisibility:
     """Per camera and keypoint, the depth other parts hide it at, and the weight left.
 
@@ -103,6 +142,10 @@ class KeypointVisibility:
         self._rays = [np.flatnonzero(np.tile(hides[p] | trunk[p], C)) for p in range(P)]
         self._trunk = [np.tile(trunk[p], C)[rows] for p, rows in enumerate(self._rays)]
         self._eyes = np.array([cam.center for cam in rig])
+        self._surfaces = [
+            _PartSurface(p.mesh) if len(r) else None
+            for p, r in zip(body.parts, self._rays, strict=True)
+        ]
 
     def at(self, q: np.ndarray) -> tuple[np.ndarray, list]:
         """The keypoints' world points ``(K, 3)`` and the parts' placements at ``q``."""
@@ -121,18 +164,18 @@ class KeypointVisibility:
         origin = np.repeat(self._eyes, K, axis=0)
         other = np.zeros(C * K)  # depth behind the nearest hiding part
         trunk = np.zeros(C * K)  # depth inside the trunk part
-        for part, M, rows, is_trunk in zip(
-            self.body.parts, placements, self._rays, self._trunk, strict=True
+        for surface, M, rows, is_trunk in zip(
+            self._surfaces, placements, self._rays, self._trunk, strict=True
         ):
-            if not len(rows):
+            if surface is None:
                 continue
             o = (origin[rows] - M.translation) @ M.rotation  # into the part frame
             d = direction[rows] @ M.rotation
-            hit, ray, _ = part.mesh.ray.intersects_location(o, d, multiple_hits=False)
+            ray, t = surface.first_hits(o, d)
             if not len(ray):
                 continue
             r = rows[ray]
-            depth = np.maximum(distance[r] - np.einsum("ni,ni->n", hit - o[ray], d[ray]), 0.0)
+            depth = np.maximum(distance[r] - t, 0.0)
             np.maximum.at(other, r[~is_trunk[ray]], depth[~is_trunk[ray]])
             trunk[r[is_trunk[ray]]] = depth[is_trunk[ray]]
         trunk = trunk.reshape(C, K)
