@@ -302,7 +302,7 @@ def test_keypoints_seen_along_one_line_are_said_with_their_cameras():
     points = np.tile(np.array([wrist, hip]), (10, 1, 1))  # (F, K, 3)
     detected = np.ones((10, 2, 2), bool)
     message = depth_warning(facing, ["RWrist", "RHip"], points, detected)
-    assert message is not None and "(cam_a and cam_b)" in message and "RWrist 100 %" in message
+    assert message is not None and "(cam_a and cam_b) RWrist 100 %" in message
     assert "RHip" not in message and f"{NARROW_DEG:g} deg" in message
     detected[:, 1, 0] = False  # cam_b never detects the wrist: no pair to judge it by
     assert depth_warning(facing, ["RWrist", "RHip"], points, detected) is None

@@ -86,7 +86,7 @@ class _PartSurface:
     """One part's mesh as an Embree scene of its own, for first hits of rays in its frame.
 
     What ``trimesh``'s ``intersects_location(multiple_hits=False)`` does,
-    without its per-call overhead (a third of the depths' time): the same
+    without its per-call overhead (half the depths' time): the same
     scene (vertices moved to the origin and scaled to about 100, in float32
     as Embree wants), then the hit's distance along the ray from its
     triangle's plane in float64.

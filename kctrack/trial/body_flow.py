@@ -92,9 +92,9 @@ class BodyRegions:
         sx, sy = w / (x1 - x0), h / (y1 - y0)
         mask = np.zeros(shape, np.uint8 if len(self.hulls) < 255 else np.uint16)
         placements = placements or self.body.part_placements(q)
+        eye = camera.center
         far = [
-            -np.linalg.norm(M.act(c) - camera.center)
-            for c, M in zip(self.centres, placements, strict=True)
+            -np.linalg.norm(M.act(c) - eye) for c, M in zip(self.centres, placements, strict=True)
         ]
         outlines = self.outlines(camera, placements, self.hulls)
         drawn = [i for i in np.argsort(far, kind="stable") if outlines[i] is not None]

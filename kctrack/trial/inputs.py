@@ -25,10 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
+from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.io.openpose import KeypointFolders, read_openpose_raw, unusable
-from kctrack.keypoints.keypoint_map import KeypointMap, skeleton_name
+from kctrack.keypoints.keypoint_map import BodyKeypoints, KeypointMap, skeleton_name
 from kctrack.keypoints.skeletons import KEYPOINT_COUNTS
+from kctrack.tracking.frame_result import FrameResult
 from kctrack.trial.layout import Trial, TrialError
 
 
@@ -230,23 +232,22 @@ def depth_warning(
     named = sorted(np.flatnonzero(share > NARROW_SHARE), key=lambda k: -share[k])
     if not named:
         return None
-    pair = {}
-    for k in named:
+    by_pair: dict[str, list[str]] = {}  # the shown keypoints under their widest pair
+    for k in named[:5]:
         a, b = pairs[int(np.bincount(which[narrow[:, k], k]).argmax())]
-        pair[k] = f"{rig.cameras[a].name} and {rig.cameras[b].name}"
-    shown = [f"{names[k]} {100 * share[k]:.0f} %" for k in named[:5]]
+        pair = f"{rig.cameras[a].name} and {rig.cameras[b].name}"
+        by_pair.setdefault(pair, []).append(f"{names[k]} {100 * share[k]:.0f} %")
+    shown = "; ".join(f"({pair}) {', '.join(kps)}" for pair, kps in by_pair.items())
     more = f" and {len(named) - 5} more" if len(named) > 5 else ""
-    by = sorted(set(pair.values()))
     return (
         f"depth hardly measured where the cameras detecting a keypoint see it within "
-        f"{NARROW_DEG:g} deg of one line ({' / '.join(by)}), in this share of its images: "
-        f"{', '.join(shown)}{more}; the body may slide along those lines there, and a "
-        "camera off them would measure it"
+        f"{NARROW_DEG:g} deg of one line, in this share of its images: {shown}{more}; the "
+        "body may slide along those lines there, and a camera off them would measure it"
     )
 
 
 def seen_keypoints(
-    results: list, body: object, kp: object, cameras: int
+    results: list[FrameResult], body: Body, kp: BodyKeypoints, cameras: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """The tracked keypoints ``(F, K, 3)`` of steps' ``results`` and the detections used.
 
