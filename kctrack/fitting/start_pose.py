@@ -45,6 +45,7 @@ from scipy.spatial.transform import Rotation
 from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
 from kctrack.exceptions import KctrackError
+from kctrack.keypoints.consensus import agreeing
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import (
     MIN_KEYPOINTS,
@@ -267,16 +268,30 @@ def fit_keypoints(
 def _inliers(
     rig: Rig, views: list[np.ndarray | None]
 ) -> tuple[list[np.ndarray | None], np.ndarray]:
-    """Views without the detections far from their triangulation, weighed by size; the points."""
-    points, _ = triangulate(rig, views)
-    err = reprojection_errors(rig, points, views)
-    gate = inlier_gate(rig)
+    """Views without the detections the other cameras disagree with, weighed by size; the points.
+
+    The cameras' consensus (:func:`kctrack.keypoints.consensus.agreeing`), then
+    the detections still beyond :func:`~kctrack.keypoints.selection.inlier_gate`
+    from the triangulation of what is kept; the points triangulated from the rest.
+    """
+    stacked = np.zeros((len(rig), len(next(v for v in views if v is not None)), 3))
+    for c, view in enumerate(views):
+        if view is not None:
+            stacked[c] = view
+    agree = agreeing(rig, stacked)
     kept = []
     for c, view in enumerate(views):
         if view is not None:
             view = view.copy()
-            view[np.isfinite(err[c]) & (err[c] > gate), 2] = 0.0
+            view[~agree[c], 2] = 0.0
         kept.append(view)
+    # what two cameras alone saw cannot be outvoted, but rays far apart are no keypoint
+    points, _ = triangulate(rig, kept)
+    err = reprojection_errors(rig, points, kept)
+    gate = inlier_gate(rig)
+    for c, view in enumerate(kept):
+        if view is not None:
+            view[np.isfinite(err[c]) & (err[c] > gate), 2] = 0.0
     points, _ = triangulate(rig, kept)
     return weighed_by_size(rig, kept, points), points
 

@@ -4,7 +4,9 @@ The frame's input is, per rig camera, the people detected in the image as
 ``(P, N, 3)`` arrays (u, v, c) in the detector's order. At the predicted
 pose the people who agree with the body are chosen
 (:func:`kctrack.keypoints.selection.select_people`, left and right taken
-the other way round where the detector mixed them up), each detection
+the other way round where the detector mixed them up), the detections the
+other cameras disagree with left out (:mod:`kctrack.keypoints.consensus`),
+each detection
 weighted by how deep the body hides it from its camera
 (:mod:`kctrack.keypoints.visibility`), and their pixels become a robust
 reprojection term (:mod:`kctrack.solver.terms.keypoints`). A chain whose
@@ -20,6 +22,7 @@ import numpy as np
 
 from kctrack.body.body import Body
 from kctrack.camera.rig import Rig
+from kctrack.keypoints.consensus import agreeing
 from kctrack.keypoints.keypoint_map import BodyKeypoints
 from kctrack.keypoints.selection import inlier_gate, select_people
 from kctrack.keypoints.visibility import KeypointVisibility
@@ -100,6 +103,11 @@ class KeypointCue:
         if chosen is None:
             return None
         camera, index, target, weight, exchanged = chosen
+        views = np.zeros((len(self.rig), len(kp), 3))
+        views[camera, index] = np.column_stack([target, weight])
+        agree = agreeing(self.rig, views)[camera, index]
+        if not agree.all():
+            camera, index, target, weight = (a[agree] for a in (camera, index, target, weight))
         placements = self.body.part_placements(x.q)
         weight = weight * self.visibility.detection_weights(world, placements, camera, index)
         term = KeypointTerm(

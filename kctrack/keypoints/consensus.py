@@ -1,0 +1,117 @@
+r"""Which cameras' detections of a keypoint agree with one another.
+
+A detector errs now and then by far more than its noise, in one camera
+at a time: a hip put on the hand in front of it, a knee on the other knee.
+The body's robust loss down-weighs such a detection only once the body is
+already near the truth; before that it pulls the whole chain (a pelvis
+turned to meet one camera's wrong hip). Several cameras tell which
+detection is wrong without the body: the others agree on a point and it
+does not.
+
+For each keypoint seen by :math:`n \ge 3` cameras, the detections are
+triangulated (confidence-weighted DLT, :mod:`kctrack.keypoints.triangulation`)
+and each camera's disagreement is measured *at the body*: the distance
+between its undistorted normalised detection :math:`x_c` and the point's
+:math:`\hat x_c = (R_c X + t_c)_{1,2} / (R_c X + t_c)_3`, times the point's
+depth :math:`z_c`,
+
+.. math::
+
+    e_c = z_c\, \lVert x_c - \hat x_c \rVert \quad [\mathrm{m}],
+
+the distance from the point to the camera's ray through the detection,
+to first order. Where every :math:`e_c \le` :data:`GATE`, all agree.
+Otherwise the subsets of :math:`n - 1` cameras are tried, then
+:math:`n - 2`, down to two (at most :data:`MAX_OUTLIERS` left out): the
+first size with a subset whose every camera is within the gate keeps its
+best one (the smallest largest error), and the cameras outside it disagree.
+A keypoint no subset agrees on keeps every detection: nothing tells which
+is wrong. Two cameras never decide: each is as right as the other.
+
+This is Pose2Sim's camera exclusion (cameras left out while the
+reprojection exceeds 15 px, `Pagnon et al. 2021`), with the gate in metres
+at the body instead of pixels, so it reads the same at any resolution and
+distance: 15 px at Pose2Sim's demo's 3.3 m and 1680 px focal length is
+3 cm. The gate is a bound on a detector's error at the body, a few
+centimetres (a keypoint's error on COCO-trained detectors is about 2-3 % of
+a person's height), not a noise level.
+"""
+
+from __future__ import annotations
+
+import itertools
+from functools import lru_cache
+
+import numpy as np
+
+from kctrack.camera.rig import Rig
+
+#: largest distance [m] at the body from a camera's ray to the others' point (module docstring)
+GATE = 0.04
+#: at most this many cameras left out of one keypoint's consensus
+MAX_OUTLIERS = 3
+
+
+@lru_cache(maxsize=16)
+def _subsets(n_cameras: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every subset of at least two cameras, largest first: masks (S, C) and sizes (S,)."""
+    masks = [
+        np.isin(np.arange(n_cameras), combo)
+        for size in range(n_cameras, 1, -1)
+        for combo in itertools.combinations(range(n_cameras), size)
+    ]
+    masks_a = np.array(masks, bool).reshape(-1, n_cameras)
+    return masks_a, masks_a.sum(axis=1)
+
+
+def agreeing(rig: Rig, views: np.ndarray, gate: float = GATE) -> np.ndarray:
+    """(C, K) bool: the detections that agree with the others' (module docstring).
+
+    ``views`` (C, K, 3): per rig camera the person's detections (u, v, c) [px],
+    confidence 0 where not detected. A detection not tested (fewer than three
+    cameras saw its keypoint) counts as agreeing; one not detected does not.
+    """
+    n_cam, n_kp = views.shape[:2]
+    seen = views[:, :, 2] > 0
+    out = seen.copy()
+    tested = np.flatnonzero(seen.sum(axis=0) >= 3)
+    if not len(tested):
+        return out
+    xy = np.zeros((n_cam, n_kp, 2))
+    for c, cam in enumerate(rig):
+        if seen[c].any():
+            xy[c, seen[c]] = cam.undistort(views[c, seen[c], :2])
+    P = np.array([np.hstack([cam.R, cam.tvec[:, None]]) for cam in rig])  # (C, 3, 4)
+    masks, sizes = _subsets(n_cam)
+    # the subsets of each tested keypoint's cameras, with at most MAX_OUTLIERS left out
+    n_seen = seen[:, tested].sum(axis=0)
+    inside = ~(masks[:, :, None] & ~seen[None, :, tested]).any(axis=1)  # (S, T)
+    inside &= sizes[:, None] >= n_seen[None] - MAX_OUTLIERS
+    s_idx, t_idx = np.nonzero(inside)
+    k_idx = tested[t_idx]
+    w = np.where(masks[s_idx], views[:, k_idx, 2].T, 0.0)  # (M, C)
+    x, y = xy[:, k_idx, 0].T, xy[:, k_idx, 1].T  # (M, C)
+    rows = np.concatenate(
+        [
+            w[..., None] * (x[..., None] * P[None, :, 2] - P[None, :, 0]),
+            w[..., None] * (y[..., None] * P[None, :, 2] - P[None, :, 1]),
+        ],
+        axis=1,
+    )  # (M, 2C, 4): the DLT of each subset, cameras outside it zero rows
+    Xh = np.linalg.svd(rows)[2][:, -1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        X = Xh[:, :3] / Xh[:, 3:]
+        cam_pts = np.einsum("cij,mj->mci", P[:, :, :3], X) + P[None, :, :, 3]  # (M, C, 3)
+        z = cam_pts[..., 2]
+        proj = cam_pts[..., :2] / z[..., None]
+        e = z * np.hypot(x - proj[..., 0], y - proj[..., 1])
+    e = np.where(masks[s_idx], np.where(z > 0, e, np.inf), 0.0)
+    worst = np.nan_to_num(e.max(axis=1), nan=np.inf)  # (M,)
+    for t, k in enumerate(tested):
+        mine = np.flatnonzero(t_idx == t)  # largest subsets first
+        ok = mine[worst[mine] <= gate]
+        if not len(ok) or sizes[s_idx[ok[0]]] == n_seen[t]:
+            continue
+        level = ok[sizes[s_idx[ok]] == sizes[s_idx[ok[0]]]]
+        out[:, k] = masks[s_idx[level[np.argmin(worst[level])]]]
+    return out
