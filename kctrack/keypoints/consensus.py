@@ -64,6 +64,34 @@ def _subsets(n_cameras: int) -> tuple[np.ndarray, np.ndarray]:
     return masks_a, masks_a.sum(axis=1)
 
 
+def _worst(
+    P: np.ndarray, xy: np.ndarray, conf: np.ndarray, masks: np.ndarray, k_idx: np.ndarray
+) -> np.ndarray:
+    """(M,): each subset's largest distance [m] at the body from its own DLT point.
+
+    ``P`` (C, 3, 4) the cameras' [R | t]; ``xy`` (C, K, 2) normalised detections,
+    ``conf`` (C, K) their weights; ``masks`` (M, C) the subsets, ``k_idx`` (M,) their keypoints.
+    """
+    w = np.where(masks, conf[:, k_idx].T, 0.0)  # (M, C): cameras outside a subset weigh 0
+    x, y = xy[:, k_idx, 0].T, xy[:, k_idx, 1].T
+    rows = np.concatenate(
+        [
+            w[..., None] * (x[..., None] * P[None, :, 2] - P[None, :, 0]),
+            w[..., None] * (y[..., None] * P[None, :, 2] - P[None, :, 1]),
+        ],
+        axis=1,
+    )  # (M, 2C, 4)
+    # the DLT's point: the normal matrix's eigenvector of the smallest eigenvalue
+    Xh = np.linalg.eigh(np.einsum("mri,mrj->mij", rows, rows))[1][:, :, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        X = Xh[:, :3] / Xh[:, 3:]
+        cam_pts = np.einsum("cij,mj->mci", P[:, :, :3], X) + P[None, :, :, 3]  # (M, C, 3)
+        z = cam_pts[..., 2]
+        e = z * np.hypot(x - cam_pts[..., 0] / z, y - cam_pts[..., 1] / z)
+    e = np.where(masks, np.where(z > 0, e, np.inf), 0.0)
+    return np.nan_to_num(e.max(axis=1), nan=np.inf)
+
+
 def agreeing(rig: Rig, views: np.ndarray, gate: float = GATE) -> np.ndarray:
     """(C, K) bool: the detections that agree with the others' (module docstring).
 
@@ -82,35 +110,22 @@ def agreeing(rig: Rig, views: np.ndarray, gate: float = GATE) -> np.ndarray:
         if seen[c].any():
             xy[c, seen[c]] = cam.undistort(views[c, seen[c], :2])
     P = np.array([np.hstack([cam.R, cam.tvec[:, None]]) for cam in rig])  # (C, 3, 4)
+    conf = views[:, :, 2]
+    # first every camera that saw it: most keypoints agree, and need no subset
+    tested = tested[_worst(P, xy, conf, seen[:, tested].T, tested) > gate]
+    if not len(tested):
+        return out
     masks, sizes = _subsets(n_cam)
-    # the subsets of each tested keypoint's cameras, with at most MAX_OUTLIERS left out
+    # the smaller subsets of each keypoint's cameras, with at most MAX_OUTLIERS left out
     n_seen = seen[:, tested].sum(axis=0)
     inside = ~(masks[:, :, None] & ~seen[None, :, tested]).any(axis=1)  # (S, T)
-    inside &= sizes[:, None] >= n_seen[None] - MAX_OUTLIERS
-    s_idx, t_idx = np.nonzero(inside)
-    k_idx = tested[t_idx]
-    w = np.where(masks[s_idx], views[:, k_idx, 2].T, 0.0)  # (M, C)
-    x, y = xy[:, k_idx, 0].T, xy[:, k_idx, 1].T  # (M, C)
-    rows = np.concatenate(
-        [
-            w[..., None] * (x[..., None] * P[None, :, 2] - P[None, :, 0]),
-            w[..., None] * (y[..., None] * P[None, :, 2] - P[None, :, 1]),
-        ],
-        axis=1,
-    )  # (M, 2C, 4): the DLT of each subset, cameras outside it zero rows
-    Xh = np.linalg.svd(rows)[2][:, -1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        X = Xh[:, :3] / Xh[:, 3:]
-        cam_pts = np.einsum("cij,mj->mci", P[:, :, :3], X) + P[None, :, :, 3]  # (M, C, 3)
-        z = cam_pts[..., 2]
-        proj = cam_pts[..., :2] / z[..., None]
-        e = z * np.hypot(x - proj[..., 0], y - proj[..., 1])
-    e = np.where(masks[s_idx], np.where(z > 0, e, np.inf), 0.0)
-    worst = np.nan_to_num(e.max(axis=1), nan=np.inf)  # (M,)
+    inside &= (sizes[:, None] >= n_seen[None] - MAX_OUTLIERS) & (sizes[:, None] < n_seen[None])
+    s_idx, t_idx = np.nonzero(inside)  # largest subsets first
+    worst = _worst(P, xy, conf, masks[s_idx], tested[t_idx])
     for t, k in enumerate(tested):
-        mine = np.flatnonzero(t_idx == t)  # largest subsets first
+        mine = np.flatnonzero(t_idx == t)
         ok = mine[worst[mine] <= gate]
-        if not len(ok) or sizes[s_idx[ok[0]]] == n_seen[t]:
+        if not len(ok):
             continue
         level = ok[sizes[s_idx[ok]] == sizes[s_idx[ok[0]]]]
         out[:, k] = masks[s_idx[level[np.argmin(worst[level])]]]
