@@ -16,7 +16,8 @@ scaled on the trial itself) and once with ``--no-scale`` (not with
 static trial of the same subject (30 images standing, every joint
 N(0, 0.05 rad) off neutral), as Pose2Sim's workflow scales on one; with
 ``--true-size`` also on the subject's own URDF with ``--no-scale``, which
-shows what fitting the size costs. With ``--model-size`` the subject is
+shows what fitting the size costs; with ``--cutoff HZ ...`` also with the
+low-pass at those cutoffs (0: without it). With ``--model-size`` the subject is
 erd_human at its own size, as in the keypoint issue's sequences, so that
 ``--no-scale`` is that issue's fused tracking through ``run``. Printed for each:
 the joint-centre error [mm] (the map's points on the fitted and on the true
@@ -26,6 +27,7 @@ joint centres (jitter, beside the truth's own), and the wall time.
 
     python benchmarks/run_accuracy.py [--frames 300] [--seed 0] [--keep DIR] [--skeleton S]
                                       [--scaled-only] [--static] [--true-size] [--model-size]
+                                      [--cutoff HZ ...]
 """
 
 from __future__ import annotations
@@ -139,6 +141,14 @@ def main() -> None:
         "--dis", action="store_true", help="also run with --flow dis (DIS dense flow) beside"
     )
     parser.add_argument(
+        "--cutoff",
+        nargs="*",
+        type=float,
+        default=[],
+        metavar="HZ",
+        help="also run with the low-pass at these cutoffs beside (0: without it)",
+    )
+    parser.add_argument(
         "--model-size",
         action="store_true",
         help="the subject is erd_human at its own size (the keypoint issue's sequences)",
@@ -162,6 +172,10 @@ def main() -> None:
         runs = [("kctrack run", ["--urdf", "erd_human"], None)]
         if args.dis:
             runs += [("kctrack run --flow dis", ["--urdf", "erd_human", "--flow", "dis"], None)]
+        for hz in args.cutoff:
+            runs += [
+                (f"kctrack run --cutoff {hz:g}", ["--urdf", "erd_human", "--cutoff", str(hz)], None)
+            ]
         if args.static:
             static = ["--urdf", "erd_human", "--static", str(root / "session" / "static")]
             runs += [("kctrack run --static", static, None)]

@@ -44,6 +44,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="with --refine-cameras, each camera's focal length too",
     )
     constraint_args(p)
+    p.add_argument(
+        "--cutoff",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="low-pass the smoothed poses at this cutoff, zero phase (default 6 Hz, as "
+        "Pose2Sim's Butterworth; 0: not)",
+    )
     p.add_argument("--no-overlays", action="store_true", help="no overlay videos (faster)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--quiet", action="store_true", help="no progress")
@@ -94,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
         refine_focal=args.refine_focal,
         sync=args.sync,
         tracker=TrackerOptions(constraints=tuple(args.constraint)),
+        **({"cutoff_hz": args.cutoff} if args.cutoff is not None else {}),
     )
     t0 = time.perf_counter()
     with locked(out):

@@ -19,6 +19,7 @@ from kctrack.solver.blas import one_blas_thread
 from kctrack.tracking.evidence import held_to_constraints, held_to_evidence
 from kctrack.tracking.frame_result import FrameResult
 from kctrack.tracking.frames import Frame, TableFrames, track_frames
+from kctrack.tracking.low_pass import LowPass
 from kctrack.tracking.options import TrackerOptions
 from kctrack.tracking.reacquire import Reacquire
 from kctrack.tracking.smoother import FixedLagSmoother
@@ -158,23 +159,37 @@ class FusedSteps:
     Each :meth:`step` runs the tracker, fits a lost body afresh
     (:mod:`kctrack.tracking.reacquire`, with a keypoint map), passes the pose
     through the fixed-lag smoother (:mod:`kctrack.tracking.smoother`; ``lag``
-    0 passes poses on as they come) and keeps the frame's
+    0 passes poses on as they come) and the low-pass (:mod:`kctrack.tracking.low_pass`;
+    ``low_pass`` None: none), and keeps the frame's
     :meth:`~kctrack.tracking.tracker.FrameResult.summary` in ``results``.
     """
 
-    def __init__(self, tracker: Tracker, lag: int = 0) -> None:
+    def __init__(self, tracker: Tracker, lag: int = 0, low_pass: LowPass | None = None) -> None:
         self.tracker = tracker
         kp = tracker.keypoints
         self.watch = Reacquire(tracker.body, tracker.rig, kp) if kp is not None else None
         self.smoother = FixedLagSmoother(tracker.body, lag)
+        self.low_pass = low_pass
         self.results: list[FrameResult] = []
         #: per image in the smoother's window: the filter's pose and the detections
         self._evidence: dict[int, tuple[np.ndarray, list[np.ndarray] | None]] = {}
 
-    def _held(self, ready: list[tuple[int, np.ndarray]]) -> list[tuple[int, np.ndarray]]:
-        """The smoothed poses, held to their keypoints and the constraints (:mod:`~.evidence`)."""
+    def _held(
+        self, ready: list[tuple[int, np.ndarray]], finish: bool = False
+    ) -> list[tuple[int, np.ndarray]]:
+        """The smoothed poses low-passed, held to their keypoints and the constraints.
+
+        (:mod:`~.evidence`). A restart (the body fitted afresh) ends the
+        low-pass's segment; ``finish`` flushes it.
+        """
         tracker, out = self.tracker, []
         kp = tracker.keypoints
+        if self.low_pass is not None:
+            starts = set(self.restarts)
+            passed = []
+            for f, q_s in ready:
+                passed += self.low_pass.push(f, q_s, restart=f in starts)
+            ready = passed + (self.low_pass.flush() if finish else [])
         for f, q_s in ready:
             q_f, detections = self._evidence.pop(f, (q_s, None))
             if kp is not None:
@@ -216,7 +231,7 @@ class FusedSteps:
 
     def finish(self) -> list[tuple[int, np.ndarray]]:
         """The poses still in the smoother's window."""
-        return self._held(self.smoother.flush())
+        return self._held(self.smoother.flush(), finish=True)
 
 
 @one_blas_thread

@@ -22,10 +22,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
 
@@ -50,7 +50,7 @@ from kctrack.io.viewer import write_viewer
 from kctrack.io_utils import check_outputs, outputs
 from kctrack.tracking.frame_result import FrameResult
 from kctrack.tracking.frames import Frame, track_frames
-from kctrack.tracking.options import TrackerOptions
+from kctrack.tracking.low_pass import LowPass, smoothing_weight
 from kctrack.tracking.sequence import (
     FusedSteps,
     keypoint_residual_series,
@@ -59,7 +59,7 @@ from kctrack.tracking.sequence import (
     sides_exchanged_message,
 )
 from kctrack.tracking.tracker import Tracker
-from kctrack.trial.body_flow import BodyRegions, RegionFlowSettings
+from kctrack.trial.body_flow import BodyRegions
 from kctrack.trial.cameras import check_refinement_inputs, refine_trial_cameras
 from kctrack.trial.frame_loop import VideoFrames, image_news, say
 from kctrack.trial.inputs import (
@@ -74,34 +74,10 @@ from kctrack.trial.inputs import (
 )
 from kctrack.trial.layout import Trial, TrialError
 from kctrack.trial.overlay import OverlayWriter, body_shapes
+from kctrack.trial.run_settings import RunSettings
 from kctrack.trial.subject import fit_subject
 from kctrack.trial.sync import check_sync_inputs, synced_range, synchronise
 from kctrack.trial.videos import Prefetched, frame_rate, open_videos
-
-
-@dataclass
-class RunSettings:
-    """What ``kctrack run`` does beyond the defaults.
-
-    ``smooth_seconds``: each pose is smoothed by the images of the next
-    seconds (:mod:`kctrack.tracking.smoother`; 0: the filter's poses as they
-    come). The overlay videos show the filter's poses, drawn as the images
-    stream by.
-    """
-
-    urdf: str = "human"
-    static: Path | None = None
-    scale: bool = True
-    keypoint_map: str | None = None
-    scale_images: int = 10
-    landmarks: bool = True
-    flow: RegionFlowSettings = RegionFlowSettings()
-    tracker: TrackerOptions = field(default_factory=TrackerOptions)
-    smooth_seconds: float = 2.0
-    overlays: bool = True
-    refine_cameras: bool = False
-    refine_focal: bool = False
-    sync: bool = False
 
 
 def run_trial(
@@ -121,6 +97,8 @@ def run_trial(
     except BaseException:
         for tmp, _ in staged:
             tmp.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):  # the overlay writers' folder, if nothing else is in it
+            (Path(out) / "overlay").rmdir()
         raise
 
 
@@ -162,6 +140,8 @@ def _run_trial(
     fps, fps_source = frame_rate(trial)
     if fps_source.startswith("assumed"):
         warnings.append(f"{fps:g} images/s {fps_source}")
+    if settings.cutoff_hz:
+        smoothing_weight(settings.cutoff_hz, fps)  # a cutoff the image rate cannot carry: now
     readers, counts = open_videos(trial, rig, notes.append, same_length=not settings.sync)
     images = counts[0]  # the first camera's clock
     shown = f"{images}" if len(set(counts)) == 1 else " / ".join(map(str, counts))
@@ -263,7 +243,8 @@ def _run_trial(
     names = list(kp.map.names)
     expected = last - start + 1
 
-    steps = FusedSteps(tracker, round(settings.smooth_seconds * fps))
+    low_pass = LowPass(body, settings.cutoff_hz, fps)
+    steps = FusedSteps(tracker, round(settings.smooth_seconds * fps), low_pass)
     smoothed: list[tuple[int, np.ndarray]] = []
 
     def keep(ready: list[tuple[int, np.ndarray]]) -> None:
