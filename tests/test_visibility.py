@@ -125,8 +125,9 @@ def test_a_hidden_hips_biased_detections_move_the_track_less(body_cache, monkeyp
 
     The other detections have 3 px of noise, so the guess is no outlier to the
     robust loss; only the body's own geometry tells it apart. Measured (30
-    frames, 38 of 186 hip detections hidden): the hips 3.20 mm from the truth
-    with the weights, 4.70 without (3.38 and 3.57 with no guess at all).
+    frames, 38 of 186 hip detections hidden): the hips 2.84 mm from the truth
+    with the weights, 3.39 without (before the cameras' consensus, which
+    leaves out some of the guesses too: 3.20 and 4.70).
     """
     from conftest import DetectionFolders
 
@@ -164,4 +165,4 @@ def test_a_hidden_hips_biased_detections_move_the_track_less(body_cache, monkeyp
                            - kp.world_points(body, q)[hips], axis=1)
             for f, q in enumerate(sim.qs)
         ])  # fmt: skip
-    assert error[HIDDEN_DEPTH] < 0.8 * error[np.inf] and error[HIDDEN_DEPTH] < 0.0036
+    assert error[HIDDEN_DEPTH] < 0.9 * error[np.inf] and error[HIDDEN_DEPTH] < 0.0032

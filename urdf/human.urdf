@@ -1,7 +1,10 @@
 <?xml version="1.0"?>
 <!-- A human body of simple shapes (ellipsoids) for kctrack, about 1.75 m tall.
      Joint names follow the OpenSim (gait2392 / Rajagopal) convention, angles in radians.
-     Frame: x forward, y left, z up; the pelvis is the root link. -->
+     Frame: x forward, y left, z up; the pelvis is the root link.
+     Limits: anatomical ranges; hip_adduction -50..30 deg as OpenSim's gait2392 (Pose2Sim's
+     model: -60..30) and arm_rot +-90 deg as Pose2Sim's model (a man balancing on one leg
+     abducts his hip past the earlier -28.6 deg and turns his arm past 68.8 deg). -->
 <robot name="kctrack_human">
   <link name="pelvis">
     <visual>
@@ -23,7 +26,7 @@
     <child link="femur_r_hip_adduction_r_link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-0.5" upper="0.35" effort="100" velocity="10"/>
+    <limit lower="-0.87" upper="0.52" effort="100" velocity="10"/>
   </joint>
   <link name="femur_r_hip_adduction_r_link">
   </link>
@@ -89,7 +92,7 @@
     <child link="femur_l_hip_adduction_l_link"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="-1 0 0"/>
-    <limit lower="-0.5" upper="0.35" effort="100" velocity="10"/>
+    <limit lower="-0.87" upper="0.52" effort="100" velocity="10"/>
   </joint>
   <link name="femur_l_hip_adduction_l_link">
   </link>
@@ -226,7 +229,7 @@
     <child link="humerus_r"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.2" upper="1.2" effort="100" velocity="10"/>
+    <limit lower="-1.57" upper="1.57" effort="100" velocity="10"/>
   </joint>
   <link name="humerus_r">
     <visual>
@@ -301,7 +304,7 @@
     <child link="humerus_l"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-1.2" upper="1.2" effort="100" velocity="10"/>
+    <limit lower="-1.57" upper="1.57" effort="100" velocity="10"/>
   </joint>
   <link name="humerus_l">
     <visual>
