@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from kctrack.tracking.pose_filter import PoseFilter, marginalize
 
@@ -64,3 +65,19 @@ def test_covariance_matching_lets_keypoints_stop_a_biased_drift():
     assert matched.q[1] < 0.03 * matched.q[0]
     rms = [np.sqrt(np.mean(e[:, 1] ** 2)) for e in (e_fixed, e_matched)]
     assert rms[1] < 1.6 * rms[0]
+
+
+def test_the_covariance_matching_remembers_the_same_time_at_any_image_rate():
+    """Its running means forget as much per second at 30, 60 or 120 images/s, and take the
+    tuned 0.05 per image at 60; ``run`` sets the tracker's rate from its image rate."""
+    from kctrack.tracking.pose_filter import ADAPT_SECONDS, adapt_per_image
+    from kctrack.trial.run_settings import RunSettings
+
+    assert adapt_per_image(ADAPT_SECONDS, 60.0) == pytest.approx(0.05, abs=1e-4)
+    kept = [(1.0 - adapt_per_image(ADAPT_SECONDS, fps)) ** fps for fps in (30.0, 60.0, 120.0)]
+    assert kept == pytest.approx([np.exp(-1.0 / ADAPT_SECONDS)] * 3, rel=1e-12)
+    settings = RunSettings()
+    assert settings.tracker_at(30.0).adapt == pytest.approx(adapt_per_image(ADAPT_SECONDS, 30.0))
+    assert settings.tracker_at(30.0).constraints == settings.tracker.constraints
+    given = RunSettings(adapt_seconds=None)
+    assert given.tracker_at(30.0) is given.tracker

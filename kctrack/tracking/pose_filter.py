@@ -74,6 +74,16 @@ from kctrack.solver.spd_inverse import UNKNOWN, spd_inverse
 MAX_DRIFT = 0.05
 #: the smallest gain the covariance matching divides by (module docstring)
 MIN_GAIN = 0.01
+#: the covariance matching's memory [s]: ``adapt`` 0.05 per image at 60 images/s
+ADAPT_SECONDS = 0.325
+
+
+def adapt_per_image(seconds: float, fps: float) -> float:
+    r"""The running means' rate per image for a memory of ``seconds`` at ``fps`` images/s.
+
+    :math:`1 - e^{-1 / (\tau f_s)}`: the same time to learn a drift at any image rate.
+    """
+    return float(-np.expm1(-1.0 / (seconds * fps)))
 
 
 def marginalize(H: np.ndarray, P: np.ndarray) -> np.ndarray:

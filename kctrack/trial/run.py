@@ -223,7 +223,7 @@ def _run_trial(
         refined = refine_trial_cameras(body, rig, kp, folders, tracked, say, settings.refine_focal)
         before, rig = rig, refined.rig
     fit0 = fit_start_pose(body, rig, kp, folders.detections(start))
-    tracker = Tracker(body, rig, fit0.q, settings.tracker, kp, fit0.covariance)
+    tracker = Tracker(body, rig, fit0.q, settings.tracker_at(fps), kp, fit0.covariance)
     regions = BodyRegions(body)
     overlays: list[OverlayWriter] = []
     previous = []

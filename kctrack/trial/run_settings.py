@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from kctrack.tracking.low_pass import CUTOFF_HZ
 from kctrack.tracking.options import TrackerOptions
+from kctrack.tracking.pose_filter import ADAPT_SECONDS, adapt_per_image
 from kctrack.trial.body_flow import RegionFlowSettings
 
 
@@ -18,7 +19,10 @@ class RunSettings:
     seconds (:mod:`kctrack.tracking.smoother`; 0: the filter's poses as they
     come); ``cutoff_hz``: then low-passed at this cutoff
     (:mod:`kctrack.tracking.low_pass`; 0: not). The overlay videos show the
-    filter's poses, drawn as the images stream by.
+    filter's poses, drawn as the images stream by. ``adapt_seconds``: the
+    memory [s] of the pose filter's covariance matching, so that it learns
+    the displacements' drift in the same time at any image rate (None: the
+    tracker's ``adapt`` per image as given).
     """
 
     urdf: str = "human"
@@ -35,3 +39,10 @@ class RunSettings:
     refine_cameras: bool = False
     refine_focal: bool = False
     sync: bool = False
+    adapt_seconds: float | None = ADAPT_SECONDS
+
+    def tracker_at(self, fps: float) -> TrackerOptions:
+        """The tracker's options at ``fps`` images/s: ``adapt`` from ``adapt_seconds``."""
+        if self.adapt_seconds is None:
+            return self.tracker
+        return replace(self.tracker, adapt=adapt_per_image(self.adapt_seconds, fps))
