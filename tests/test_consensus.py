@@ -110,3 +110,16 @@ def test_a_point_behind_a_camera_is_no_agreement():
     assert agree.all()
     views[0, 0, :2] = [5.0, 5.0]  # a corner: the all-camera point is pulled away, not behind
     assert not agreeing(rig, views)[0, 0]
+
+
+def test_a_pixel_that_is_no_number_has_no_vote(scene):
+    """A NaN or an absurd pixel from a caller's detector neither breaks the vote nor sways it."""
+    rig, points = scene
+    views = detections(rig, points, 1.0, seed=6)
+    views[1, 2, 0] = np.nan
+    views[2, 3, :2] = 1e12
+    views[0, 3, :2] += 80.0
+    agree = agreeing(rig, views)
+    assert agree[1, 2] and np.delete(agree[:, 2], [1]).all()  # the NaN not tested, no harm
+    # the absurd pixel and the one 80 px off are outvoted by the other three
+    assert not agree[0, 3] and not agree[2, 3] and np.delete(agree[:, 3], [0, 2]).all()

@@ -97,20 +97,23 @@ def agreeing(rig: Rig, views: np.ndarray, gate: float = GATE) -> np.ndarray:
 
     ``views`` (C, K, 3): per rig camera the person's detections (u, v, c) [px],
     confidence 0 where not detected. A detection not tested (fewer than three
-    cameras saw its keypoint) counts as agreeing; one not detected does not.
+    cameras saw its keypoint, or its pixel is not finite) counts as agreeing;
+    one not detected does not.
     """
     n_cam, n_kp = views.shape[:2]
-    seen = views[:, :, 2] > 0
-    out = seen.copy()
-    tested = np.flatnonzero(seen.sum(axis=0) >= 3)
-    if not len(tested):
-        return out
+    out = views[:, :, 2] > 0
+    seen = out & np.isfinite(views[:, :, :2]).all(axis=2)  # a pixel that is no number: no vote
     xy = np.zeros((n_cam, n_kp, 2))
     for c, cam in enumerate(rig):
         if seen[c].any():
             xy[c, seen[c]] = cam.undistort(views[c, seen[c], :2])
+    seen &= np.isfinite(xy).all(axis=2)
+    xy[~seen] = 0.0
+    tested = np.flatnonzero(seen.sum(axis=0) >= 3)
+    if not len(tested):
+        return out
     P = np.array([np.hstack([cam.R, cam.tvec[:, None]]) for cam in rig])  # (C, 3, 4)
-    conf = views[:, :, 2]
+    conf = np.where(seen, views[:, :, 2], 0.0)
     # first every camera that saw it: most keypoints agree, and need no subset
     tested = tested[_worst(P, xy, conf, seen[:, tested].T, tested) > gate]
     if not len(tested):
