@@ -70,6 +70,7 @@ def test_covariance_matching_lets_keypoints_stop_a_biased_drift():
 def test_the_covariance_matching_remembers_the_same_time_at_any_image_rate():
     """Its running means forget as much per second at 30, 60 or 120 images/s, and take the
     tuned 0.05 per image at 60; ``run`` sets the tracker's rate from its image rate."""
+    from kctrack.tracking.options import TrackerOptions
     from kctrack.tracking.pose_filter import ADAPT_SECONDS, adapt_per_image
     from kctrack.trial.run_settings import RunSettings
 
@@ -81,3 +82,5 @@ def test_the_covariance_matching_remembers_the_same_time_at_any_image_rate():
     assert settings.tracker_at(30.0).constraints == settings.tracker.constraints
     given = RunSettings(adapt_seconds=None)
     assert given.tracker_at(30.0) is given.tracker
+    own = RunSettings(tracker=TrackerOptions(adapt=0.0))  # a caller's own rate is kept
+    assert own.tracker_at(30.0).adapt == 0.0

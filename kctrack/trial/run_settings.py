@@ -22,7 +22,8 @@ class RunSettings:
     filter's poses, drawn as the images stream by. ``adapt_seconds``: the
     memory [s] of the pose filter's covariance matching, so that it learns
     the displacements' drift in the same time at any image rate (None: the
-    tracker's ``adapt`` per image as given).
+    tracker's ``adapt`` per image as given; a ``tracker`` with its own
+    ``adapt`` keeps it too).
     """
 
     urdf: str = "human"
@@ -42,7 +43,10 @@ class RunSettings:
     adapt_seconds: float | None = ADAPT_SECONDS
 
     def tracker_at(self, fps: float) -> TrackerOptions:
-        """The tracker's options at ``fps`` images/s: ``adapt`` from ``adapt_seconds``."""
-        if self.adapt_seconds is None:
+        """The tracker's options at ``fps`` images/s: ``adapt`` from ``adapt_seconds``.
+
+        A tracker whose ``adapt`` was set away from its default keeps it.
+        """
+        if self.adapt_seconds is None or self.tracker.adapt != TrackerOptions.adapt:
             return self.tracker
         return replace(self.tracker, adapt=adapt_per_image(self.adapt_seconds, fps))
