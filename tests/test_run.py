@@ -237,4 +237,30 @@ def test_a_run_failing_midway_leaves_no_output(tmp_path, monkeypatch, capsys):
     assert len(calls) == 4
     left = [p for p in out.rglob("*") if p.is_file()] if out.exists() else []
     assert left == []
+    assert not (out / "overlay").exists()  # nor the overlay writers' folder
     assert "MemoryError" in capsys.readouterr().err
+
+
+def test_a_cutoff_the_image_rate_cannot_carry_is_refused_before_any_work(tmp_path, capsys):
+    """``--cutoff`` at or above half the image rate: exit 2, one line, nothing written."""
+    from kctrack import Body
+    from kctrack.data import bundled_urdf
+    from kctrack.simulate.keypoints import DetectorSettings
+    from kctrack.simulate.sequence import SimulationSettings, simulate, write_simulation
+    from kctrack.simulate.trial import write_rendered_trial
+
+    body = Body.from_urdf(bundled_urdf("human"))
+    sim = simulate(body, SimulationSettings(frames=3, seed=3, amplitude=0.2))
+    write_simulation(tmp_path / "session" / "calibration", body, sim)
+    detector = DetectorSettings(noise=1.0, missing=0.0, junk=0.0)
+    trial = write_rendered_trial(
+        tmp_path / "session" / "trial", body, sim.qs, sim.rig, "HALPE_26",
+        np.random.default_rng(0), blur=0.0, noise=0.0, detector=detector,
+    )  # fmt: skip
+    out = tmp_path / "out"
+    # the rendered trial's image folders carry no rate: 30 images/s, said; 15 Hz is its Nyquist
+    assert main(["run", str(trial), "--cutoff", "15", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "Traceback" not in "".join(err)
+    assert len(err) == 1 and "between 0 and 15 Hz" in err[0]
+    assert not out.exists() or not any(out.iterdir())
