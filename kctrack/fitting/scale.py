@@ -35,7 +35,9 @@ there. The factors' standard deviations are the first stage's.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -57,6 +59,8 @@ from kctrack.keypoints.visibility import KeypointVisibility
 from kctrack.motion.fused_kernels import PackedRig, residuals_and_blocks
 from kctrack.motion.point_velocity import placements_arrays
 from kctrack.solver.blas import one_blas_thread
+from kctrack.solver.levenberg_marquardt import Damping, damped_step
+from kctrack.solver.manifold_gaussian import ManifoldGaussian
 from kctrack.solver.robust import robust_cost, robust_weights, scale_from_median
 from kctrack.solver.terms.keypoints import MIN_SCALE
 from kctrack.solver.terms.rest_pose import rest_prior, rest_weight
@@ -228,6 +232,50 @@ def _normal_matrix(
     return A
 
 
+def _trial(
+    body: Body,
+    scaling: BodyScaling,
+    kp: BodyKeypoints,
+    packed: PackedRig,
+    images: list[_Image],
+    free: np.ndarray,
+    state: tuple[np.ndarray, np.ndarray, list[np.ndarray]],
+    cost_of: Callable[[tuple, np.ndarray], float],
+    free_step: np.ndarray,
+) -> tuple[tuple[np.ndarray, np.ndarray, list[np.ndarray]], float]:
+    """The factors, offsets and poses one step from ``state``, each retracted; their cost."""
+    log_s, delta, poses = state
+    n, K, nv = len(log_s), len(delta), body.nv
+    step = np.zeros(len(free))
+    step[free] = free_step
+    trial_s = np.clip(log_s + step[:n], np.log(0.5), np.log(2.0))
+    trial_d = delta + step[n : n + 3 * K].reshape(K, 3)
+    at = n + 3 * K
+    trial_poses = [
+        body.clip(body.integrate(q, step[at + i * nv : at + (i + 1) * nv]))
+        for i, q in enumerate(poses)
+    ]
+    args = (body, scaling, kp, packed, trial_s, trial_poses, images, trial_d)
+    new = (trial_s, trial_d, trial_poses)
+    return new, cost_of(new, np.linalg.norm(_residuals(*args), axis=1))
+
+
+def _trial_cost(
+    conf: np.ndarray,
+    sigma: float,
+    C: np.ndarray,
+    precision: np.ndarray,
+    rest: ManifoldGaussian,
+    k_rest: float,
+    state: tuple[np.ndarray, np.ndarray, list[np.ndarray]],
+    norms: np.ndarray,
+) -> float:
+    """The robust cost of ``state``, whose residual norms are ``norms``, with the rest prior's."""
+    log_s, delta, poses = state
+    rest_cost = k_rest * sum(rest.cost(q) for q in poses)
+    return _cost(norms, conf, sigma, log_s, C, delta, precision) + rest_cost
+
+
 @one_blas_thread
 def fit_scale(
     body: Body,
@@ -266,7 +314,7 @@ def fit_scale(
     D = mirror_difference(body, kp)
     # the stages of the module docstring
     for fit_s, fit_d in STAGES if landmarks else [(True, False)]:
-        damping = 1e-6
+        damping = Damping()
         n_s = n if fit_s else 0  # where the offsets' block starts among the free columns
         free = np.r_[np.full(n, fit_s), np.full(m, fit_d), np.ones(nv * len(poses), bool)]
         for _ in range(iterations):
@@ -275,10 +323,6 @@ def fit_scale(
             raw = scale_from_median(float(np.median(norms)), 0.0)
             sigma = max(raw, MIN_SCALE)
             k_rest = rest_weight(raw)
-
-            def rest_cost(qs: list[np.ndarray], k: float = k_rest) -> float:
-                return k * sum(rest.cost(q) for q in qs)
-
             w = np.repeat(conf * robust_weights(norms, 4.0 * sigma, "cauchy"), 2) / sigma**2
             r = r2.ravel()
             # the Jacobian, analytic: the factors', the offsets' and each image's pose's
@@ -317,35 +361,19 @@ def fit_scale(
             A, b = A[np.ix_(free, free)], b[free]
             if fit_s and not fit_d:
                 information = A
-            cost = _cost(norms, conf, sigma, log_s, C, delta, precision) + rest_cost(poses)
-            # Levenberg-Marquardt: raise the damping until the robust cost goes down
-            for _ in range(12):
-                step = np.zeros(len(free))
-                step[free] = np.linalg.solve(
-                    A + damping * np.diag(np.diag(A)) + 1e-9 * np.eye(len(A)), b
-                )
-                trial_s = np.clip(log_s + step[:n], np.log(0.5), np.log(2.0))
-                trial_d = delta + step[n : n + m].reshape(K, 3)
-                trial_poses = [
-                    body.clip(body.integrate(q, step[n + m + i * nv : n + m + (i + 1) * nv]))
-                    for i, q in enumerate(poses)
-                ]
-                args = (body, scaling, kp, packed, trial_s, trial_poses, images, trial_d)
-                trial_norms = np.linalg.norm(_residuals(*args), axis=1)
-                trial_cost = _cost(trial_norms, conf, sigma, trial_s, C, trial_d, precision)
-                trial_cost += rest_cost(trial_poses)
-                if trial_cost <= cost:
-                    break
-                damping *= 10.0
-            else:
+            state = (log_s, delta, poses)
+            cost_of = partial(_trial_cost, conf, sigma, C, precision, rest, k_rest)
+            cost = cost_of(state, norms)
+            evaluate = partial(_trial, body, scaling, kp, packed, images, free, state, cost_of)
+            kept = damped_step(A, b, cost, evaluate, damping)
+            if kept is None:
                 break  # no step lowers the cost: converged
-            log_s, delta, poses = trial_s, trial_d, trial_poses
-            damping = max(damping / 10.0, 1e-9)
+            (log_s, delta, poses), trial_cost = kept.state, kept.cost
             if fit_d:  # the offsets' spread, as far as the images tell it
                 block = slice(n_s, n_s + m)
                 unit = np.eye(len(A))[:, block]
                 spread = offset_spread(delta, np.linalg.solve(A, unit)[block], spread)
-            if np.abs(step).max() < 1e-7 or cost - trial_cost < 1e-10 * cost:
+            if np.abs(kept.delta).max() < 1e-7 or cost - trial_cost < 1e-10 * cost:
                 break
     s = np.exp(log_s)
     fitted = with_offsets(_scaled(body, scaling, kp, log_s), delta)
