@@ -4,10 +4,10 @@ The segment groups and what each factor moves: :mod:`kctrack.fitting.segments`.
 
 The factors are fitted to several images of a trial (a static one is
 typical): each image's pose starts from :mod:`kctrack.fitting.start_pose`,
-then the log-factors and every image's pose are refined together by
-Gauss-Newton (Levenberg-Marquardt) on the robust (Cauchy) reprojection
-residuals, with analytic Jacobians (the poses' on the manifold, the
-factors' through the chain, :meth:`BodyScaling.point_jacobian`), under a
+then the log-factors and every image's pose are refined together by the
+Levenberg-Marquardt step of :mod:`kctrack.solver.levenberg_marquardt` on the
+robust (Cauchy) reprojection residuals, with analytic Jacobians (the poses'
+on the manifold, the factors' through the chain, :meth:`BodyScaling.point_jacobian`), under a
 weak prior :math:`\log s_g \sim N(\overline{\log s}, 0.15^2)`
 that keeps segments no keypoint delimits (a lumbar split) with the rest.
 Each image's pose carries the start fit's rest-pose prior
