@@ -123,3 +123,45 @@ def test_a_pixel_that_is_no_number_has_no_vote(scene):
     assert agree[1, 2] and np.delete(agree[:, 2], [1]).all()  # the NaN not tested, no harm
     # the absurd pixel and the one 80 px off are outvoted by the other three
     assert not agree[0, 3] and not agree[2, 3] and np.delete(agree[:, 3], [0, 2]).all()
+
+
+def test_a_camera_that_misplaces_a_keypoint_moves_the_track_less(body_cache, monkeypatch):
+    """One camera of three puts the right wrist 40 px off in every image (a detector's habit
+    in one view): with the vote the track's wrist stays nearer the truth than when every
+    detection counts (the gate at infinity), in ``track_sequence`` end to end. Measured: 12.4
+    against 20.2 mm (4.0 with no wrist misplaced); where only two cameras see the wrist,
+    nothing can outvote the wrong one."""
+    from conftest import DetectionFolders, load_body
+
+    from kctrack.io.pose_table import PoseTable
+    from kctrack.keypoints import consensus
+    from kctrack.keypoints.keypoint_map import named_map
+    from kctrack.simulate.keypoints import DetectorSettings, simulate_detections
+    from kctrack.simulate.sequence import SimulationSettings, simulate
+    from kctrack.tracking.sequence import track_sequence
+
+    body = load_body(body_cache, "human")
+    sim = simulate(body, SimulationSettings(frames=20, noise=0.5, seed=5))
+    assert len(sim.rig) >= 3
+    kmap = named_map("COCO_17", body)
+    kp = kmap.on_body(body)
+    det = simulate_detections(
+        body, sim.rig, sim.qs, kmap, np.random.default_rng(2), DetectorSettings(distractor=False)
+    )
+    wrist = list(kmap.names).index("RWrist")
+    for people in (d[0] for d in det):
+        if people.size:
+            people[:, kmap.indices[wrist], 0] += 40.0
+    start = PoseTable.from_configurations(body, [0], [sim.qs[0]])
+    error, vote = {}, consensus.GATE
+    for gate in (vote, np.inf):
+        monkeypatch.setattr(consensus, "GATE", gate)
+        monkeypatch.setattr(consensus.agreeing, "__defaults__", (gate,))
+        seq = track_sequence(body, sim.rig, sim.observations, start,
+                             keypoints=DetectionFolders(det), keypoint_map=kp)  # fmt: skip
+        error[gate] = np.mean([
+            np.linalg.norm(kp.world_points(body, seq.table.configuration(body, f))[wrist]
+                           - kp.world_points(body, q)[wrist])
+            for f, q in enumerate(sim.qs)
+        ])  # fmt: skip
+    assert error[vote] < 0.7 * error[np.inf]
