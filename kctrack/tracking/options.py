@@ -55,7 +55,9 @@ class TrackerOptions(LoopSettings):
             (``benchmarks/step_error.py``: from the true pose, the base's
             rotation 0.6-0.7e-3 rad RMS, the joints' median 1.3e-3; from the
             tracked pose in a run, 0.9-1.5e-3 and 2e-3: ``docs/benchmarks.md``).
-        adapt: rate of that covariance matching per frame (0: ``drift`` fixed).
+        adapt: rate of that covariance matching per frame (0: ``drift`` fixed;
+            None: :data:`~kctrack.tracking.pose_filter.ADAPT`, or under ``run``
+            the rate of a memory in seconds, :class:`~kctrack.trial.run_settings.RunSettings`).
         rest: weight of the rest-pose prior (:mod:`kctrack.solver.terms.rest_pose`)
             in each keypoint update, times the weight the previous frame's keypoint
             noise gives it (0: none). What no keypoint sees (a pelvis tilt, a
@@ -80,7 +82,7 @@ class TrackerOptions(LoopSettings):
     coast_decay: float = 0.8
     motion_prior: float = MOTION_PRIOR
     drift: float = 1e-3
-    adapt: float = 0.05
+    adapt: float | None = None
     rest: float = 1.0
     start_std: float = 0.02
     constraints: tuple[str, ...] = ()

@@ -74,7 +74,9 @@ from kctrack.solver.spd_inverse import UNKNOWN, spd_inverse
 MAX_DRIFT = 0.05
 #: the smallest gain the covariance matching divides by (module docstring)
 MIN_GAIN = 0.01
-#: the covariance matching's memory [s]: ``adapt`` 0.05 per image at 60 images/s
+#: the covariance matching's rate per image where no image rate is known
+ADAPT = 0.05
+#: its memory [s] where one is (``kctrack run``): :data:`ADAPT` per image at 60 images/s
 ADAPT_SECONDS = 0.325
 
 

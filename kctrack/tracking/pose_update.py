@@ -29,7 +29,7 @@ from kctrack.solver.terms.rest_pose import rest_prior, rest_weight
 from kctrack.tracking.cues.base import Cue
 from kctrack.tracking.frame_result import FrameResult
 from kctrack.tracking.options import KEYPOINT_STEP_SIGMA, TrackerOptions
-from kctrack.tracking.pose_filter import MAX_DRIFT, PoseFilter, marginalize
+from kctrack.tracking.pose_filter import ADAPT, MAX_DRIFT, PoseFilter, marginalize
 
 #: the smoother's inputs of a frame: the displacement-only estimate, the previous pose's
 #: covariance P and the marginalised information H' (:mod:`kctrack.tracking.smoother`)
@@ -67,7 +67,8 @@ class PoseUpdate:
         """Start the pose filter again (``start_covariance`` None: ``start_std`` per coordinate)."""
         o, nv = self.options, self.body.nv
         P0 = o.start_std**2 * np.eye(nv) if start_covariance is None else start_covariance
-        self.pose_filter = PoseFilter(np.asarray(P0, float), o.drift, o.adapt)
+        adapt = ADAPT if o.adapt is None else o.adapt
+        self.pose_filter = PoseFilter(np.asarray(P0, float), o.drift, adapt)
         #: the rest prior's weight from the last cues' noise (none before any)
         self.rest_weight = 0.0
 

@@ -45,8 +45,8 @@ class RunSettings:
     def tracker_at(self, fps: float) -> TrackerOptions:
         """The tracker's options at ``fps`` images/s: ``adapt`` from ``adapt_seconds``.
 
-        A tracker whose ``adapt`` was set away from its default keeps it.
+        A tracker given its own ``adapt`` keeps it.
         """
-        if self.adapt_seconds is None or self.tracker.adapt != TrackerOptions.adapt:
+        if self.adapt_seconds is None or self.tracker.adapt is not None:
             return self.tracker
         return replace(self.tracker, adapt=adapt_per_image(self.adapt_seconds, fps))
