@@ -101,15 +101,26 @@ def test_two_cameras_never_decide_and_no_subset_leaves_all(scene):
     assert not agree[3, 8] and np.delete(agree[:, 8], 3).all()
 
 
-def test_a_point_behind_a_camera_is_no_agreement():
-    """Two cameras' rays that meet behind a third do not outvote it."""
-    rig = ring(3)
-    points = np.array([[0.0, 0.0, 1.0]])
-    views = detections(rig, points, 0.0, seed=5)
-    agree = agreeing(rig, views)
-    assert agree.all()
-    views[0, 0, :2] = [5.0, 5.0]  # a corner: the all-camera point is pulled away, not behind
-    assert not agreeing(rig, views)[0, 0]
+def test_rays_that_meet_behind_their_cameras_do_not_agree():
+    """Two cameras side by side whose detections' rays part in front of them meet behind
+    them, within the gate: no agreement (their distance there counts as infinite)."""
+    from kctrack.keypoints.consensus import _worst
+
+    rig = Rig(
+        [
+            Camera.look_at(f"cam{i}", [x, -3.0, 1.0], [x, 0.0, 1.0], size=(1080.0, 1920.0))
+            for i, x in enumerate((-0.5, 0.5))
+        ]
+    )
+    behind = np.array([[0.0, -4.0, 1.0]])  # a point behind both, seen through their backs
+    P = np.array([np.hstack([c.R, c.tvec[:, None]]) for c in rig])
+    xy = np.stack([(c.R @ behind[0] + c.tvec)[:2] / (c.R @ behind[0] + c.tvec)[2] for c in rig])
+    conf = np.ones((2, 1))
+    worst = _worst(P, xy[:, None], conf, np.ones((1, 2), bool), np.array([0]))
+    assert np.isinf(worst).all()
+    in_front = np.array([[0.0, 2.0, 1.0]])  # the same cameras on a point before them agree
+    xy = np.stack([(c.R @ in_front[0] + c.tvec)[:2] / (c.R @ in_front[0] + c.tvec)[2] for c in rig])
+    assert _worst(P, xy[:, None], conf, np.ones((1, 2), bool), np.array([0]))[0] < 1e-9
 
 
 def test_a_pixel_that_is_no_number_has_no_vote(scene):

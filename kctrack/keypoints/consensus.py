@@ -89,7 +89,7 @@ def _worst(
         z = cam_pts[..., 2]
         e = z * np.hypot(x - cam_pts[..., 0] / z, y - cam_pts[..., 1] / z)
     e = np.where(masks, np.where(z > 0, e, np.inf), 0.0)
-    return np.nan_to_num(e.max(axis=1), nan=np.inf)
+    return np.nan_to_num(e.max(axis=1), nan=np.inf, posinf=np.inf)
 
 
 def agreeing(rig: Rig, views: np.ndarray, gate: float = GATE) -> np.ndarray:
