@@ -29,7 +29,7 @@ import numpy as np
 from kctrack import Body
 from kctrack.association import RayCaster
 from kctrack.data import bundled_urdf
-from kctrack.flow import grid_flow
+from kctrack.image_flow import grid_flow
 from kctrack.simulate.motion import smooth_motion
 from kctrack.simulate.observe import displaced_pixels
 from kctrack.simulate.render import render

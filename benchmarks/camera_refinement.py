@@ -41,7 +41,7 @@ from kctrack.camera.rig import Rig  # noqa: E402
 from kctrack.fitting.cameras import camera_change, refine_cameras  # noqa: E402
 from kctrack.fitting.start_pose import fit_start_pose  # noqa: E402
 from kctrack.io.calibration import write_calibration  # noqa: E402
-from kctrack.io.keypoint_map import read_keypoint_map  # noqa: E402
+from kctrack.io.keypoint_map_toml import read_keypoint_map  # noqa: E402
 from kctrack.io.openpose import KeypointFolders  # noqa: E402
 
 

@@ -237,7 +237,7 @@ def unseen_coordinates(run: Path) -> set[str]:
     error (the forearm's twist moves the wrist, fitted a few millimetres off
     the forearm's axis, by 1-2 mm).
     """
-    from kctrack.io.keypoint_map import read_keypoint_map
+    from kctrack.io.keypoint_map_toml import read_keypoint_map
 
     body = Body.from_urdf(run / "subject.urdf")
     kp = read_keypoint_map(run / "keypoint_map.toml").on_body(body)

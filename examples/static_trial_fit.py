@@ -25,7 +25,7 @@ import numpy as np
 
 from kctrack import Body, read_calibration, read_pose_csv
 from kctrack.cli import main as kctrack
-from kctrack.io.keypoint_map import load_keypoint_map
+from kctrack.io.keypoint_map_toml import load_keypoint_map
 from kctrack.io.openpose import KeypointFolders
 
 TRIAL = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "pose2sim_static_trial"

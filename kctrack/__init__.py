@@ -30,7 +30,7 @@ _WHERE = {
     "Tracker": "kctrack.tracking.tracker",
     "TrackerOptions": "kctrack.tracking.tracker",
     "KeypointFolders": "kctrack.io.openpose",
-    "load_keypoint_map": "kctrack.io.keypoint_map",
+    "load_keypoint_map": "kctrack.io.keypoint_map_toml",
     "fit_start_pose": "kctrack.fitting.start_pose",
     "fit_scale": "kctrack.fitting.scale",
 }
@@ -74,7 +74,7 @@ if TYPE_CHECKING:
     from kctrack.fitting.scale import fit_scale
     from kctrack.fitting.start_pose import fit_start_pose
     from kctrack.io.calibration import read_calibration, write_calibration
-    from kctrack.io.keypoint_map import load_keypoint_map
+    from kctrack.io.keypoint_map_toml import load_keypoint_map
     from kctrack.io.observations import Observations, read_observations, write_observations
     from kctrack.io.openpose import KeypointFolders
     from kctrack.io.pose_table import PoseTable, read_pose_csv, write_pose_csv

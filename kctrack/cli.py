@@ -2,7 +2,7 @@
 
 Bad input exits with status 2 and one line on stderr naming the file and
 what is wrong; every output is checked before the work starts and written
-all together at the end, or not at all (:mod:`kctrack.io_utils`). A bug
+all together at the end, or not at all (:mod:`kctrack.outputs`). A bug
 exits 1 with one line naming a log file that holds the traceback.
 Start-up imports nothing heavy, so ``--help`` answers at once.
 """

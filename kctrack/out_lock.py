@@ -21,7 +21,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from kctrack.io_utils import OutputError
+from kctrack.outputs import OutputError
 
 LOCK_NAME = ".kctrack.lock"
 

@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 
 from kctrack.evaluation import pose_errors  # noqa: E402
 from kctrack.io.pose_table import PoseTable  # noqa: E402
-from kctrack.io_utils import atomic_write
+from kctrack.outputs import atomic_write
 
 
 def plot_tracking(

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from kctrack.cli import main
-from kctrack.flow import grid_flow
+from kctrack.image_flow import grid_flow
 from kctrack.io.calibration import write_calibration
 from kctrack.io.observations import read_observations
 from kctrack.simulate.rig import ring_rig
@@ -148,7 +148,7 @@ def test_flow_bad_settings_exit_2(tmp_path, capsys, option, needle):
 
 
 def test_video_files_are_read_frame_by_frame(tmp_path):
-    from kctrack.flow import read_frames
+    from kctrack.image_flow import read_frames
 
     first, second = textured_pair()
     path = tmp_path / "cam.avi"
@@ -165,7 +165,7 @@ def test_video_files_are_read_frame_by_frame(tmp_path):
 
 def test_image_folders_are_read_in_natural_order(tmp_path):
     """frame2 comes before frame10, with or without zero padding."""
-    from kctrack.flow import read_frames
+    from kctrack.image_flow import read_frames
 
     for k in (10, 2, 1):
         cv2.imwrite(str(tmp_path / f"frame{k}.png"), np.full((4, 5), 10 * k, np.uint8))
@@ -253,7 +253,7 @@ def test_lucas_kanade_at_the_body_pixels_against_dis_and_the_truth():
 def test_a_video_backend_that_takes_no_thread_count_still_opens(tmp_path, monkeypatch):
     """``read_frames(threads=...)`` asks for a decoder thread count; a backend that refuses
     the request gets the video opened as before, every image read."""
-    import kctrack.flow as flow
+    import kctrack.image_flow as flow
 
     path = tmp_path / "v.avi"
     writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (64, 48))

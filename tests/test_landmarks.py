@@ -103,7 +103,7 @@ def test_offset_jacobian_matches_finite_differences(body_cache):
 
 
 def test_the_fitted_map_reads_back_to_the_same_points(body_cache, tmp_path):
-    from kctrack.io.keypoint_map import read_keypoint_map, write_keypoint_map
+    from kctrack.io.keypoint_map_toml import read_keypoint_map, write_keypoint_map
 
     body = load_body(body_cache, "human")
     kp = named_map("BODY_25B", body).on_body(body)

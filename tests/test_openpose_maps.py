@@ -13,7 +13,7 @@ from kctrack import Body
 from kctrack.cli import main
 from kctrack.data import body_urdf
 from kctrack.exceptions import InputError
-from kctrack.io.keypoint_map import read_keypoint_map, write_keypoint_map
+from kctrack.io.keypoint_map_toml import read_keypoint_map, write_keypoint_map
 from kctrack.io.openpose import KeypointError, KeypointFolders, read_openpose_json
 from kctrack.keypoints.keypoint_map import KeypointMap, named_map
 

@@ -19,7 +19,7 @@ from session_tree import copy_videos
 
 from kctrack import Body, read_calibration, read_pose_csv
 from kctrack.cli import main as kctrack
-from kctrack.io.keypoint_map import read_keypoint_map
+from kctrack.io.keypoint_map_toml import read_keypoint_map
 from kctrack.io.openpose import KeypointFolders
 
 TRIAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "pose2sim_balancing_trial"

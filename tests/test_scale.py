@@ -11,7 +11,7 @@ from kctrack.cli import main
 from kctrack.data import body_urdf
 from kctrack.evaluation import pose_errors
 from kctrack.fitting.scale import BodyScaling, fit_scale
-from kctrack.io.keypoint_map import read_keypoint_map
+from kctrack.io.keypoint_map_toml import read_keypoint_map
 from kctrack.keypoints.keypoint_map import named_map
 
 

@@ -128,7 +128,7 @@ def test_streamed_rows_match_the_whole_table_writers(tmp_path, body_cache):
     """``kctrack run`` writes rows as they come; the files equal the whole-table writers'."""
     from kctrack.io.pose_table import write_pose_csv
     from kctrack.io.track_stream import TrackWriter
-    from kctrack.io_utils import outputs
+    from kctrack.outputs import outputs
 
     body = load_body(body_cache, "human")
     rng = np.random.default_rng(3)

@@ -24,7 +24,7 @@ import yourdfpy
 from kctrack.body.geometry import link_meshes
 from kctrack.body.packages import default_package_dirs
 from kctrack.exceptions import UrdfError
-from kctrack.io_utils import silenced_stderr
+from kctrack.outputs import silenced_stderr
 
 
 @dataclass(frozen=True)

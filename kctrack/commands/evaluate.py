@@ -23,7 +23,7 @@ def run(args: argparse.Namespace) -> int:
     """``kctrack evaluate``: errors of tracked poses against the truth."""
     from kctrack.evaluation import pose_errors
     from kctrack.io.pose_table import read_pose_csv
-    from kctrack.io_utils import check_outputs
+    from kctrack.outputs import check_outputs
 
     check_outputs([args.plot], [args.truth, args.poses])
     body = load_body(args)

@@ -50,10 +50,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """``kctrack flow``: the observation table from images or videos (OpenCV optical flow)."""
-    from kctrack.flow import observations_from_images
+    from kctrack.image_flow import observations_from_images
     from kctrack.io.calibration import read_calibration
     from kctrack.io.observations import write_observations
-    from kctrack.io_utils import check_outputs
+    from kctrack.outputs import check_outputs
 
     rig = read_calibration(args.cameras)
     sources = {}

@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     from kctrack.fitting.start_pose import fit_start_pose
     from kctrack.io.calibration import read_calibration
     from kctrack.io.pose_table import PoseTable, write_pose_csv
-    from kctrack.io_utils import check_outputs
+    from kctrack.outputs import check_outputs
 
     check_outputs([args.out], [args.cameras, args.urdf, args.keypoint_map])
     body = load_body(args)

@@ -37,7 +37,7 @@ def open_keypoints(
     args: argparse.Namespace, body: Body, rig: Rig
 ) -> tuple[KeypointFolders, BodyKeypoints]:
     """The keypoint folders and the map on ``body``; the skeleton is said when guessed."""
-    from kctrack.io.keypoint_map import load_keypoint_map
+    from kctrack.io.keypoint_map_toml import load_keypoint_map
     from kctrack.io.openpose import KeypointFolders, print_pairing
 
     folders = KeypointFolders.open(args.keypoints, rig)

@@ -61,8 +61,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Process the trial; the outputs appear together at the end."""
     from kctrack.exceptions import InputError
-    from kctrack.io_utils import check_outputs
     from kctrack.out_lock import locked
+    from kctrack.outputs import check_outputs
     from kctrack.tracking.options import TrackerOptions
     from kctrack.tracking.sequence import relaxed_message
     from kctrack.trial.body_flow import RegionFlowSettings

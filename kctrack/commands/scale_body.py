@@ -29,9 +29,9 @@ def run(args: argparse.Namespace) -> int:
     from kctrack.fitting.landmarks import fitted_map
     from kctrack.fitting.scale import fit_scale
     from kctrack.io.calibration import read_calibration
-    from kctrack.io.keypoint_map import write_keypoint_map
+    from kctrack.io.keypoint_map_toml import write_keypoint_map
     from kctrack.io.scaled_urdf import write_scaled_urdf
-    from kctrack.io_utils import check_outputs
+    from kctrack.outputs import check_outputs
 
     keypoints_out = Path(args.out).with_suffix(".keypoints.toml")
     check_outputs([args.out, keypoints_out], [args.cameras, args.urdf, args.keypoint_map])

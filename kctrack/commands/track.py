@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     from kctrack.io.calibration import read_calibration
     from kctrack.io.observations import read_observations
     from kctrack.io.pose_table import PoseTable, read_pose_csv, write_pose_csv
-    from kctrack.io_utils import check_outputs, outputs
+    from kctrack.outputs import check_outputs, outputs
     from kctrack.tracking.sequence import fit_columns, pixel_residual_series, track_sequence
 
     if args.observations is None and args.keypoints is None:

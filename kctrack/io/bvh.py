@@ -29,7 +29,7 @@ from scipy.spatial.transform import Rotation
 
 from kctrack.body.body import Body
 from kctrack.io.trc import WORLD_TO_TRC
-from kctrack.io_utils import atomic_write
+from kctrack.outputs import atomic_write
 
 ROTATION = "Zrotation Xrotation Yrotation"
 

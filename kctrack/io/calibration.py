@@ -11,7 +11,7 @@ import tomli_w
 from kctrack.camera.camera import Camera
 from kctrack.camera.rig import Rig
 from kctrack.exceptions import CalibrationError
-from kctrack.io_utils import atomic_write
+from kctrack.outputs import atomic_write
 
 
 def _vector(table: dict, key: str, sizes: tuple[int, ...], where: str, path: Path) -> np.ndarray:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kctrack.io_utils import atomic_write
+from kctrack.outputs import atomic_write
 
 COLUMNS = (
     "camera",

@@ -35,7 +35,7 @@ from scipy.spatial.transform import Rotation
 from kctrack.body.body import Body
 from kctrack.io.pose_table import PoseTable
 from kctrack.io.trc import WORLD_TO_TRC, world_to_trc
-from kctrack.io_utils import atomic_write
+from kctrack.outputs import atomic_write
 
 #: B: URDF root axes (x forward, y left, z up) -> OpenSim body axes (x forward, y up, z right)
 ROOT_TO_OPENSIM = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])

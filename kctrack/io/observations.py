@@ -27,7 +27,7 @@ except ImportError:  # pragma: no cover - numpy 1
 
 from kctrack.camera.rig import Rig
 from kctrack.exceptions import ObservationError
-from kctrack.io_utils import atomic_write
+from kctrack.outputs import atomic_write
 
 COLUMNS = ("frame", "camera", "u", "v", "du", "dv")
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from kctrack.body.body import Body
 from kctrack.exceptions import PoseTableError
-from kctrack.io_utils import atomic_write
+from kctrack.outputs import atomic_write
 
 BASE_COLUMNS = ("base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw")
 

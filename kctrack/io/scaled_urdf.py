@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kctrack.io_utils import atomic_write
+from kctrack.outputs import atomic_write
 
 
 def _scale_attr(element: ET.Element | None, attr: str, factor: float, default: str) -> None:

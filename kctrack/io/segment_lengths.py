@@ -15,7 +15,7 @@ import csv
 from collections.abc import Iterable
 from pathlib import Path
 
-from kctrack.io_utils import atomic_write
+from kctrack.outputs import atomic_write
 
 COLUMNS = ("segment", "link", "model_mm", "fitted_mm", "factor", "factor_std")
 

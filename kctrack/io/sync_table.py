@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kctrack.io_utils import atomic_write
+from kctrack.outputs import atomic_write
 
 COLUMNS = ("camera", "offset_images", "std_images")
 

@@ -2,8 +2,8 @@
 
 ``kctrack run`` tracks long recordings; each frame's row goes to disk as soon
 as it is tracked, so memory does not grow with the recording. The files are
-staged by :func:`kctrack.io_utils.atomic_write`: inside an
-:func:`kctrack.io_utils.outputs` block they appear together at its end, and
+staged by :func:`kctrack.outputs.atomic_write`: inside an
+:func:`kctrack.outputs.outputs` block they appear together at its end, and
 not at all if the run fails. TRC and MOT headers carry the row count: the
 expected count is written first, and the headers are rewritten on close if
 the track ended with another.
@@ -23,7 +23,7 @@ from kctrack.body.body import Body
 from kctrack.io.mot import mot_columns, mot_header, mot_rows
 from kctrack.io.pose_table import PoseTable, pose_csv_header, pose_csv_rows
 from kctrack.io.trc import trc_header, trc_row
-from kctrack.io_utils import atomic_write
+from kctrack.outputs import atomic_write
 
 
 class TrackWriter:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from kctrack.io_utils import atomic_write
+from kctrack.outputs import atomic_write
 
 #: calibration world -> TRC (Y-up) axes: rows are the TRC axes in world coordinates
 WORLD_TO_TRC = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])

@@ -30,7 +30,7 @@ import numpy as np
 from kctrack.body.body import Body
 from kctrack.camera.camera import Camera
 from kctrack.camera.rig import Rig
-from kctrack.io_utils import atomic_write
+from kctrack.outputs import atomic_write
 
 BODY_COLOUR = 0xE8A33C
 CAMERA_COLOUR = 0x3FA7D6

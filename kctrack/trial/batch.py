@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from kctrack.exceptions import KctrackError
-from kctrack.io_utils import atomic_write
+from kctrack.outputs import atomic_write
 from kctrack.trial.resume import fingerprint, stored_row, write_stamp
 
 OUTPUTS = ("poses.csv", "keypoints.trc", "angles.mot", "body.bvh", "viewer.html", "report.png")

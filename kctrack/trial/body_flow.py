@@ -34,7 +34,7 @@ import pinocchio as pin
 
 from kctrack.body.body import Body
 from kctrack.camera.camera import Camera
-from kctrack.flow import LK_WINDOW, grid_flow, pixel_grid, point_flow
+from kctrack.image_flow import LK_WINDOW, grid_flow, pixel_grid, point_flow
 
 
 @dataclass(frozen=True)
@@ -194,8 +194,8 @@ def region_flow(
     (:meth:`BodyRegions.part_labels`); with it (and ``settings.edge`` >= 0)
     only pixels at least ``edge`` px inside it, and with ``part_edges`` as far
     from a boundary between parts, are returned. ``settings.method``: "lk"
-    measures only those pixels (:func:`kctrack.flow.point_flow`), "dis" a
-    dense field over the crop, sampled there (:func:`kctrack.flow.grid_flow`).
+    measures only those pixels (:func:`kctrack.image_flow.point_flow`), "dis" a
+    dense field over the crop, sampled there (:func:`kctrack.image_flow.grid_flow`).
     """
     x0, y0, x1, y1 = box
     h, w = first.shape[:2]

@@ -16,7 +16,7 @@ import hashlib
 import json
 from pathlib import Path
 
-from kctrack.io_utils import atomic_write
+from kctrack.outputs import atomic_write
 from kctrack.trial.layout import calibration_folder, config_files
 
 STAMP = ".kctrack-run.json"

@@ -39,7 +39,7 @@ from kctrack.fitting.start_pose import fit_start_pose
 from kctrack.io.bvh import write_bvh
 from kctrack.io.calibration import read_calibration, write_calibration
 from kctrack.io.camera_changes import write_camera_changes
-from kctrack.io.keypoint_map import load_keypoint_map, write_keypoint_map
+from kctrack.io.keypoint_map_toml import load_keypoint_map, write_keypoint_map
 from kctrack.io.openpose import KeypointFolders
 from kctrack.io.pose_table import PoseTable
 from kctrack.io.scaled_urdf import write_scaled_urdf
@@ -47,7 +47,7 @@ from kctrack.io.segment_lengths import write_segment_lengths
 from kctrack.io.sync_table import write_sync
 from kctrack.io.track_stream import TrackWriter
 from kctrack.io.viewer import write_viewer
-from kctrack.io_utils import check_outputs, outputs
+from kctrack.outputs import check_outputs, outputs
 from kctrack.tracking.frame_result import FrameResult
 from kctrack.tracking.frames import Frame, track_frames
 from kctrack.tracking.low_pass import LowPass, smoothing_weight

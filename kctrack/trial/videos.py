@@ -12,8 +12,8 @@ import cv2
 import numpy as np
 
 from kctrack.camera.rig import Rig
-from kctrack.flow import IMAGE_SUFFIXES, check_size, read_frames
-from kctrack.io_utils import silenced_stderr
+from kctrack.image_flow import IMAGE_SUFFIXES, check_size, read_frames
+from kctrack.outputs import silenced_stderr
 from kctrack.trial.layout import Trial, TrialError
 
 

@@ -10,8 +10,8 @@ import tomli_w
 
 from kctrack.body.body import Body
 from kctrack.exceptions import InputError
-from kctrack.io_utils import atomic_write
 from kctrack.keypoints.keypoint_map import KeypointMap, named_map
+from kctrack.outputs import atomic_write
 
 
 def read_keypoint_map(path: str | Path) -> KeypointMap:

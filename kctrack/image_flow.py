@@ -24,7 +24,7 @@ from kctrack.camera.camera import Camera
 from kctrack.camera.rig import Rig
 from kctrack.exceptions import InputError, SettingsError
 from kctrack.io.observations import Observations
-from kctrack.io_utils import silenced_stderr
+from kctrack.outputs import silenced_stderr
 from kctrack.settings import FINEST_SCALE, SMOOTHNESS
 
 #: images may differ from the calibrated size by this many pixels (1080 against 1088)
