@@ -20,11 +20,12 @@ HERE = Path(__file__).resolve().parent
 CASES = {  # URDF, fixed base, rig
     "toy_continuous": (HERE / "data" / "toy_continuous.urdf", False, {}),  # primitives, mimic
     "human": (HERE.parent / "urdf" / "human.urdf", False, {}),  # relative mesh paths
-    # close wide-angle cameras: strong distortion, the body filling the images
+    # close wide-angle cameras: strong distortion, the body filling the images (at 2.0 m, since
+    # the zero pose is OpenSim's, a foot shows too few pixels in one image and coasts)
     "human_close": (
         HERE.parent / "urdf" / "human.urdf",
         False,
-        {"distance": 2.0, "distortion": (-0.3, 0.1, 0.0, 0.0, -0.02)},
+        {"distance": 2.1, "distortion": (-0.3, 0.1, 0.0, 0.0, -0.02)},
     ),
     "panda": (None, True, {}),  # package:// meshes, fixed base
 }

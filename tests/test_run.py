@@ -163,8 +163,9 @@ def test_region_flow_keeps_only_pixels_inside_the_eroded_silhouette_and_parts():
     hit, inside = hits.hit, mask[v, u] > 0
     # the hulls hold the body and little more (measured: all of it, 1.03 times its area)
     assert np.all(inside[hit]) and inside.sum() < 1.1 * hit.sum()
-    # drawn far to near, the labels name the part a ray meets first (measured: 99.0 %)
-    assert np.mean(mask[v, u][hit] - 1 == hits.part[hit]) > 0.97
+    # drawn far to near, the labels name the part a ray meets first (measured: 96.5 %; 99.0 %
+    # before the zero pose was OpenSim's, whose upper arms hang nearer the trunk)
+    assert np.mean(mask[v, u][hit] - 1 == hits.part[hit]) > 0.95
 
     def flow(edge: int, part_edges: bool = False) -> np.ndarray:
         settings = RegionFlowSettings(edge=edge, part_edges=part_edges)

@@ -92,10 +92,11 @@ def test_track_sequence_smoothing_lowers_the_error_of_a_noisy_fused_track(body_c
         e = pose_errors(truth, seq.table)
         rms[lag] = (e.joint_rms, e.base_position.mean())
     # the base is placed by keypoints and displacements alike: smoothing helps it most
-    # (measured: base 2.62 -> 2.10 mm, joints 0.01165 -> 0.01190 rad RMS; the filter's walk
+    # (measured: base 2.30 -> 2.06 mm since the zero pose is OpenSim's; before it, base 2.62 ->
+    # 2.10 mm, joints 0.01165 -> 0.01190 rad RMS; the filter's walk
     # is estimated from its corrections, so after 40 frames it follows the keypoints closely
     # and leaves the joints little to smooth. This motion swings the spine's joints by up to
     # 15 deg on every axis, beyond the spread (9 deg) at which its rest prior holds them,
     # in every frame the smoother averages: joints 0.00973 -> 0.00964 before that prior and
     # the hidden keypoints' weights, base 2.22 -> 1.62 mm)
-    assert rms[15][1] < 0.81 * rms[0][1] and rms[15][0] < 1.03 * rms[0][0]
+    assert rms[15][1] < 0.93 * rms[0][1] and rms[15][0] < 1.03 * rms[0][0]

@@ -108,3 +108,34 @@ def test_clip_and_limit_gaps_follow_the_urdf_limits(body_cache):
     gap_lo, gap_hi = body.limit_gaps(clipped)
     np.testing.assert_allclose(gap_lo, lo - clipped)
     np.testing.assert_allclose(gap_hi, hi - clipped)
+
+
+def test_bundled_human_at_zero_stands_as_pose2sims_model():
+    """Coordinates named as OpenSim's mean the same posture at 0: each aligned segment of the
+    bundled landmarks (trunk, head, thighs, shanks, upper arms) points, with every coordinate 0,
+    where Pose2Sim's OpenSim model's markers do (tests/data/pose2sim_model_zero.json), in the
+    pelvis frame; before the alignment they were 3.5-16 deg apart."""
+    import json
+    from pathlib import Path
+
+    from kctrack.data import bundled_urdf
+    from kctrack.keypoints.landmarks import LANDMARKS
+
+    fixture = Path(__file__).parent / "data" / "pose2sim_model_zero.json"
+    theirs = {k: np.array(v) for k, v in json.loads(fixture.read_text())["markers"].items()}
+    body = Body.from_urdf(bundled_urdf("human"))
+    data = body.model.createData()
+    pin.framesForwardKinematics(body.model, data, body.neutral())
+    to_opensim = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])
+    ours = {}
+    for name, (frame, offset) in LANDMARKS["human"].items():
+        ours[name] = to_opensim @ data.oMf[body.model.getFrameId(frame)].act(np.array(offset))
+    for P in (ours, theirs):
+        P["MidHip"] = (P["RHip"] + P["LHip"]) / 2
+    segments = [("MidHip", "Neck"), ("RShoulder", "LShoulder"), ("Neck", "Nose"), ("REye", "LEye")]
+    limbs = (("Hip", "Knee"), ("Knee", "Ankle"), ("Shoulder", "Elbow"))
+    segments += [(f"{s}{a}", f"{s}{b}") for s in "RL" for a, b in limbs]
+    for a, b in segments:
+        u, v = ours[b] - ours[a], theirs[b] - theirs[a]
+        gap = np.degrees(np.arccos(np.clip(u @ v / np.linalg.norm(u) / np.linalg.norm(v), -1, 1)))
+        assert gap < 0.2, (a, b, gap)

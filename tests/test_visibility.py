@@ -58,8 +58,12 @@ def test_the_far_hip_seen_from_the_side_is_hidden_and_no_joint_by_its_own_segmen
     # seen along the forearm from ahead of the hand, the wrist is inside its own hand and
     # forearm only: nothing hides it
     assert b[ahead, names.index("RWrist")] == 0.0
-    # at neutral the left arm hangs beside the left hip and hides it from the left
+    # the left arm hanging beside the left hip, the hand over it, hides it from the left (the
+    # zero pose, OpenSim's, holds the upper arm 8 deg forward and 8 deg in, the trunk leaning
+    # back 4.6 deg: here the arm hangs in the frontal plane, 4 deg forward of the vertical)
     q = body.neutral()
+    for joint, value in (("arm_flex_l", -0.07), ("arm_add_l", -0.135)):
+        q[body.model.idx_qs[body.model.getJointId(joint)]] = value
     assert vis.weights(*vis.at(q))[left, names.index("LHip")] < 0.5
     # the weight is the Cauchy fall-off of the depth
     np.testing.assert_allclose(w, 1.0 / (1.0 + (b / HIDDEN_DEPTH) ** 2))

@@ -4,7 +4,14 @@
      Frame: x forward, y left, z up; the pelvis is the root link.
      Limits: anatomical ranges; hip_adduction -50..30 deg as OpenSim's gait2392 (Pose2Sim's
      model: -60..30) and arm_rot +-90 deg as Pose2Sim's model (a man balancing on one leg
-     abducts his hip past the earlier -28.6 deg and turns his arm past 68.8 deg). -->
+     abducts his hip past the earlier -28.6 deg and turns his arm past 68.8 deg).
+     Zero pose: Pose2Sim's OpenSim model's (Model_Pose2Sim_simple.osim), so that a coordinate
+     of angles.mot means what OpenSim's of that name does: with every coordinate 0 the trunk,
+     head, thighs, shanks and upper arms point where that model's markers do (rotations of
+     4.6 deg at the lumbar joint, 16.1 at the neck, 3.7 at each hip, 5.6 at each knee, 8.4
+     at each shoulder; the feet and hands are as before). Each rotation
+     R0 sits in the origin of its chain's last joint, whose axis is re-expressed (R0^T a) so
+     that every axis stays where it was in its parent (benchmarks/opensim_neutral.py). -->
 <robot name="kctrack_human">
   <link name="pelvis">
     <visual>
@@ -33,8 +40,8 @@
   <joint name="hip_rotation_r" type="revolute">
     <parent link="femur_r_hip_adduction_r_link"/>
     <child link="femur_r"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
+    <origin xyz="0 0 0" rpy="0.0554551 0.0317001 0.000879266"/>
+    <axis xyz="-0.0316948 0.0553989 0.997961"/>
     <limit lower="-0.7" upper="0.7" effort="100" velocity="10"/>
   </joint>
   <link name="femur_r">
@@ -46,8 +53,8 @@
   <joint name="knee_angle_r" type="revolute">
     <parent link="femur_r"/>
     <child link="tibia_r"/>
-    <origin xyz="0 0 -0.42" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
+    <origin xyz="0 0 -0.42" rpy="-0.0873624 -0.0441092 0.00192829"/>
+    <axis xyz="0.00192641 0.996192 0.0871664"/>
     <limit lower="0" upper="2.1" effort="100" velocity="10"/>
   </joint>
   <link name="tibia_r">
@@ -99,8 +106,8 @@
   <joint name="hip_rotation_l" type="revolute">
     <parent link="femur_l_hip_adduction_l_link"/>
     <child link="femur_l"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 -1"/>
+    <origin xyz="0 0 0" rpy="-0.0554551 0.0317001 -0.000879266"/>
+    <axis xyz="0.0316948 0.0553989 -0.997961"/>
     <limit lower="-0.7" upper="0.7" effort="100" velocity="10"/>
   </joint>
   <link name="femur_l">
@@ -112,8 +119,8 @@
   <joint name="knee_angle_l" type="revolute">
     <parent link="femur_l"/>
     <child link="tibia_l"/>
-    <origin xyz="0 0 -0.42" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/>
+    <origin xyz="0 0 -0.42" rpy="0.0873624 -0.0441092 -0.00192829"/>
+    <axis xyz="-0.00192641 0.996192 -0.0871664"/>
     <limit lower="0" upper="2.1" effort="100" velocity="10"/>
   </joint>
   <link name="tibia_l">
@@ -165,8 +172,8 @@
   <joint name="lumbar_rotation" type="revolute">
     <parent link="torso_lumbar_bending_link"/>
     <child link="torso"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
+    <origin xyz="0 0 0" rpy="0 -0.0796865 0"/>
+    <axis xyz="0.0796022 0 0.996827"/>
     <limit lower="-0.6" upper="0.6" effort="100" velocity="10"/>
   </joint>
   <link name="torso">
@@ -196,8 +203,8 @@
   <joint name="neck_rotation" type="revolute">
     <parent link="head_neck_bending_link"/>
     <child link="head"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
+    <origin xyz="0 0 0" rpy="0 0.281611 0"/>
+    <axis xyz="-0.277903 0 0.960609"/>
     <limit lower="-1.2" upper="1.2" effort="100" velocity="10"/>
   </joint>
   <link name="head">
@@ -227,8 +234,8 @@
   <joint name="arm_rot_r" type="revolute">
     <parent link="humerus_r_arm_add_r_link"/>
     <child link="humerus_r"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
+    <origin xyz="0 0 0" rpy="0.135429 -0.0584532 -0.00396532"/>
+    <axis xyz="0.0584199 0.134785 0.989151"/>
     <limit lower="-1.57" upper="1.57" effort="100" velocity="10"/>
   </joint>
   <link name="humerus_r">
@@ -302,8 +309,8 @@
   <joint name="arm_rot_l" type="revolute">
     <parent link="humerus_l_arm_add_l_link"/>
     <child link="humerus_l"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
-    <axis xyz="0 0 -1"/>
+    <origin xyz="0 0 0" rpy="-0.135429 -0.0584532 0.00396532"/>
+    <axis xyz="-0.0584199 0.134785 -0.989151"/>
     <limit lower="-1.57" upper="1.57" effort="100" velocity="10"/>
   </joint>
   <link name="humerus_l">
