@@ -167,7 +167,6 @@ def test_a_camera_that_misplaces_a_keypoint_moves_the_track_less(body_cache, mon
     error, vote = {}, consensus.GATE
     for gate in (vote, np.inf):
         monkeypatch.setattr(consensus, "GATE", gate)
-        monkeypatch.setattr(consensus.agreeing, "__defaults__", (gate,))
         seq = track_sequence(body, sim.rig, sim.observations, start,
                              keypoints=DetectionFolders(det), keypoint_map=kp)  # fmt: skip
         error[gate] = np.mean([

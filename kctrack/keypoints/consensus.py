@@ -92,7 +92,7 @@ def _worst(
     return np.nan_to_num(e.max(axis=1), nan=np.inf, posinf=np.inf)
 
 
-def agreeing(rig: Rig, views: np.ndarray, gate: float = GATE) -> np.ndarray:
+def agreeing(rig: Rig, views: np.ndarray) -> np.ndarray:
     """(C, K) bool: the detections that agree with the others' (module docstring).
 
     ``views`` (C, K, 3): per rig camera the person's detections (u, v, c) [px],
@@ -115,7 +115,7 @@ def agreeing(rig: Rig, views: np.ndarray, gate: float = GATE) -> np.ndarray:
     P = np.array([np.hstack([cam.R, cam.tvec[:, None]]) for cam in rig])  # (C, 3, 4)
     conf = np.where(seen, views[:, :, 2], 0.0)
     # first every camera that saw it: most keypoints agree, and need no subset
-    tested = tested[_worst(P, xy, conf, seen[:, tested].T, tested) > gate]
+    tested = tested[_worst(P, xy, conf, seen[:, tested].T, tested) > GATE]
     if not len(tested):
         return out
     masks, sizes = _subsets(n_cam)
@@ -127,7 +127,7 @@ def agreeing(rig: Rig, views: np.ndarray, gate: float = GATE) -> np.ndarray:
     worst = _worst(P, xy, conf, masks[s_idx], tested[t_idx])
     for t, k in enumerate(tested):
         mine = np.flatnonzero(t_idx == t)
-        ok = mine[worst[mine] <= gate]
+        ok = mine[worst[mine] <= GATE]
         if not len(ok):
             continue
         level = ok[sizes[s_idx[ok]] == sizes[s_idx[ok[0]]]]
